@@ -113,16 +113,26 @@ class FreeParameter:
     upper: float
     initial: float  # default initial guess
     description: str
+    joint: str  # "hip" or "leg"
+    pea_only: bool = False  # a spring offset exists only on a parallel (PEA) joint
 
 
 FREE_PARAMETERS: tuple[FreeParameter, ...] = (
-    FreeParameter("k_alpha", 1e-4, 1000.0, 5.0, "hip spring stiffness [m_o g l_o / rad]"),
-    FreeParameter("k_l", 1e-4, 1000.0, 20.0, "leg spring stiffness [m_o g / l_o]"),
-    FreeParameter("ubar_alpha", 1e-4, 10.0, 2.0, "hip motor no-load speed [sqrt(g l_o)]"),
-    FreeParameter("ubar_l", 1e-4, 10.0, 2.0, "leg motor no-load speed [sqrt(g l_o)]"),
-    FreeParameter("u_off_alpha", -math.pi / 4, math.pi / 4, 0.0, "PEA hip spring offset [rad]"),
-    FreeParameter("u_off_l", -0.15, 0.15, 0.0, "PEA leg spring offset [l_o]"),
+    FreeParameter("k_alpha", 1e-4, 1000.0, 5.0, "hip spring stiffness [m_o g l_o / rad]", "hip"),
+    FreeParameter("k_l", 1e-4, 1000.0, 20.0, "leg spring stiffness [m_o g / l_o]", "leg"),
+    FreeParameter("ubar_alpha", 1e-4, 10.0, 2.0, "hip motor no-load speed [sqrt(g l_o)]", "hip"),
+    FreeParameter("ubar_l", 1e-4, 10.0, 2.0, "leg motor no-load speed [sqrt(g l_o)]", "leg"),
+    FreeParameter("u_off_alpha", -math.pi / 4, math.pi / 4, 0.0, "PEA hip spring offset [rad]",
+                  "hip", pea_only=True),
+    FreeParameter("u_off_l", -0.15, 0.15, 0.0, "PEA leg spring offset [l_o]", "leg",
+                  pea_only=True),
 )
 
 FREE_PARAMETER_NAMES: tuple[str, ...] = tuple(fp.name for fp in FREE_PARAMETERS)
 FREE_PARAMETER_INDEX: dict[str, int] = {n: i for i, n in enumerate(FREE_PARAMETER_NAMES)}
+
+
+def active_free_parameters(hip: str, leg: str) -> tuple[FreeParameter, ...]:
+    """The free parameters that act in a configuration (no offset on a SEA joint)."""
+    actuator = {"hip": hip, "leg": leg}
+    return tuple(fp for fp in FREE_PARAMETERS if not fp.pea_only or actuator[fp.joint] == "PEA")

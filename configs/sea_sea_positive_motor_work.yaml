@@ -1,0 +1,9 @@
+# SEA hip / SEA leg, cost: positive_motor_work. Keys not given take the defaults of configs/default.yaml.
+model:
+  hip: SEA
+  leg: SEA
+problem:
+  cost: positive_motor_work
+  velocity: 1.025
+output:
+  directory: results/sea_sea_positive_motor_work

@@ -1,0 +1,377 @@
+"""Run configuration: the YAML schema, its defaults and its validation.
+
+The schema *is* the dataclasses below: field names are the YAML keys, field types are
+the accepted types, field defaults are the defaults (the only place they live), and
+`metadata` carries bounds and help text. `load_config` reads a YAML file, rejects unknown
+keys, wrong types and out-of-range values with a `ConfigError` naming the file, the key
+path, what was expected and what was given, and returns a typed `Config`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import math
+import types
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import yaml
+
+from monoped.parameters import (
+    FIXED_BOUNDS,
+    FREE_PARAMETER_NAMES,
+    FREE_PARAMETERS,
+    FixedParameters,
+)
+
+Actuator = Literal["PEA", "SEA"]
+Cost = Literal["positive_motor_work", "electrical_losses", "positive_electrical_work"]
+Configuration = Literal["PEA/PEA", "PEA/SEA", "SEA/PEA", "SEA/SEA"]  # hip/leg
+Scheme = Literal["rk4", "rkf45", "dopri5"]
+Hessian = Literal["limited-memory", "exact"]
+
+ACTUATORS: tuple[str, ...] = typing.get_args(Actuator)
+COSTS: tuple[str, ...] = typing.get_args(Cost)
+CONFIGURATIONS: tuple[str, ...] = typing.get_args(Configuration)
+PHASES: tuple[str, ...] = ("descent", "stance", "ascent")
+
+_FREE_BOUNDS = {fp.name: (fp.lower, fp.upper) for fp in FREE_PARAMETERS}
+
+
+class ConfigError(ValueError):
+    """A user error in a configuration file: where it is, what was expected, what came."""
+
+    def __init__(self, file: str, path: str, expected: str, got: Any) -> None:
+        self.file, self.path, self.expected, self.got = file, path, expected, got
+        shown = got if isinstance(got, str) and got.startswith("<") else repr(got)
+        super().__init__(f"{file}: {path or '<top level>'}: expected {expected}, got {shown}")
+
+
+def _bounds(lo: float = -math.inf, hi: float = math.inf, *, open_lo: bool = False,
+            doc: str = "") -> dict[str, Any]:
+    return {"bounds": (lo, hi, open_lo), "doc": doc}
+
+
+@dataclass(frozen=True)
+class FreeParameterConfig:
+    """Initial guess and bounds of one free parameter; lower == upper fixes it."""
+
+    initial: float | None = None
+    lower: float | None = None
+    upper: float | None = None
+
+
+@dataclass(frozen=True)
+class ModelConfig:
+    hip: Actuator = "PEA"
+    leg: Actuator = "SEA"
+    # Overrides of the fixed parameters of Table I (names: monoped.parameters).
+    parameters: dict[str, float] = field(default_factory=dict)
+    # Initial guesses and tighter bounds of the free parameters (MODEL.md section 4).
+    free_parameters: dict[str, FreeParameterConfig] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class IntervalsConfig:
+    """Shooting intervals per phase of the stride (flight, stance, flight)."""
+
+    descent: int = field(default=10, metadata=_bounds(1, 1000))
+    stance: int = field(default=10, metadata=_bounds(1, 1000))
+    ascent: int = field(default=10, metadata=_bounds(1, 1000))
+
+
+@dataclass(frozen=True)
+class ConstraintsConfig:
+    """Switches of the path constraints of MODEL.md section 4."""
+
+    leg_length: bool = True
+    motor_position: bool = True  # SEA |u_l| <= 0.15, |u_alpha| <= pi/4
+    motor_force: bool = True  # |F| <= c_lim P_max / ubar
+    motor_velocity: bool = True  # |w| <= ubar (1 - c_lim)
+    swing_clearance: float = field(default=0.01, metadata=_bounds(0.0, 1.0))
+    friction_cone: bool = False
+    friction_coefficient: float = field(default=1.0, metadata=_bounds(0.0, open_lo=True))
+
+
+@dataclass(frozen=True)
+class IntegratorConfig:
+    scheme: Scheme = "rk4"
+    steps_per_interval: int = field(default=4, metadata=_bounds(1, 10000))  # fixed-step schemes
+    rtol: float = field(default=1e-8, metadata=_bounds(0.0, 1.0, open_lo=True))
+    atol: float = field(default=1e-10, metadata=_bounds(0.0, 1.0, open_lo=True))
+
+
+@dataclass(frozen=True)
+class ProblemConfig:
+    cost: Cost = "positive_motor_work"
+    velocity: float = field(default=1.025, metadata=_bounds(0.0, 10.0, open_lo=True))
+    intervals: IntervalsConfig = field(default_factory=IntervalsConfig)
+    constraints: ConstraintsConfig = field(default_factory=ConstraintsConfig)
+    # Width of the smooth max(., 0) used by the solver; reported COTs use the exact max.
+    smoothing: float = field(default=1e-3, metadata=_bounds(0.0, 1.0, open_lo=True))
+    integrator: IntegratorConfig = field(default_factory=IntegratorConfig)
+
+
+@dataclass(frozen=True)
+class SolverConfig:
+    tolerance: float = field(default=1e-6, metadata=_bounds(0.0, 1.0, open_lo=True))
+    max_iterations: int = field(default=1000, metadata=_bounds(0, 1_000_000))
+    hessian_approximation: Hessian = "limited-memory"
+    print_level: int = field(default=5, metadata=_bounds(0, 12))
+    # Further Ipopt options, passed as they are (Ipopt rejects unknown names at solve time).
+    options: dict[str, int | float | str] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class VelocityRange:
+    """Velocities start, start + step, ... up to stop (inclusive within step / 1e6)."""
+
+    start: float = field(default=0.025, metadata=_bounds(0.0, 10.0, open_lo=True))
+    stop: float = field(default=1.825, metadata=_bounds(0.0, 10.0, open_lo=True))
+    step: float = field(default=0.1, metadata=_bounds(0.0, 10.0, open_lo=True))
+
+    def values(self) -> list[float]:
+        count = math.floor((self.stop - self.start) / self.step + 1e-6) + 1
+        return [round(self.start + i * self.step, 12) for i in range(max(count, 0))]
+
+
+@dataclass(frozen=True)
+class StudyConfig:
+    velocities: list[float] | VelocityRange = field(default_factory=VelocityRange)
+    configurations: list[Configuration] = field(default_factory=lambda: list(CONFIGURATIONS))
+    costs: list[Cost] = field(default_factory=lambda: list(COSTS))
+    output: str = "results/study"
+    workers: int = field(default=1, metadata=_bounds(1, 256))
+
+    def velocity_values(self) -> list[float]:
+        if isinstance(self.velocities, VelocityRange):
+            return self.velocities.values()
+        return list(self.velocities)
+
+
+@dataclass(frozen=True)
+class OutputConfig:
+    directory: str = "results/run"
+    plots: bool = True
+    save_trajectory: bool = True
+
+
+@dataclass(frozen=True)
+class Config:
+    model: ModelConfig = field(default_factory=ModelConfig)
+    problem: ProblemConfig = field(default_factory=ProblemConfig)
+    solver: SolverConfig = field(default_factory=SolverConfig)
+    study: StudyConfig = field(default_factory=StudyConfig)
+    output: OutputConfig = field(default_factory=OutputConfig)
+    source: str = field(default="<defaults>", metadata={"internal": True})
+
+
+def load_config(path: str | Path) -> Config:
+    """Read and validate a YAML configuration file."""
+    path = Path(path)
+    name = str(path)
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        raise ConfigError(name, "", "an existing YAML file", "<no such file>") from None
+    except OSError as err:
+        raise ConfigError(name, "", "a readable YAML file", f"<{err.strerror}>") from None
+    try:
+        raw = yaml.safe_load(text)
+    except yaml.YAMLError as err:
+        mark = getattr(err, "problem_mark", None)
+        where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else "?"
+        problem = getattr(err, "problem", None) or str(err)
+        raise ConfigError(name, "", "valid YAML", f"<{problem} at {where}>") from None
+    return config_from_dict({} if raw is None else raw, source=name)
+
+
+def config_from_dict(raw: Any, source: str = "<dict>") -> Config:
+    """Validate a plain mapping (as parsed from YAML) into a `Config`."""
+    config = _build(Config, raw, source, "")
+    _check_cross_fields(config, source)
+    return dataclasses.replace(config, source=source)
+
+
+def config_to_dict(config: Config) -> dict[str, Any]:
+    """The plain-data form of a configuration, as it would be written in YAML."""
+    data = dataclasses.asdict(config)
+    data.pop("source")
+    return data
+
+
+# --- validation engine -----------------------------------------------------------------
+
+
+def _describe(tp: Any) -> str:
+    origin = typing.get_origin(tp)
+    if tp is bool:
+        return "true or false"
+    if tp is int:
+        return "an integer"
+    if tp is float:
+        return "a number"
+    if tp is str:
+        return "a string"
+    if origin is Literal:
+        return "one of " + ", ".join(repr(a) for a in typing.get_args(tp))
+    if origin is list:
+        return f"a list of {_describe(typing.get_args(tp)[0]).removeprefix('a ')}"
+    if origin is dict:
+        return "a mapping"
+    if origin in (typing.Union, types.UnionType):
+        return " or ".join(_describe(a) for a in typing.get_args(tp) if a is not type(None))
+    if dataclasses.is_dataclass(tp):
+        return "a mapping with keys " + ", ".join(_public_fields(tp))
+    return str(tp)
+
+
+def _public_fields(cls: type) -> list[str]:
+    return [f.name for f in dataclasses.fields(cls) if not f.metadata.get("internal")]
+
+
+def _join(path: str, key: str | int) -> str:
+    return f"{path}[{key}]" if isinstance(key, int) else (f"{path}.{key}" if path else key)
+
+
+def _build(tp: Any, value: Any, file: str, path: str, meta: Any = None) -> Any:
+    origin = typing.get_origin(tp)
+    if dataclasses.is_dataclass(tp):
+        return _build_dataclass(tp, value, file, path)
+    if origin in (typing.Union, types.UnionType):
+        return _build_union(tp, value, file, path, meta)
+    if origin is Literal:
+        choices = typing.get_args(tp)
+        if value not in choices:
+            raise ConfigError(file, path, _describe(tp), value)
+        return value
+    if origin is list:
+        if not isinstance(value, list):
+            raise ConfigError(file, path, _describe(tp), value)
+        (item,) = typing.get_args(tp)
+        return [_build(item, v, file, _join(path, i)) for i, v in enumerate(value)]
+    if origin is dict:
+        if not isinstance(value, dict):
+            raise ConfigError(file, path, _describe(tp), value)
+        _, item = typing.get_args(tp)
+        return {str(k): _build(item, v, file, _join(path, str(k))) for k, v in value.items()}
+    return _build_scalar(tp, value, file, path, meta)
+
+
+def _build_scalar(tp: type, value: Any, file: str, path: str, meta: Any) -> Any:
+    if tp is bool:
+        ok = isinstance(value, bool)
+    elif tp is int:
+        ok = isinstance(value, int) and not isinstance(value, bool)
+    elif tp is float:
+        ok = isinstance(value, int | float) and not isinstance(value, bool)
+        if ok:
+            value = float(value)
+            ok = math.isfinite(value)
+    elif tp is str:
+        ok = isinstance(value, str)
+    else:  # pragma: no cover - a schema error, not a user error
+        raise TypeError(f"unsupported schema type {tp!r} at {path}")
+    if not ok:
+        raise ConfigError(file, path, _describe(tp), value)
+    if meta and "bounds" in meta:
+        lo, hi, open_lo = meta["bounds"]
+        if value < lo or value > hi or (open_lo and value == lo):
+            left = "(" if open_lo else "["
+            raise ConfigError(file, path, f"{_describe(tp)} in {left}{lo}, {hi}]", value)
+    return value
+
+
+def _build_union(tp: Any, value: Any, file: str, path: str, meta: Any) -> Any:
+    options = [a for a in typing.get_args(tp) if a is not type(None)]
+    if value is None and len(options) < len(typing.get_args(tp)):
+        return None
+    # Pick the member by the YAML shape (mapping, list or scalar), so that the error
+    # reported is the one inside the member the user evidently meant.
+    for option in options:
+        shape = typing.get_origin(option) or option
+        if dataclasses.is_dataclass(option) and isinstance(value, dict):
+            return _build(option, value, file, path)
+        if shape is list and isinstance(value, list):
+            return _build(option, value, file, path)
+    scalars = [o for o in options if o in (bool, int, float, str)]
+    for option in scalars:
+        try:
+            return _build(option, value, file, path, meta)
+        except ConfigError:
+            continue
+    raise ConfigError(file, path, _describe(tp), value)
+
+
+def _build_dataclass(cls: type, value: Any, file: str, path: str) -> Any:
+    if not isinstance(value, dict):
+        raise ConfigError(file, path, _describe(cls), value)
+    hints = typing.get_type_hints(cls)
+    known = _public_fields(cls)
+    kwargs = {}
+    for key, item in value.items():
+        if key not in known:
+            close = difflib.get_close_matches(str(key), known, n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            expected = "one of the keys " + ", ".join(known) + hint
+            raise ConfigError(file, _join(path, str(key)), expected, "<unknown key>")
+        f = next(f for f in dataclasses.fields(cls) if f.name == key)
+        kwargs[key] = _build(hints[key], item, file, _join(path, key), f.metadata)
+    return cls(**kwargs)
+
+
+def _range_text(lo: float, hi: float) -> str:
+    if hi == math.inf:
+        return "a positive number" if 0.0 < lo < 1e-9 else f"a number >= {lo}"
+    return f"a number in [{lo}, {hi}]"
+
+
+def _check_cross_fields(config: Config, file: str) -> None:
+    """Checks that need more than one field or the model's parameter tables."""
+    for name, value in config.model.parameters.items():
+        key = f"model.parameters.{name}"
+        if name not in FIXED_BOUNDS:
+            close = difflib.get_close_matches(name, list(FIXED_BOUNDS), n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise ConfigError(file, key, "a fixed parameter of Table I" + hint, "<unknown key>")
+        lo, hi = FIXED_BOUNDS[name]
+        if not lo <= value <= hi:
+            raise ConfigError(file, key, _range_text(lo, hi), value)
+    fixed = FixedParameters(**config.model.parameters)
+    if not fixed.l_min < fixed.l_max:
+        raise ConfigError(file, "model.parameters.l_min", f"below l_max={fixed.l_max}",
+                          fixed.l_min)
+    for name, fp in config.model.free_parameters.items():
+        key = f"model.free_parameters.{name}"
+        if name not in _FREE_BOUNDS:
+            close = difflib.get_close_matches(name, FREE_PARAMETER_NAMES, n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise ConfigError(file, key, "one of " + ", ".join(FREE_PARAMETER_NAMES) + hint,
+                              "<unknown key>")
+        lo, hi = _FREE_BOUNDS[name]
+        for attr in ("initial", "lower", "upper"):
+            v = getattr(fp, attr)
+            if v is not None and not lo <= v <= hi:
+                raise ConfigError(file, f"{key}.{attr}", f"a number in [{lo}, {hi}] (MODEL.md)",
+                                  v)
+        lower = lo if fp.lower is None else fp.lower
+        upper = hi if fp.upper is None else fp.upper
+        if lower > upper:
+            raise ConfigError(file, f"{key}.lower", f"at most upper={upper}", lower)
+        if fp.initial is not None and not lower <= fp.initial <= upper:
+            raise ConfigError(file, f"{key}.initial", f"a number in [{lower}, {upper}]",
+                              fp.initial)
+    rng = config.study.velocities
+    if isinstance(rng, VelocityRange) and rng.stop < rng.start:
+        raise ConfigError(file, "study.velocities.stop", f"at least start={rng.start}", rng.stop)
+    if isinstance(rng, list):
+        for i, v in enumerate(rng):
+            if not 0.0 < v <= 10.0:
+                raise ConfigError(file, f"study.velocities[{i}]", "a number in (0.0, 10.0]", v)
+    for key in ("configurations", "costs"):
+        items = getattr(config.study, key)
+        if not items:
+            raise ConfigError(file, f"study.{key}", "a non-empty list", items)

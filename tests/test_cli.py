@@ -1,0 +1,63 @@
+"""The `monoped-opt` command line (monoped/cli.py): subcommands, exit codes, user errors."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+SCRIPT = Path(sys.executable).with_name("monoped-opt")
+
+
+def cli(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess:
+    command = [str(SCRIPT)] if SCRIPT.exists() else [sys.executable, "-m", "monoped.cli"]
+    return subprocess.run([*command, *args], capture_output=True, text=True, cwd=cwd,
+                          timeout=600)
+
+
+def test_help_lists_the_subcommands():
+    result = cli("--help")
+    assert result.returncode == 0
+    for sub in ("run", "study", "plot"):
+        assert sub in result.stdout
+
+
+@pytest.mark.parametrize(("text", "key"), [
+    ("problem: {velocity: -1}", "problem.velocity"),
+    ("model: {hip: XEA}", "model.hip"),
+    ("problem: {cost: energy}", "problem.cost"),
+    ("solver: {tolerence: 1e-6}", "solver.tolerence"),
+    ("problem: {intervals: {stance: many}}", "problem.intervals.stance"),
+])
+@pytest.mark.parametrize("command", ["run", "study"])
+def test_user_error_exits_2_with_one_line_and_no_traceback(tmp_path, text, key, command):
+    config = tmp_path / "bad.yaml"
+    config.write_text(text)
+    result = cli(command, str(config))
+    assert result.returncode == 2
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1, result.stderr
+    assert "Traceback" not in result.stderr
+    assert str(config) in lines[0] and f": {key}: expected " in lines[0]
+
+
+def test_missing_config_file_exits_2(tmp_path):
+    result = cli("run", str(tmp_path / "nope.yaml"))
+    assert result.returncode == 2 and "no such file" in result.stderr
+
+
+def test_run_default_config_describes_the_problem(tmp_path):
+    result = cli("run", "configs/default.yaml", "--out", str(tmp_path / "out"))
+    assert result.returncode == 0, result.stderr
+    assert "PEA hip / SEA leg" in result.stdout
+    assert "positive_motor_work" in result.stdout and "1.025" in result.stdout
+    assert (tmp_path / "out" / "config.resolved.yaml").exists()
+
+
+def test_unfinished_subcommands_exit_3(tmp_path):
+    assert cli("study", "configs/default.yaml").returncode == 3
+    assert cli("plot", str(tmp_path)).returncode == 3
+    assert cli("plot", str(tmp_path / "absent")).returncode == 2
