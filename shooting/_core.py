@@ -1,0 +1,287 @@
+"""The jitted integration core, compiled eagerly against first-class kernel types.
+
+See :mod:`shooting.integrate` for the problem, the Python API and why it is built this way.
+"""
+
+# ruff: noqa: ANN001, ANN201
+# (numba kernels: argument types come from the eager signatures below, not annotations)
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+from numba import njit, types
+from numba.core.errors import NumbaExperimentalFeatureWarning
+
+from shooting._locate import crossed, event_correction, locate_event
+from shooting._rk import control, error_norm, rk_quadrature, rk_sensitivity, rk_step
+from shooting.contract import KERNEL_TYPE
+
+_EPS = float(np.finfo(float).eps)
+
+# First-class function types are flagged experimental; they are what makes the cache work.
+warnings.filterwarnings("ignore", category=NumbaExperimentalFeatureWarning)
+
+_f = types.float64
+_i = types.int64
+_b = types.boolean
+_v = types.float64[::1]
+_m = types.float64[:, ::1]
+_t3 = types.float64[:, :, ::1]
+_t4 = types.float64[:, :, :, ::1]
+_iv = types.int64[::1]
+_im = types.int64[:, ::1]
+_K = KERNEL_TYPE
+
+
+@njit(_f(_K, _f, _f, _v, _v, _v, _v, _v, _v, _v, _v, _m, _f, _f, _f), cache=True)
+def _initial_step(rhs, t0, h, x, f0, u0, u1, p, data, xs, f1, jac, rtol, atol, err_exp):
+    """First step in s by Hairer's rule (as scipy's ``select_initial_step``), at most 1."""
+    nx = x.shape[0]
+    d0 = 0.0
+    d1 = 0.0
+    for k in range(nx):
+        sc = atol + rtol * abs(x[k])
+        d0 += (x[k] / sc) ** 2
+        d1 += (h * f0[k] / sc) ** 2
+    d0 = np.sqrt(d0 / nx)
+    d1 = np.sqrt(d1 / nx)
+    h0 = 1e-6 if (d0 < 1e-5 or d1 < 1e-5) else 0.01 * d0 / d1
+    h0 = min(h0, 1.0)
+    for k in range(nx):
+        xs[k] = x[k] + h0 * h * f0[k]
+    u = np.empty(u0.shape[0])
+    control(u0, u1, h0, u)
+    rhs(t0 + h * h0, xs, u, p, data, f1, jac, False)
+    d2 = 0.0
+    for k in range(nx):
+        sc = atol + rtol * abs(x[k])
+        d2 += (h * (f1[k] - f0[k]) / sc) ** 2
+    d2 = np.sqrt(d2 / nx) / h0
+    if d1 <= 1e-15 and d2 <= 1e-15:
+        h1 = max(1e-6, h0 * 1e-3)
+    else:
+        h1 = (0.01 / max(d1, d2)) ** (-err_exp)
+    return min(100.0 * h0, h1, 1.0)
+
+
+_CORE_SIG = types.void(
+    _K, _K, _K,                          # rhs, quad, guard
+    _m, _v, _v, _v, _m,                  # A, B, C, E, P
+    _b, _v, _f, _f, _f, _i, _f,          # adaptive, grid, rtol, atol, ds0, max_steps, err_exp
+    _i, _b,                              # guard direction, terminal
+    _f, _f, _v, _v, _v, _v, _v,          # t0, h, x0, u0, u1, p, data
+    _b,                                  # want_sens
+    _v, _v, _m, _m,                      # x_out, q_out, S_out, SQ_out
+    _v, _m, _t3,                         # s_steps, x_steps, S_steps
+    _m, _v, _iv,                         # ev (me, 2 + nx), dte (nz,), stats
+)
+
+
+@njit(_CORE_SIG, cache=True)
+def integrate_core(rhs, quad, guard, A, B, C, E, P, adaptive, grid, rtol, atol, first_step,
+                   max_steps, err_exp, direction, terminal, t0, h, x0, u0, u1, p, data,
+                   want_sens, x_out, q_out, S_out, SQ_out, s_steps, x_steps, S_steps, ev, dte,
+                   stats):
+    """One interval; outputs are preallocated by the caller (shapes in :func:`_alloc`).
+
+    ``ev.shape[0] == 0`` switches the guard off; ``S_steps.shape[0] == 0`` skips storing
+    per-step sensitivities. stats = [status, n_steps, nfev, njev, n_rejected, n_events].
+    """
+    ns = B.shape[0]
+    nx = x0.shape[0]
+    nu = u0.shape[0]
+    npar = p.shape[0]
+    nq = q_out.shape[0]
+    nz = nx + 2 * nu + npar + 2
+    ncols = nz + 1
+    ncolk = nx + nu + npar + 1
+    use_guard = ev.shape[0] > 0
+    store_sens = S_steps.shape[0] > 0
+    n_cap = s_steps.shape[0] - 1
+
+    F = np.zeros((ns + 1, nx))
+    J = np.zeros((ns + 1, nx, ncolk))
+    F2 = np.zeros((ns + 1, nx))
+    J2 = np.zeros((ns + 1, nx, ncolk))
+    x = x0.copy()
+    xn = np.empty(nx)
+    xs = np.empty(nx)
+    u = np.empty(nu)
+    f = np.empty(nx)
+    S = np.zeros((nx, ncols))
+    for k in range(nx):
+        S[k, k] = 1.0
+    SQ = np.zeros((nq, ncols))
+    Q = np.zeros(nq)
+    dK = np.zeros((ns, nx, ncols))
+    dX = np.zeros((nx, ncols))
+    fq = np.zeros(nq)
+    Jq = np.zeros((nq, ncolk))
+    dKq = np.zeros((nq, ncols))
+    gout = np.zeros(1)
+    gjac = np.zeros((1, ncolk))
+    dte_w = np.zeros(nz)
+
+    nfev = 1
+    njev = 1 if want_sens else 0
+    nrej = 0
+    nev = 0
+    status = 0
+    control(u0, u1, 0.0, u)
+    rhs(t0, x, u, p, data, f, J[0], want_sens)
+    F[0, :] = f
+    g_prev = 0.0
+    if use_guard:
+        guard(t0, x, u, p, data, gout, gjac, False)
+        g_prev = gout[0]
+
+    s = 0.0
+    n = 0
+    s_steps[0] = 0.0
+    x_steps[0, :] = x
+    if store_sens:
+        S_steps[0, :, :] = S[:, :nz]
+    ds = 0.0
+    if adaptive:
+        if first_step > 0.0:
+            ds = min(first_step, 1.0)
+        else:
+            ds = _initial_step(rhs, t0, h, x, f, u0, u1, p, data, xs, xn, J2[0], rtol, atol,
+                               err_exp)
+            nfev += 1
+    while True:
+        if adaptive:
+            if s >= 1.0:
+                break
+            if n >= n_cap:
+                status = -1
+                break
+            # Snap onto s = 1 rather than leave a sliver step of round-off size.
+            if s + ds >= 1.0 - 1e-12:
+                ds = 1.0 - s
+        else:
+            if n >= grid.shape[0] - 1:
+                break
+            s = grid[n]
+            ds = grid[n + 1] - grid[n]
+        rejected = False
+        fac = 1.0
+        while True:
+            rk_step(rhs, A, B, C, t0, h, s, ds, x, u0, u1, p, data, F, J, xn, u, f, want_sens)
+            nfev += ns
+            if want_sens:
+                njev += ns
+            if not adaptive:
+                break
+            err = error_norm(E, F, h, ds, x, xn, rtol, atol)
+            if err < 1.0:
+                fac = 10.0 if err == 0.0 else min(10.0, 0.9 * err ** err_exp)
+                if rejected:
+                    fac = min(fac, 1.0)
+                break
+            if not np.isfinite(err):
+                err = 1e10
+            ds *= max(0.2, 0.9 * err ** err_exp)
+            rejected = True
+            nrej += 1
+            if ds < 10.0 * _EPS * max(1.0, s):
+                status = -2
+                break
+        if status != 0:
+            break
+
+        hit = False
+        if use_guard:
+            control(u0, u1, s + ds, u)
+            guard(t0 + h * (s + ds), xn, u, p, data, gout, gjac, False)
+            g_new = gout[0]
+            if crossed(g_prev, g_new, direction):
+                tau = locate_event(rhs, guard, A, B, C, P, t0, h, s, ds, x, g_prev, g_new, u0,
+                                   u1, p, data, F, F2, J2, xs, u, f, gout, gjac)
+                if terminal:
+                    hit = True
+                    ds = tau
+                    rk_step(rhs, A, B, C, t0, h, s, ds, x, u0, u1, p, data, F, J, xn, u, f,
+                            want_sens)
+                    nfev += ns
+                elif nev < ev.shape[0]:
+                    # _g_at left the state of the truncated step in xs.
+                    ev[nev, 0] = s + tau
+                    ev[nev, 1] = t0 + h * (s + tau)
+                    ev[nev, 2:] = xs
+                    nev += 1
+            g_prev = g_new
+
+        if want_sens:
+            S[:, nz] = 0.0
+            SQ[:, nz] = 0.0
+            rk_sensitivity(quad, A, B, C, t0, h, s, ds, x, u0, u1, p, data, F, J, S, SQ, dK,
+                           dX, xs, u, fq, Jq, dKq, Q, hit)
+        elif nq > 0:
+            rk_quadrature(quad, A, B, C, t0, h, s, ds, x, u0, u1, p, data, F, xs, u, fq, Jq, Q)
+        s = s + ds
+        x[:] = xn
+        n += 1
+        if not np.isfinite(x).all():
+            status = -2
+            break
+        if hit:
+            status = 1
+            ev[0, 0] = s
+            ev[0, 1] = t0 + h * s
+            ev[0, 2:] = x
+            nev = 1
+            if want_sens:
+                denom = event_correction(guard, t0, h, s, x, u0, u1, p, data, S, SQ, dte_w, u,
+                                         gout, gjac)
+                if denom == 0.0:
+                    status = -3
+        F[0, :] = F[ns]
+        J[0, :, :] = J[ns]
+        s_steps[n] = s
+        x_steps[n, :] = x
+        if store_sens:
+            S_steps[n, :, :] = S[:, :nz]
+        if hit:
+            break
+        if adaptive:
+            ds *= fac
+    x_out[:] = x
+    q_out[:] = Q
+    S_out[:, :] = S[:, :nz]
+    SQ_out[:, :] = SQ[:, :nz]
+    dte[:] = dte_w
+    stats[0] = status
+    stats[1] = n
+    stats[2] = nfev
+    stats[3] = njev
+    stats[4] = nrej
+    stats[5] = nev
+
+
+_BATCH_SIG = types.void(
+    _K, _K, _K, _m, _v, _v, _v, _m,
+    _b, _v, _iv, _f, _f, _f, _i, _f,
+    _i, _b,
+    _v, _v, _m, _m, _v, _v,              # t0s (N,), hs (N,), X0 (N, nx), U (N + 1, nu), p, data
+    _b,
+    _m, _m, _t3, _t3,                    # X_out, Q_out, S_out, SQ_out
+    _m, _t3, _t4,                        # s_steps (N, cap+1), x_steps, S_steps
+    _t3, _m, _im,                        # ev (N, me, 2 + nx), dte (N, nz), stats (N, 6)
+)
+
+
+@njit(_BATCH_SIG, cache=True)
+def integrate_batch_core(rhs, quad, guard, A, B, C, E, P, adaptive, grid_flat, grid_ptr, rtol,
+                         atol, first_step, max_steps, err_exp, direction, terminal, t0s, hs, X0,
+                         U, p, data, want_sens, X_out, Q_out, S_out, SQ_out, s_steps, x_steps,
+                         S_steps, ev, dte, stats):
+    """All intervals of a phase in one call: interval i runs from X0[i] with U[i] -> U[i+1]."""
+    for i in range(X0.shape[0]):
+        grid = grid_flat[grid_ptr[i]:grid_ptr[i + 1]]
+        integrate_core(rhs, quad, guard, A, B, C, E, P, adaptive, grid, rtol, atol, first_step,
+                       max_steps, err_exp, direction, terminal, t0s[i], hs[i], X0[i], U[i],
+                       U[i + 1], p, data, want_sens, X_out[i], Q_out[i], S_out[i], SQ_out[i],
+                       s_steps[i], x_steps[i], S_steps[i], ev[i], dte[i], stats[i])

@@ -1,0 +1,209 @@
+"""Jitted building blocks of the one generic Runge-Kutta stepper and its sensitivity twin.
+
+Time is scaled to s in [0, 1] over an interval of duration h: t = t0 + h s,
+dx/ds = h f(t, x, u(s), p), u(s) = (1 - s) u0 + s u1. A step goes from s to s + ds.
+
+Stage values are kept unscaled (``F[i] = f`` at stage i, ``J[i]`` its Jacobian
+``[d/dx | d/du | d/dp | d/dt]``), so h = 0 needs no special case.
+
+Sensitivity columns (``ncols = nz + 1``):
+``[x0 (nx) | u0 (nu) | u1 (nu) | p (np) | h | t0 | tau]``; the last column is the derivative
+with respect to the length of the current step, used only for the step that ends on an event.
+"""
+
+# ruff: noqa: ANN001, ANN201
+# (numba kernels: argument types come from the callers' eager signatures, not annotations)
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def control(u0, u1, s, out):
+    """u(s) = (1 - s) u0 + s u1, the interval's piece of the continuous piecewise-linear control."""
+    for k in range(u0.shape[0]):
+        out[k] = (1.0 - s) * u0[k] + s * u1[k]
+
+
+@njit(cache=True)
+def rk_step(rhs, A, B, C, t0, h, s, ds, x, u0, u1, p, data, F, J, x_new, u, f,
+            want_jac):
+    """One step from (s, x) of length ds; ``F[0]``/``J[0]`` must already hold f at (s, x).
+
+    Writes the stages into F/J, the new state into x_new and f(s + ds, x_new) into the extra
+    row ``F[ns]``/``J[ns]`` (error estimate, dense output, first stage of the next step).
+    Stage states go to a scratch row of ``x_new`` users do not see, so they are recomputed
+    by :func:`stage_state` where needed (cheaper than storing ns * nx per step).
+    """
+    ns = B.shape[0]
+    nx = x.shape[0]
+    for i in range(1, ns):
+        for k in range(nx):
+            acc = 0.0
+            for j in range(i):
+                acc += A[i, j] * F[j, k]
+            x_new[k] = x[k] + ds * h * acc
+        si = s + C[i] * ds
+        control(u0, u1, si, u)
+        rhs(t0 + h * si, x_new, u, p, data, f, J[i], want_jac)
+        F[i, :] = f
+    for k in range(nx):
+        acc = 0.0
+        for i in range(ns):
+            acc += B[i] * F[i, k]
+        x_new[k] = x[k] + ds * h * acc
+    s1 = s + ds
+    control(u0, u1, s1, u)
+    rhs(t0 + h * s1, x_new, u, p, data, f, J[ns], want_jac)
+    F[ns, :] = f
+
+
+@njit(cache=True)
+def stage_state(A, h, ds, x, F, i, out):
+    """State at stage i of the step just taken (for quadratures and the sensitivity twin)."""
+    for k in range(x.shape[0]):
+        acc = 0.0
+        for j in range(i):
+            acc += A[i, j] * F[j, k]
+        out[k] = x[k] + ds * h * acc
+
+
+@njit(cache=True)
+def error_norm(E, F, h, ds, x, x_new, rtol, atol):
+    """RMS of the embedded local error estimate, scaled as in scipy's solve_ivp."""
+    nx = x.shape[0]
+    acc = 0.0
+    for k in range(nx):
+        e = 0.0
+        for i in range(E.shape[0]):
+            e += E[i] * F[i, k]
+        e *= ds * h
+        sc = atol + rtol * max(abs(x[k]), abs(x_new[k]))
+        acc += (e / sc) ** 2
+    return np.sqrt(acc / max(nx, 1))
+
+
+@njit(cache=True)
+def dense_eval(P, F, h, ds, x, theta, out):
+    """Dense output of the step just taken at s + theta ds."""
+    for k in range(x.shape[0]):
+        acc = 0.0
+        th = theta
+        for m in range(P.shape[1]):
+            q = 0.0
+            for i in range(P.shape[0]):
+                q += P[i, m] * F[i, k]
+            acc += q * th
+            th *= theta
+        out[k] = x[k] + ds * h * acc
+
+
+@njit(cache=True)
+def linearized_stage(Jm, fm, dX, out, h, si, ci, u0, u1, nx, nu, npar, with_tau):
+    """Derivative of the scaled stage value h*g(t_i, X_i, u(s_i), p) in every column.
+
+    ``Jm`` (nout, nx + nu + np + 1) is the kernel Jacobian at the stage, ``fm`` its value,
+    ``dX`` (nx, ncols) the stage-state derivative. Chain rule through t_i = t0 + h s_i,
+    u(s_i) = (1 - s_i) u0 + s_i u1 and the factor h; the tau column sees s_i = s + c_i tau.
+    """
+    nout = out.shape[0]
+    ncols = out.shape[1]
+    iu0 = nx
+    iu1 = nx + nu
+    ip = nx + 2 * nu
+    ih = ip + npar
+    it0 = ih + 1
+    itau = it0 + 1
+    ju = nx
+    jp = nx + nu
+    jt = nx + nu + npar
+    for r in range(nout):
+        for c in range(ncols):
+            acc = 0.0
+            for m in range(nx):
+                acc += Jm[r, m] * dX[m, c]
+            out[r, c] = h * acc
+        for a in range(nu):
+            jua = Jm[r, ju + a]
+            out[r, iu0 + a] += h * (1.0 - si) * jua
+            out[r, iu1 + a] += h * si * jua
+        for b in range(npar):
+            out[r, ip + b] += h * Jm[r, jp + b]
+        gt = Jm[r, jt]
+        out[r, ih] += h * si * gt + fm[r]
+        out[r, it0] += h * gt
+        if with_tau:
+            acc = 0.0
+            for a in range(nu):
+                acc += Jm[r, ju + a] * (u1[a] - u0[a])
+            out[r, itau] += h * ci * (acc + h * gt)
+
+
+@njit(cache=True)
+def rk_sensitivity(quad, A, B, C, t0, h, s, ds, x, u0, u1, p, data, F, J, S, SQ, dK, dX,
+                   xs, u, fq, Jq, dKq, Q, with_tau):
+    """Sensitivity twin of :func:`rk_step`: the exact derivative of the step just taken.
+
+    Propagates S (nx, ncols) and, when there are quadratures, integrates them and their
+    derivative SQ on the same stages (quadratures do not feed back into the state).
+    With ``with_tau`` the last column becomes d(x_new)/d(ds) of this step.
+    """
+    ns = B.shape[0]
+    nx = x.shape[0]
+    nu = u0.shape[0]
+    npar = p.shape[0]
+    nq = Q.shape[0]
+    ncols = S.shape[1]
+    itau = ncols - 1
+    for i in range(ns):
+        si = s + C[i] * ds
+        for k in range(nx):
+            for c in range(ncols):
+                acc = 0.0
+                for j in range(i):
+                    acc += A[i, j] * dK[j, k, c]
+                dX[k, c] = S[k, c] + ds * acc
+        if with_tau:
+            for k in range(nx):
+                acc = 0.0
+                for j in range(i):
+                    acc += A[i, j] * F[j, k]
+                dX[k, itau] += h * acc
+        linearized_stage(J[i], F[i], dX, dK[i], h, si, C[i], u0, u1, nx, nu, npar, with_tau)
+        if nq > 0:
+            stage_state(A, h, ds, x, F, i, xs)
+            control(u0, u1, si, u)
+            quad(t0 + h * si, xs, u, p, data, fq, Jq, True)
+            linearized_stage(Jq, fq, dX, dKq, h, si, C[i], u0, u1, nx, nu, npar, with_tau)
+            for r in range(nq):
+                Q[r] += ds * B[i] * h * fq[r]
+                for c in range(ncols):
+                    SQ[r, c] += ds * B[i] * dKq[r, c]
+                if with_tau:
+                    SQ[r, itau] += B[i] * h * fq[r]
+    for k in range(nx):
+        for c in range(ncols):
+            acc = 0.0
+            for i in range(ns):
+                acc += B[i] * dK[i, k, c]
+            S[k, c] += ds * acc
+        if with_tau:
+            acc = 0.0
+            for i in range(ns):
+                acc += B[i] * F[i, k]
+            S[k, itau] += h * acc
+
+
+@njit(cache=True)
+def rk_quadrature(quad, A, B, C, t0, h, s, ds, x, u0, u1, p, data, F, xs, u, fq, Jq, Q):
+    """Quadratures alone on the stages of the step just taken (no sensitivities wanted)."""
+    ns = B.shape[0]
+    for i in range(ns):
+        si = s + C[i] * ds
+        stage_state(A, h, ds, x, F, i, xs)
+        control(u0, u1, si, u)
+        quad(t0 + h * si, xs, u, p, data, fq, Jq, False)
+        for r in range(Q.shape[0]):
+            Q[r] += ds * B[i] * h * fq[r]

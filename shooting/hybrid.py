@@ -1,0 +1,297 @@
+"""Hybrid simulation: phases with their own dynamics, ended by guards, linked by jump maps.
+
+A :class:`Phase` is an :class:`~shooting.integrate.OdeSystem` plus the guard that ends it and
+the jump map applied on leaving it. :func:`simulate` runs a phase sequence (optionally
+cycled), each phase on its own continuous piecewise-linear control grid
+(:class:`ControlGrid`, node times relative to the phase start, as in the transcription):
+
+* ``switching="guard"``: a phase ends where its guard fires (terminal); if the grid runs out
+  first, the last control value is held up to ``max_phase_duration``.
+* ``switching="time"``: a phase ends at the end of its grid; the guard is not watched, the
+  jump is applied all the same (re-simulation of a given phase sequence).
+
+Sensitivities of the whole run with respect to the initial state and the parameters are the
+chain rule through every interval, event (implicit event time, :mod:`shooting.events`) and
+jump map, i.e. the exact derivative of the discrete hybrid map (for fixed-step schemes; an
+adaptive run is differentiated with its step sequence frozen at the accepted steps).
+The continuous-time saltation matrix of each event is reported alongside.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from shooting.events import Guard, Jump, jump_chain, saltation_matrix
+from shooting.integrate import OdeSystem, integrate_interval
+from shooting.result import Result
+from shooting.tableaus import Tableau
+
+
+@dataclass(frozen=True)
+class ControlGrid:
+    """Continuous piecewise-linear control: ``values[k]`` at ``times[k]`` after phase start."""
+
+    times: np.ndarray
+    values: np.ndarray
+
+    def __post_init__(self) -> None:
+        t = np.ascontiguousarray(self.times, dtype=float)
+        v = np.ascontiguousarray(self.values, dtype=float)
+        if v.ndim != 2 or t.ndim != 1 or v.shape[0] != t.shape[0] or t.shape[0] < 2:
+            raise ValueError("ControlGrid needs times (N+1,) and values (N+1, nu), N >= 1")
+        if t[0] != 0.0 or np.any(np.diff(t) <= 0.0):
+            raise ValueError("ControlGrid times must start at 0 and increase")
+        object.__setattr__(self, "times", t)
+        object.__setattr__(self, "values", v)
+
+    @classmethod
+    def constant(cls, value: Any, duration: float) -> ControlGrid:
+        v = np.atleast_1d(np.asarray(value, dtype=float))
+        return cls(np.array([0.0, float(duration)]), np.vstack([v, v]))
+
+
+@dataclass(frozen=True)
+class Phase:
+    """Dynamics of one phase, the guard that ends it and the jump map applied when it ends."""
+
+    system: OdeSystem
+    guard: Guard | None = None
+    jump: Jump | None = None
+    name: str = ""
+
+
+@dataclass
+class _Track:
+    """Current state/time and their derivatives w.r.t. Z = [x0 (run start) | p]."""
+
+    t: float
+    x: np.ndarray
+    dt: np.ndarray
+    dx: np.ndarray
+    phase_t0: float = 0.0
+    phase_dt0: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+
+def simulate(phases: Sequence[Phase], x0: Any, p: Any, *, t0: float = 0.0,
+             controls: Sequence[ControlGrid | None] | None = None,
+             switching: str = "guard", t_final: float | None = None, cycle: bool = False,
+             max_phase_duration: float = 10.0, max_phases: int = 1000,
+             method: str | Tableau = "dopri5", n_steps: int | None = None,
+             rtol: float = 1e-10, atol: float = 1e-12, sensitivities: bool = True) -> Result:
+    """Simulate a hybrid run; returns trajectory, events, per-phase data and sensitivities.
+
+    ``controls[i]`` is the grid of phase i (None: zero control, the phase then runs until its
+    guard, or until ``t_final``). ``t_final`` stops the run at that absolute time; ``cycle``
+    repeats the phase sequence (a bouncing ball is one cycled phase). ``n_steps`` gives a
+    fixed-step scheme that many steps per control interval.
+
+    Result: ``status`` (0 finished, 1 t_final reached, <0 failure), ``message``, ``success``,
+    ``t``/``x``/``phase`` at every accepted step, ``t_events``, ``x_minus``, ``x_plus``,
+    ``saltation`` (one per event), ``phases`` (list of per-phase Results: t0, t1, x0, x1,
+    q, t/x steps), final ``t1``, ``x1`` and ``x1_dx0``, ``x1_dp``, ``t1_dx0``, ``t1_dp``.
+    """
+    if switching not in ("guard", "time"):
+        raise ValueError("switching must be 'guard' or 'time'")
+    if not phases:
+        raise ValueError("at least one phase")
+    p_ = np.ascontiguousarray(p, dtype=float).reshape(-1)
+    x0_ = np.ascontiguousarray(x0, dtype=float).reshape(-1)
+    npar = p_.shape[0]
+    nx0 = x0_.shape[0]
+    nZ = nx0 + npar
+    ctrl = list(controls) if controls is not None else [None] * len(phases)
+    if len(ctrl) != len(phases):
+        raise ValueError("one control grid (or None) per phase")
+    dp_dZ = np.hstack([np.zeros((npar, nx0)), np.eye(npar)])
+    tr = _Track(float(t0), x0_.copy(), np.zeros(nZ), np.hstack([np.eye(nx0),
+                                                                np.zeros((nx0, npar))]))
+    ts: list[np.ndarray] = [np.array([tr.t])]
+    xs: list[np.ndarray] = [x0_[None, :]]
+    idx: list[np.ndarray] = [np.array([0])]
+    phase_out: list[Result] = []
+    ev_t: list[float] = []
+    ev_minus: list[np.ndarray] = []
+    ev_plus: list[np.ndarray] = []
+    ev_phase: list[int] = []
+    salt: list[np.ndarray] = []
+    status, message = 0, "The phase sequence was completed."
+    count = 0
+    stop = False
+    while not stop:
+        for ip, ph in enumerate(phases):
+            if count >= max_phases:
+                status, message, stop = -1, "max_phases reached.", True
+                break
+            count += 1
+            sys_ = ph.system
+            if tr.x.shape[0] != sys_.nx:
+                raise ValueError(f"phase {ip} expects nx={sys_.nx}, state has {tr.x.shape[0]}")
+            grid = ctrl[ip]
+            watch = ph.guard if (switching == "guard" and ph.guard is not None) else None
+            tr.phase_t0, tr.phase_dt0 = tr.t, tr.dt.copy()
+            x_start = tr.x.copy()
+            q = np.zeros(sys_.nquad)
+            steps_t: list[np.ndarray] = []
+            steps_x: list[np.ndarray] = []
+            fired = False
+            ended = False
+            for t_a, h, u_a, u_b, to_final in _intervals(grid, sys_.nu, tr, watch, t_final,
+                                                          max_phase_duration):
+                r = integrate_interval(
+                    sys_, tr.x, u_a, u_b, p_, h, t_a, method=method, n_steps=n_steps,
+                    rtol=rtol, atol=atol, sensitivities=sensitivities, event=watch)
+                if not r.success:
+                    status, message, stop = r.status, f"phase {ip}: {r.message}", True
+                    break
+                q += r.q
+                steps_t.append(r.t_steps[1:])
+                steps_x.append(r.x_steps[1:])
+                if sensitivities:
+                    # z of the interval: x0 <- state, p <- p, t0 <- start time, h fixed on a
+                    # node grid or shrinking with the start when the end is t_final.
+                    dt0 = tr.dt
+                    dh = -tr.dt if to_final else np.zeros(nZ)
+                    dz = [tr.dx, dp_dZ, dh, dt0]
+                    tr.dx = _chain(r, dz)
+                    tr.dt = _chain_t(r, dz) if r.status == 1 else dt0 + dh
+                tr.x = r.x.copy()
+                tr.t = r.t
+                if r.status == 1:
+                    fired = True
+                    u_e = u_a + (u_b - u_a) * r.s
+                    du_e = np.outer(u_b - u_a, (tr.dt - dt0 - r.s * dh) / h) if sensitivities \
+                        else None
+                    break
+                if to_final and t_final is not None and tr.t >= t_final:
+                    ended = True
+                    break
+            if stop:
+                break
+            t_steps = np.concatenate(steps_t) if steps_t else np.zeros(0)
+            x_steps = np.concatenate(steps_x) if steps_x else np.zeros((0, sys_.nx))
+            ts.append(t_steps)
+            xs.append(x_steps)
+            idx.append(np.full(t_steps.shape[0], len(phase_out)))
+            phase_out.append(Result(name=ph.name or f"phase{ip}", index=ip, t0=tr.phase_t0,
+                                    t1=tr.t, x0=x_start, x1=tr.x.copy(), q=q,
+                                    t_steps=t_steps, x_steps=x_steps, event=fired))
+            if ended:
+                status, message, stop = 1, "t_final was reached.", True
+                break
+            if watch is not None and not fired:
+                status, message, stop = -2, f"phase {ip}: its guard did not fire.", True
+                break
+            if ph.jump is not None:
+                if not fired:
+                    u_e = grid.values[-1] if grid is not None else np.zeros(sys_.nu)
+                    du_e = np.zeros((sys_.nu, nZ))
+                x_minus = tr.x.copy()
+                x_plus, dx_plus = jump_chain(
+                    ph.jump.kernel, tr.t, x_minus, np.ascontiguousarray(u_e), p_,
+                    sys_.data, tr.dx, du_e if sensitivities else np.zeros((sys_.nu, nZ)),
+                    dp_dZ, tr.dt, ph.jump.nx_plus)
+                nxt = phases[(ip + 1) % len(phases)] if (cycle or ip + 1 < len(phases)) \
+                    else None
+                salt.append(_saltation(ph, nxt, tr.t, x_minus, x_plus, u_e, p_))
+                tr.x = x_plus
+                if sensitivities:
+                    tr.dx = dx_plus
+                ev_t.append(tr.t)
+                ev_minus.append(x_minus)
+                ev_plus.append(x_plus.copy())
+                ev_phase.append(ip)
+            elif fired:
+                ev_t.append(tr.t)
+                ev_minus.append(tr.x.copy())
+                ev_plus.append(tr.x.copy())
+                ev_phase.append(ip)
+                salt.append(None)
+        if not cycle:
+            break
+    same = len({x.shape[1] for x in xs}) == 1
+    return Result(
+        status=status, message=message, success=status >= 0,
+        t=np.concatenate(ts), x=np.concatenate(xs) if same else xs, phase=np.concatenate(idx),
+        t_events=np.array(ev_t), x_minus=ev_minus, x_plus=ev_plus, event_phase=ev_phase,
+        saltation=salt, phases=phase_out, t1=tr.t, x1=tr.x,
+        x1_dx0=tr.dx[:, :nx0] if sensitivities else None,
+        x1_dp=tr.dx[:, nx0:] if sensitivities else None,
+        t1_dx0=tr.dt[:nx0] if sensitivities else None,
+        t1_dp=tr.dt[nx0:] if sensitivities else None,
+    )
+
+
+def _intervals(grid: ControlGrid | None, nu: int, tr: _Track, watch: Guard | None,
+               t_final: float | None, max_duration: float):
+    """Yield (t0, h, u0, u1, ends_at_t_final) for the phase's intervals, lazily (tr moves)."""
+    if grid is not None:
+        for k in range(grid.times.shape[0] - 1):
+            t_a = tr.phase_t0 + grid.times[k]
+            t_b = tr.phase_t0 + grid.times[k + 1]
+            if t_final is not None and t_b >= t_final:
+                # u1 is taken as fixed data here: its drift with the phase start is not
+                # differentiated (only matters when t_final cuts a control interval).
+                u_end = _interp(grid, k, t_final - tr.phase_t0)
+                yield tr.t, t_final - tr.t, grid.values[k], u_end, True
+                return
+            yield t_a, t_b - t_a, grid.values[k], grid.values[k + 1], False
+        if watch is None:
+            return
+        u_hold = grid.values[-1]
+    else:
+        u_hold = np.zeros(nu)
+    t_end = tr.phase_t0 + max_duration
+    if t_final is not None and t_final <= t_end:
+        yield tr.t, t_final - tr.t, u_hold, u_hold, True
+    else:
+        yield tr.t, t_end - tr.t, u_hold, u_hold, True
+
+
+def _interp(grid: ControlGrid, k: int, tau: float) -> np.ndarray:
+    a, b = grid.times[k], grid.times[k + 1]
+    w = (tau - a) / (b - a)
+    return (1.0 - w) * grid.values[k] + w * grid.values[k + 1]
+
+
+def _chain(r: Result, dz: list[np.ndarray]) -> np.ndarray:
+    """d(end state)/dZ from the interval's blocks and d(x0, p, h, t0)/dZ."""
+    dx, dp, dh, dt0 = dz
+    return r.x_dx0 @ dx + r.x_dp @ dp + np.outer(r.x_dh, dh) + np.outer(r.x_dt0, dt0)
+
+
+def _chain_t(r: Result, dz: list[np.ndarray]) -> np.ndarray:
+    dx, dp, dh, dt0 = dz
+    c = r.columns
+    return r.t_dz[c["x0"]] @ dx + r.t_dz[c["p"]] @ dp + r.t_dz[c["h"].start] * dh \
+        + r.t_dz[c["t0"].start] * dt0
+
+
+def _saltation(ph: Phase, nxt: Phase | None, t: float, x_minus: np.ndarray,
+               x_plus: np.ndarray, u: np.ndarray, p: np.ndarray) -> np.ndarray | None:
+    """Closed-form saltation matrix of the event (reported; the run's sensitivities are the
+    exact discrete chain rule, which converges to it)."""
+    if ph.guard is None or nxt is None:
+        return None
+    sys_ = ph.system
+    nx, nu, npar = sys_.nx, sys_.nu, p.shape[0]
+    u = np.ascontiguousarray(u, dtype=float)
+
+    def call(kernel: Any, x: np.ndarray, data: np.ndarray, m: int) -> tuple:
+        out = np.zeros(m)
+        jac = np.zeros((m, x.shape[0] + nu + npar + 1))
+        kernel(float(t), np.ascontiguousarray(x), u, p, data, out, jac, True)
+        return out, jac
+
+    f_minus, _ = call(sys_.rhs, x_minus, sys_.data, nx)
+    _, gj = call(ph.guard.kernel, x_minus, sys_.data, 1)
+    nx_plus = x_plus.shape[0]
+    f_plus, _ = call(nxt.system.rhs, x_plus, nxt.system.data, nx_plus)
+    D = Dt = None
+    if ph.jump is not None:
+        _, dj = call(ph.jump.kernel, x_minus, sys_.data, nx_plus)
+        D, Dt = dj[:, :nx], dj[:, -1]
+    return saltation_matrix(f_minus, f_plus, gj[0, :nx], D, float(gj[0, -1]), Dt)

@@ -1,0 +1,269 @@
+"""Integration of one shooting interval (or all intervals of a phase) with exact sensitivities.
+
+Problem: on an interval of free duration h starting at t0, time is scaled to s in [0, 1],
+t = t0 + h s, and ``dx/ds = h f(t, x, u(s), p)`` with ``u(s) = (1 - s) u0 + s u1`` (the
+interval's piece of a continuous piecewise-linear control, MUSCOD style). One generic
+Runge-Kutta stepper (:mod:`shooting._rk`) runs any tableau of :mod:`shooting.tableaus`, on a
+fixed grid in s (``n_steps`` uniform steps, or a given ``grid``, e.g. one returned by an
+adaptive run) or with embedded error control. Forward sensitivities with respect to
+``z = [x0 | u0 | u1 | p | h | t0]`` are internal numerical differentiation: the variational
+equations pushed through the same stages and the same accepted steps, so they are the exact
+derivative of the discrete map with the step-size sequence frozen. Quadratures (``quad``
+kernel, e.g. a cost integrand) are integrated on the same stages with their gradients.
+
+Numba approach (measured with numba 0.68, see ``docs/kernel-contract.md``):
+
+* Passing model kernels to a jitted core as *dispatcher* arguments specializes the core
+  per kernel, but the cache never hits: the dispatcher's type is keyed on the object, so
+  every new process recompiles the core (and appends another cache file). Closures/factories
+  have the same problem.
+* Chosen: the core is compiled **eagerly once** against a numba first-class function type
+  (:data:`shooting.contract.KERNEL_TYPE`) with ``cache=True``. Any ``@njit`` kernel with the
+  contract signature is converted at the call; the core's cache hits in every later process
+  and is shared by all models, phases and configurations. The cost is an indirect call per
+  kernel evaluation (no inlining across the model/core boundary), which is small next to a
+  multibody right-hand side. Compile time of the core on a cold cache is a few seconds,
+  once per installation; from the cache it loads in well under a second
+  (``benchmarks/integrator.py`` prints both).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from shooting._core import integrate_batch_core, integrate_core
+from shooting.contract import null_kernel
+from shooting.events import Guard
+from shooting.result import Result
+from shooting.tableaus import Tableau, get_tableau
+
+STATUS_MESSAGES = {
+    0: "The end of the interval was reached.",
+    1: "A terminal event occurred.",
+    -1: "Maximum number of steps exceeded.",
+    -2: "Step size became too small (or the state became non-finite).",
+    -3: "Grazing event: the guard has zero time derivative along the flow.",
+}
+
+# --------------------------------------------------------------------------------------
+# Python layer: names, shapes, validation.
+
+
+@dataclass(frozen=True)
+class OdeSystem:
+    """A phase's dynamics as the core sees it: contract kernels plus sizes and model data.
+
+    ``rhs`` and ``quad`` are ``@njit`` kernels of the contract; ``data`` is passed through
+    untouched. ``nquad`` is the number of quadrature outputs (0 when ``quad`` is None).
+    """
+
+    rhs: Any
+    nx: int
+    nu: int
+    data: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    quad: Any = None
+    nquad: int = 0
+    name: str = ""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "data", np.ascontiguousarray(self.data, dtype=float))
+        if (self.quad is None) != (self.nquad == 0):
+            raise ValueError("give both quad and nquad > 0, or neither")
+
+
+def column_slices(nx: int, nu: int, npar: int) -> dict[str, slice]:
+    """Where each input sits among the sensitivity columns ``[x0 | u0 | u1 | p | h | t0]``."""
+    i = nx + 2 * nu + npar
+    return {"x0": slice(0, nx), "u0": slice(nx, nx + nu), "u1": slice(nx + nu, nx + 2 * nu),
+            "p": slice(nx + 2 * nu, i), "h": slice(i, i + 1), "t0": slice(i + 1, i + 2)}
+
+
+def _vec(a: Any, n: int | None, name: str) -> np.ndarray:
+    arr = np.ascontiguousarray(a, dtype=float).reshape(-1)
+    if n is not None and arr.shape[0] != n:
+        raise ValueError(f"{name} has length {arr.shape[0]}, expected {n}")
+    return arr
+
+
+@dataclass(frozen=True)
+class _Scheme:
+    tab: Tableau
+    adaptive: bool
+    err_exp: float
+
+
+def _scheme(method: str | Tableau, n_steps: int | None, grid: Any) -> _Scheme:
+    tab = get_tableau(method)
+    fixed = n_steps is not None or grid is not None
+    if not fixed and not tab.adaptive:
+        raise ValueError(f"{tab.name} has no error estimate: give n_steps or grid")
+    err_exp = -1.0 / (tab.error_order + 1) if tab.adaptive else -1.0
+    return _Scheme(tab, not fixed, err_exp)
+
+
+def _grid(n_steps: int | None, grid: Any) -> np.ndarray:
+    if grid is not None:
+        g = _vec(grid, None, "grid")
+        if g.shape[0] < 2 or g[0] != 0.0 or g[-1] != 1.0 or np.any(np.diff(g) <= 0.0):
+            raise ValueError("grid must increase strictly from 0 to 1")
+        return g
+    if n_steps is not None:
+        if n_steps < 1:
+            raise ValueError("n_steps must be at least 1")
+        return np.linspace(0.0, 1.0, int(n_steps) + 1)
+    return np.zeros(1)
+
+
+def _guard_args(event: Guard | None, max_events: int) -> tuple[Any, int, bool, int]:
+    if event is None:
+        return null_kernel, 0, True, 0
+    return event.kernel, int(event.direction), bool(event.terminal), (
+        1 if event.terminal else max_events)
+
+
+def _blocks(prefix: str, jac: np.ndarray, cols: dict[str, slice]) -> dict[str, np.ndarray]:
+    out = {f"{prefix}_d{k}": jac[..., v] for k, v in cols.items() if k not in ("h", "t0")}
+    out[f"{prefix}_dh"] = jac[..., cols["h"].start]
+    out[f"{prefix}_dt0"] = jac[..., cols["t0"].start]
+    return out
+
+
+def integrate_interval(system: OdeSystem, x0: Any, u0: Any, u1: Any, p: Any, h: float,
+                       t0: float = 0.0, *, method: str | Tableau = "dopri5",
+                       n_steps: int | None = None, grid: Any = None, rtol: float = 1e-8,
+                       atol: float = 1e-10, first_step: float = 0.0, max_steps: int = 100000,
+                       sensitivities: bool = True, event: Guard | None = None,
+                       max_events: int = 16, step_sensitivities: bool = False) -> Result:
+    """Integrate one shooting interval; returns the end state, quadratures and derivatives.
+
+    Fixed steps: ``n_steps`` uniform steps in s, or ``grid`` (s values 0 ... 1, e.g. the
+    ``s_steps`` of an earlier adaptive run, to differentiate with its step sizes frozen).
+    Otherwise the scheme's embedded error estimate controls the step (``rtol``, ``atol``).
+    With a terminal ``event`` the interval ends where it fires, and all derivatives are
+    total derivatives along the event surface (including ``t_dz``, the event time's).
+
+    Result fields: ``x``, ``q``, ``t``, ``s`` (end), ``jac`` (nx, nz) and ``jac_q`` (nq, nz)
+    over the columns of :func:`column_slices`, the blocks ``x_dx0, x_du0, x_du1, x_dp, x_dh,
+    x_dt0`` (and ``q_d...``), the accepted steps ``s_steps, t_steps, x_steps`` (and
+    ``jac_steps`` if ``step_sensitivities``), ``t_events, x_events``, counters.
+    """
+    nx, nu = system.nx, system.nu
+    x0_ = _vec(x0, nx, "x0")
+    u0_ = _vec(u0, nu, "u0")
+    u1_ = _vec(u1, nu, "u1")
+    p_ = _vec(p, None, "p")
+    if not h >= 0.0:
+        raise ValueError("duration h must be non-negative")
+    sch = _scheme(method, n_steps, grid)
+    g = _grid(n_steps, grid)
+    cap = int(max_steps) if sch.adaptive else g.shape[0] - 1
+    npar = p_.shape[0]
+    nz = nx + 2 * nu + npar + 2
+    nq = system.nquad
+    gk, direction, terminal, me = _guard_args(event, max_events)
+    out = {
+        "x": np.zeros(nx), "q": np.zeros(nq), "jac": np.zeros((nx, nz)),
+        "jac_q": np.zeros((nq, nz)), "s_steps": np.zeros(cap + 1),
+        "x_steps": np.zeros((cap + 1, nx)),
+        "jac_steps": np.zeros((cap + 1 if step_sensitivities else 0, nx, nz)),
+    }
+    ev = np.zeros((me, 2 + nx))
+    dte = np.zeros(nz)
+    stats = np.zeros(6, dtype=np.int64)
+    tab = sch.tab
+    integrate_core(system.rhs, system.quad or null_kernel, gk, tab.A, tab.B, tab.C, tab.E,
+                   tab.P, sch.adaptive, g, float(rtol), float(atol), float(first_step), cap,
+                   sch.err_exp, direction, terminal, float(t0), float(h), x0_, u0_, u1_, p_,
+                   system.data, bool(sensitivities), out["x"], out["q"], out["jac"],
+                   out["jac_q"], out["s_steps"], out["x_steps"], out["jac_steps"], ev, dte,
+                   stats)
+    return _interval_result(out, ev, dte, stats, float(t0), float(h), nx, nu, npar,
+                            terminal and event is not None, step_sensitivities)
+
+
+def _interval_result(out: dict, ev: np.ndarray, dte: np.ndarray, stats: np.ndarray, t0: float,
+                     h: float, nx: int, nu: int, npar: int, terminal: bool,
+                     step_sens: bool) -> Result:
+    status, n, nfev, njev, nrej, nev = (int(v) for v in stats)
+    cols = column_slices(nx, nu, npar)
+    s_steps = out["s_steps"][:n + 1]
+    res = Result(
+        status=status, message=STATUS_MESSAGES[status], success=status >= 0,
+        x=out["x"], q=out["q"], s=float(s_steps[-1]), t=t0 + h * float(s_steps[-1]),
+        jac=out["jac"], jac_q=out["jac_q"],
+        **_blocks("x", out["jac"], cols), **_blocks("q", out["jac_q"], cols),
+        s_steps=s_steps, t_steps=t0 + h * s_steps, x_steps=out["x_steps"][:n + 1],
+        jac_steps=out["jac_steps"][:n + 1] if step_sens else None,
+        t_events=ev[:nev, 1].copy(), x_events=ev[:nev, 2:].copy(),
+        t_dz=dte if (terminal and status == 1) else None,
+        columns=cols, n_steps=n, nfev=nfev, njev=njev, n_rejected=nrej,
+    )
+    return res
+
+
+def integrate_phase(system: OdeSystem, X0: Any, U: Any, p: Any, H: Any, T0: Any, *,
+                    method: str | Tableau = "dopri5", n_steps: int | None = None,
+                    grids: list | None = None, rtol: float = 1e-8, atol: float = 1e-10,
+                    first_step: float = 0.0, max_steps: int = 2000,
+                    sensitivities: bool = True, event: Guard | None = None,
+                    step_sensitivities: bool = False) -> Result:
+    """All N shooting intervals of one phase in one jitted call (for the OCP transcription).
+
+    ``X0`` (N, nx) interval start states, ``U`` (N + 1, nu) control node values, ``H`` (N,)
+    durations, ``T0`` (N,) start times. Returns stacked ``x`` (N, nx), ``q`` (N, nq),
+    ``jac`` (N, nx, nz), ``jac_q`` (N, nq, nz), per-interval step data (``n_steps`` (N,),
+    ``s_steps``/``x_steps`` padded to the longest interval) and ``status`` per interval.
+    """
+    nx, nu = system.nx, system.nu
+    X0_ = np.ascontiguousarray(X0, dtype=float)
+    U_ = np.ascontiguousarray(U, dtype=float)
+    N = X0_.shape[0]
+    if X0_.shape != (N, nx) or U_.shape != (N + 1, nu):
+        raise ValueError(f"expected X0 ({N}, {nx}) and U ({N + 1}, {nu}), got "
+                         f"{X0_.shape} and {U_.shape}")
+    H_ = _vec(H, N, "H")
+    T0_ = _vec(T0, N, "T0")
+    p_ = _vec(p, None, "p")
+    sch = _scheme(method, n_steps, grids)
+    if grids is not None:
+        gl = [_grid(None, g) for g in grids]
+    else:
+        gl = [_grid(n_steps, None)] * N
+    if len(gl) != N:
+        raise ValueError("one grid per interval")
+    ptr = np.zeros(N + 1, dtype=np.int64)
+    ptr[1:] = np.cumsum([g.shape[0] for g in gl])
+    flat = np.ascontiguousarray(np.concatenate(gl))
+    cap = int(max_steps) if sch.adaptive else max(g.shape[0] for g in gl) - 1
+    npar = p_.shape[0]
+    nz = nx + 2 * nu + npar + 2
+    nq = system.nquad
+    gk, direction, terminal, me = _guard_args(event, 16)
+    X = np.zeros((N, nx))
+    Q = np.zeros((N, nq))
+    S = np.zeros((N, nx, nz))
+    SQ = np.zeros((N, nq, nz))
+    s_steps = np.zeros((N, cap + 1))
+    x_steps = np.zeros((N, cap + 1, nx))
+    S_steps = np.zeros((N, cap + 1 if step_sensitivities else 0, nx, nz))
+    ev = np.zeros((N, me, 2 + nx))
+    dte = np.zeros((N, nz))
+    stats = np.zeros((N, 6), dtype=np.int64)
+    tab = sch.tab
+    integrate_batch_core(system.rhs, system.quad or null_kernel, gk, tab.A, tab.B, tab.C, tab.E,
+                         tab.P, sch.adaptive, flat, ptr, float(rtol), float(atol),
+                         float(first_step), cap, sch.err_exp, direction, terminal, T0_, H_, X0_,
+                         U_, p_, system.data, bool(sensitivities), X, Q, S, SQ, s_steps,
+                         x_steps, S_steps, ev, dte, stats)
+    status = stats[:, 0].copy()
+    worst = int(status.min()) if status.min() < 0 else int(status.max())
+    return Result(
+        status=status, message=STATUS_MESSAGES[worst], success=bool(np.all(status >= 0)),
+        x=X, q=Q, jac=S, jac_q=SQ, columns=column_slices(nx, nu, npar),
+        n_steps=stats[:, 1].copy(), s_steps=s_steps, t_steps=T0_[:, None] + H_[:, None] * s_steps,
+        x_steps=x_steps, jac_steps=S_steps if step_sensitivities else None,
+        nfev=stats[:, 2].copy(), njev=stats[:, 3].copy(),
+    )
