@@ -19,8 +19,8 @@ The continuous-time saltation matrix of each event is reported alongside.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from dataclasses import dataclass, field
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -62,6 +62,9 @@ class Phase:
     guard: Guard | None = None
     jump: Jump | None = None
     name: str = ""
+    entry_data: Callable[[float, np.ndarray], np.ndarray] | None = None
+    """Optional: the phase's ``data`` from its entry time and state (e.g. a stance contact
+    constant fixed at touchdown). Data is never differentiated, as in the kernel contract."""
 
 
 @dataclass
@@ -81,13 +84,15 @@ def simulate(phases: Sequence[Phase], x0: Any, p: Any, *, t0: float = 0.0,
              switching: str = "guard", t_final: float | None = None, cycle: bool = False,
              max_phase_duration: float = 10.0, max_phases: int = 1000,
              method: str | Tableau = "dopri5", n_steps: int | None = None,
-             rtol: float = 1e-10, atol: float = 1e-12, sensitivities: bool = True) -> Result:
+             max_step: float | None = None, rtol: float = 1e-10, atol: float = 1e-12,
+             sensitivities: bool = True) -> Result:
     """Simulate a hybrid run; returns trajectory, events, per-phase data and sensitivities.
 
     ``controls[i]`` is the grid of phase i (None: zero control, the phase then runs until its
     guard, or until ``t_final``). ``t_final`` stops the run at that absolute time; ``cycle``
     repeats the phase sequence (a bouncing ball is one cycled phase). ``n_steps`` gives a
-    fixed-step scheme that many steps per control interval.
+    fixed-step scheme that many steps per control interval, more where an interval is longer
+    than ``n_steps * max_step`` (the held-control tail of a phase, a run to ``t_final``).
 
     Result: ``status`` (0 finished, 1 t_final reached, <0 failure), ``message``, ``success``,
     ``t``/``x``/``phase`` at every accepted step, ``t_events``, ``x_minus``, ``x_plus``,
@@ -109,9 +114,9 @@ def simulate(phases: Sequence[Phase], x0: Any, p: Any, *, t0: float = 0.0,
     dp_dZ = np.hstack([np.zeros((npar, nx0)), np.eye(npar)])
     tr = _Track(float(t0), x0_.copy(), np.zeros(nZ), np.hstack([np.eye(nx0),
                                                                 np.zeros((nx0, npar))]))
-    ts: list[np.ndarray] = [np.array([tr.t])]
-    xs: list[np.ndarray] = [x0_[None, :]]
-    idx: list[np.ndarray] = [np.array([0])]
+    ts: list[np.ndarray] = []
+    xs: list[np.ndarray] = []
+    idx: list[np.ndarray] = []
     phase_out: list[Result] = []
     ev_t: list[float] = []
     ev_minus: list[np.ndarray] = []
@@ -128,6 +133,8 @@ def simulate(phases: Sequence[Phase], x0: Any, p: Any, *, t0: float = 0.0,
                 break
             count += 1
             sys_ = ph.system
+            if ph.entry_data is not None:
+                sys_ = replace(sys_, data=ph.entry_data(tr.t, tr.x.copy()))
             if tr.x.shape[0] != sys_.nx:
                 raise ValueError(f"phase {ip} expects nx={sys_.nx}, state has {tr.x.shape[0]}")
             grid = ctrl[ip]
@@ -135,14 +142,19 @@ def simulate(phases: Sequence[Phase], x0: Any, p: Any, *, t0: float = 0.0,
             tr.phase_t0, tr.phase_dt0 = tr.t, tr.dt.copy()
             x_start = tr.x.copy()
             q = np.zeros(sys_.nquad)
-            steps_t: list[np.ndarray] = []
-            steps_x: list[np.ndarray] = []
+            # Each phase's trajectory starts with its own entry point, so the state just
+            # after a jump appears next to the one just before it, at the same time.
+            steps_t: list[np.ndarray] = [np.array([tr.t])]
+            steps_x: list[np.ndarray] = [x_start[None, :]]
             fired = False
             ended = False
-            for t_a, h, u_a, u_b, to_final in _intervals(grid, sys_.nu, tr, watch, t_final,
+            for t_a, h, u_a, u_b, end in _intervals(grid, sys_.nu, tr, watch, t_final,
                                                           max_phase_duration):
+                n = n_steps
+                if n is not None and max_step is not None:
+                    n = max(n, int(np.ceil(h / max_step)))
                 r = integrate_interval(
-                    sys_, tr.x, u_a, u_b, p_, h, t_a, method=method, n_steps=n_steps,
+                    sys_, tr.x, u_a, u_b, p_, h, t_a, method=method, n_steps=n,
                     rtol=rtol, atol=atol, sensitivities=sensitivities, event=watch)
                 if not r.success:
                     status, message, stop = r.status, f"phase {ip}: {r.message}", True
@@ -151,10 +163,11 @@ def simulate(phases: Sequence[Phase], x0: Any, p: Any, *, t0: float = 0.0,
                 steps_t.append(r.t_steps[1:])
                 steps_x.append(r.x_steps[1:])
                 if sensitivities:
-                    # z of the interval: x0 <- state, p <- p, t0 <- start time, h fixed on a
-                    # node grid or shrinking with the start when the end is t_final.
+                    # z of the interval: x0 <- state, p <- p, t0 <- start time; h is fixed
+                    # between two nodes, else its end is t_final or phase start + max.
                     dt0 = tr.dt
-                    dh = -tr.dt if to_final else np.zeros(nZ)
+                    dh = {"node": np.zeros(nZ), "final": -tr.dt,
+                          "phase": tr.phase_dt0 - tr.dt}[end]
                     dz = [tr.dx, dp_dZ, dh, dt0]
                     tr.dx = _chain(r, dz)
                     tr.dt = _chain_t(r, dz) if r.status == 1 else dt0 + dh
@@ -166,13 +179,13 @@ def simulate(phases: Sequence[Phase], x0: Any, p: Any, *, t0: float = 0.0,
                     du_e = np.outer(u_b - u_a, (tr.dt - dt0 - r.s * dh) / h) if sensitivities \
                         else None
                     break
-                if to_final and t_final is not None and tr.t >= t_final:
+                if end == "final" and tr.t >= t_final:
                     ended = True
                     break
             if stop:
                 break
-            t_steps = np.concatenate(steps_t) if steps_t else np.zeros(0)
-            x_steps = np.concatenate(steps_x) if steps_x else np.zeros((0, sys_.nx))
+            t_steps = np.concatenate(steps_t)
+            x_steps = np.concatenate(steps_x)
             ts.append(t_steps)
             xs.append(x_steps)
             idx.append(np.full(t_steps.shape[0], len(phase_out)))
@@ -196,7 +209,7 @@ def simulate(phases: Sequence[Phase], x0: Any, p: Any, *, t0: float = 0.0,
                     dp_dZ, tr.dt, ph.jump.nx_plus)
                 nxt = phases[(ip + 1) % len(phases)] if (cycle or ip + 1 < len(phases)) \
                     else None
-                salt.append(_saltation(ph, nxt, tr.t, x_minus, x_plus, u_e, p_))
+                salt.append(_saltation(ph, sys_, nxt, tr.t, x_minus, x_plus, u_e, p_))
                 tr.x = x_plus
                 if sensitivities:
                     tr.dx = dx_plus
@@ -227,7 +240,8 @@ def simulate(phases: Sequence[Phase], x0: Any, p: Any, *, t0: float = 0.0,
 
 def _intervals(grid: ControlGrid | None, nu: int, tr: _Track, watch: Guard | None,
                t_final: float | None, max_duration: float):
-    """Yield (t0, h, u0, u1, ends_at_t_final) for the phase's intervals, lazily (tr moves)."""
+    """Yield (t0, h, u0, u1, end) for the phase's intervals, lazily (tr moves); ``end`` says
+    what fixes the interval's end: "node" (grid node), "final" (t_final), "phase" (max)."""
     if grid is not None:
         for k in range(grid.times.shape[0] - 1):
             t_a = tr.phase_t0 + grid.times[k]
@@ -236,9 +250,9 @@ def _intervals(grid: ControlGrid | None, nu: int, tr: _Track, watch: Guard | Non
                 # u1 is taken as fixed data here: its drift with the phase start is not
                 # differentiated (only matters when t_final cuts a control interval).
                 u_end = _interp(grid, k, t_final - tr.phase_t0)
-                yield tr.t, t_final - tr.t, grid.values[k], u_end, True
+                yield tr.t, t_final - tr.t, grid.values[k], u_end, "final"
                 return
-            yield t_a, t_b - t_a, grid.values[k], grid.values[k + 1], False
+            yield t_a, t_b - t_a, grid.values[k], grid.values[k + 1], "node"
         if watch is None:
             return
         u_hold = grid.values[-1]
@@ -246,9 +260,9 @@ def _intervals(grid: ControlGrid | None, nu: int, tr: _Track, watch: Guard | Non
         u_hold = np.zeros(nu)
     t_end = tr.phase_t0 + max_duration
     if t_final is not None and t_final <= t_end:
-        yield tr.t, t_final - tr.t, u_hold, u_hold, True
+        yield tr.t, t_final - tr.t, u_hold, u_hold, "final"
     else:
-        yield tr.t, t_end - tr.t, u_hold, u_hold, True
+        yield tr.t, t_end - tr.t, u_hold, u_hold, "phase"
 
 
 def _interp(grid: ControlGrid, k: int, tau: float) -> np.ndarray:
@@ -270,13 +284,12 @@ def _chain_t(r: Result, dz: list[np.ndarray]) -> np.ndarray:
         + r.t_dz[c["t0"].start] * dt0
 
 
-def _saltation(ph: Phase, nxt: Phase | None, t: float, x_minus: np.ndarray,
+def _saltation(ph: Phase, sys_: OdeSystem, nxt: Phase | None, t: float, x_minus: np.ndarray,
                x_plus: np.ndarray, u: np.ndarray, p: np.ndarray) -> np.ndarray | None:
     """Closed-form saltation matrix of the event (reported; the run's sensitivities are the
     exact discrete chain rule, which converges to it)."""
     if ph.guard is None or nxt is None:
         return None
-    sys_ = ph.system
     nx, nu, npar = sys_.nx, sys_.nu, p.shape[0]
     u = np.ascontiguousarray(u, dtype=float)
 
@@ -289,7 +302,8 @@ def _saltation(ph: Phase, nxt: Phase | None, t: float, x_minus: np.ndarray,
     f_minus, _ = call(sys_.rhs, x_minus, sys_.data, nx)
     _, gj = call(ph.guard.kernel, x_minus, sys_.data, 1)
     nx_plus = x_plus.shape[0]
-    f_plus, _ = call(nxt.system.rhs, x_plus, nxt.system.data, nx_plus)
+    data_plus = nxt.system.data if nxt.entry_data is None else nxt.entry_data(t, x_plus.copy())
+    f_plus, _ = call(nxt.system.rhs, x_plus, data_plus, nx_plus)
     D = Dt = None
     if ph.jump is not None:
         _, dj = call(ph.jump.kernel, x_minus, sys_.data, nx_plus)
