@@ -179,7 +179,8 @@ def simulate(phases: Sequence[Phase], x0: Any, p: Any, *, t0: float = 0.0,
                     du_e = np.outer(u_b - u_a, (tr.dt - dt0 - r.s * dh) / h) if sensitivities \
                         else None
                     break
-                if end == "final" and tr.t >= t_final:
+                if end == "final":
+                    tr.t = float(t_final)   # t_a + (t_final - t_a) may round below it
                     ended = True
                     break
             if stop:
