@@ -12,9 +12,11 @@ costs a handful of triangular solves and no code generator or dual-number type i
 copy of every kernel). Every block is checked against central finite differences and M, h
 against a second, independent Lagrangian derivation in `tests/test_model_*.py`.
 
-All kernels are `@njit(cache=True)`, take flat contiguous float64 arrays and write into
-outputs the caller preallocates. One code path serves the four actuator configurations:
-the configuration is read from `data` (flags `D_SEA`), and nq = 5 + number of SEA joints.
+All kernels are `@njit(cache=True)` (with numpy's error model: a division by zero gives
+inf or nan and never raises), take flat contiguous float64 arrays and fully overwrite
+outputs the caller preallocates (`jac` only when want_jac). One code path serves the four
+actuator configurations: the configuration is read from `data` (flags `D_SEA`), and
+nq = 5 + number of SEA joints.
 
 Kernel signature of the contract (docs/kernel-contract.md):
     kernel(t, x, u, p, data, out, jac, want_jac) -> None
@@ -27,8 +29,9 @@ Further kernels (same signature), out sizes:
     contact_force    (2,)  stance [lambda_x, lambda_y]
     motor_quad       (4,)  [P_alpha, P_l, e_alpha, e_l]: motor power F w, electrical loss
                            rate ubar^2 / P_max F^2
-    cost_quad        (3,)  integrands of the three costs of MODEL.md section 4, max(., 0)
-                           smoothed with width data[D_SMOOTH] (0: exact)
+    cost_quad        (3,)  integrands of the three costs of MODEL.md section 4, max(z, 0)
+                           smoothed as (sqrt(z^2 + eps^2) + z) / 2, eps = data[D_SMOOTH]
+                           (eps = 0: exact)
     cost_exact_quad  (3,)  the same, always exact max(., 0) (what results report)
     objective_quad   (1,)  row data[D_COST] of cost_quad (the optimizer's objective)
     loss_quad        (4,)  loss breakdown: damping power hip, leg (b w_rel^2), negative
@@ -38,6 +41,9 @@ Further kernels (same signature), out sizes:
     stance_path      (m,)  idem in stance
 Helpers for the Python API (no Jacobian): mass_matrix_kernel, bias_kernel,
 generalized_forces_kernel, contact_kernel.
+
+Internally a derivative block is stored like `jac`: D[i, col] = d(output i)/d(column col),
+so a Jacobian right-hand side is solved in place in its rows of `jac`, all columns at once.
 
 The `data` layout (float64, length ND) is defined here and only here: the D_* constants.
 Per-joint entries come in pairs, hip (alpha) first, then leg (l): entry `D_X + j`.
@@ -88,19 +94,19 @@ Q_X, Q_Y, Q_PHI, Q_ALPHA, Q_L = 0, 1, 2, 3, 4
 # configuration
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def n_coordinates(data: np.ndarray) -> int:
     """nq = 5 + number of SEA joints."""
     return 5 + int(data[D_SEA]) + int(data[D_SEA + 1])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def n_columns(data: np.ndarray) -> int:
     """Jacobian columns nx + nu + np + 1."""
     return 2 * n_coordinates(data) + NU + NP + 1
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _motor_index(data: np.ndarray, j: int) -> int:
     """Coordinate index of joint j's SEA motor, -1 for a PEA joint."""
     if data[D_SEA + j] == 0.0:
@@ -110,14 +116,14 @@ def _motor_index(data: np.ndarray, j: int) -> int:
     return 5 + int(data[D_SEA])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _force_index(data: np.ndarray, j: int) -> int:
     """Coordinate the motor force F_j acts on (and whose velocity is the motor velocity w_j)."""
     m = _motor_index(data, j)
     return 3 + j if m < 0 else m
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _motor_inertia(p: np.ndarray, data: np.ndarray, j: int) -> tuple[float, float]:
     """Reflected motor inertia j_unsc / ubar^2 and its derivative w.r.t. ubar (section 1)."""
     ub = p[P_UBAR + j]
@@ -125,7 +131,7 @@ def _motor_inertia(p: np.ndarray, data: np.ndarray, j: int) -> tuple[float, floa
     return jm, -2.0 * jm / ub
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _damping(p: np.ndarray, data: np.ndarray, j: int) -> tuple[float, float]:
     """b = 2 zeta sqrt(k I) and db/dk (section 2); k > 0 by the parameter bounds."""
     k = p[P_K + j]
@@ -135,7 +141,7 @@ def _damping(p: np.ndarray, data: np.ndarray, j: int) -> tuple[float, float]:
     return b, 0.5 * b / k
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _spring(x: np.ndarray, p: np.ndarray, data: np.ndarray, nq: int, j: int) -> tuple:
     """Spring deflection and damper relative velocity of joint j (section 2).
 
@@ -158,7 +164,7 @@ def _spring(x: np.ndarray, p: np.ndarray, data: np.ndarray, nq: int, j: int) -> 
 # kinematics and mass matrix in reduced coordinates
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _leg(x: np.ndarray, data: np.ndarray, nq: int) -> tuple:
     """(cos gamma, sin gamma, l, gamma_d, l_d, s, l - l3) with s = m2 l2 + m3 (l - l3),
     the leg's first mass moment about the hip."""
@@ -170,7 +176,7 @@ def _leg(x: np.ndarray, data: np.ndarray, nq: int) -> tuple:
             s, l3r)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _mass_matrix(x: np.ndarray, p: np.ndarray, data: np.ndarray, nq: int,
                  M: np.ndarray) -> None:
     """M(q) of T = sum(m_i |v_i|^2 + j_i w_i^2) / 2 + motor terms (section 1)."""
@@ -198,7 +204,7 @@ def _mass_matrix(x: np.ndarray, p: np.ndarray, data: np.ndarray, nq: int,
         M[fi, fi] += _motor_inertia(p, data, j)[0]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _dmass_times(x: np.ndarray, data: np.ndarray, nq: int, v: np.ndarray, wg: np.ndarray,
                  wl: np.ndarray) -> None:
     """wg = (dM/dgamma) v, wl = (dM/dl) v in full coordinates (motor part excluded:
@@ -223,7 +229,7 @@ def _dmass_times(x: np.ndarray, data: np.ndarray, nq: int, v: np.ndarray, wg: np
         wl[i] = 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _bias(x: np.ndarray, data: np.ndarray, nq: int, h: np.ndarray) -> None:
     """h(q, qd): Coriolis, centrifugal and gravity terms, M qdd + h = tau (section 1)."""
     c, sg, l, gd, ld, s, l3r = _leg(x, data, nq)
@@ -239,21 +245,21 @@ def _bias(x: np.ndarray, data: np.ndarray, nq: int, h: np.ndarray) -> None:
         h[i] = 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _add_reduced(D: np.ndarray, col: int, sign: float, r0: float, r1: float, r2: float,
                  r3: float) -> None:
-    """D[col] += sign * B^T [r0, r1, r2, r3]: a reduced generalized force spread to
+    """D[:, col] += sign * B^T [r0, r1, r2, r3]: a reduced generalized force spread to
     (x, y, phi, alpha, l); gamma's entry acts on phi and alpha alike."""
-    D[col, 0] += sign * r0
-    D[col, 1] += sign * r1
-    D[col, Q_PHI] += sign * r2
-    D[col, Q_ALPHA] += sign * r2
-    D[col, Q_L] += sign * r3
+    D[0, col] += sign * r0
+    D[1, col] += sign * r1
+    D[Q_PHI, col] += sign * r2
+    D[Q_ALPHA, col] += sign * r2
+    D[Q_L, col] += sign * r3
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _sub_bias_derivatives(x: np.ndarray, data: np.ndarray, nq: int, D: np.ndarray) -> None:
-    """D[col] -= dh/d(column) for the columns h depends on (gamma, l, gamma_d, l_d)."""
+    """D[:, col] -= dh/d(column) for the columns h depends on (gamma, l, gamma_d, l_d)."""
     c, sg, l, gd, ld, s, l3r = _leg(x, data, nq)
     m3, g = data[D_M3], data[D_GRAVITY]
     for col in (Q_PHI, Q_ALPHA):  # d/dgamma
@@ -269,11 +275,11 @@ def _sub_bias_derivatives(x: np.ndarray, data: np.ndarray, nq: int, D: np.ndarra
                  2.0 * m3 * l3r * gd, 0.0)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _forces(x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray, nq: int,
             tau: np.ndarray, D: np.ndarray, want: bool) -> None:
     """Generalized forces tau of springs, dampers and motors (section 2, eqs. 1-4);
-    with `want`, D[col] += dtau/d(column)."""
+    with `want`, D[:, col] += dtau/d(column)."""
     for i in range(nq):
         tau[i] = 0.0
     cu = 2 * nq
@@ -289,24 +295,24 @@ def _forces(x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray, nq: i
         if want:
             # the spring force ts acts +1 on the joint and -1 on a SEA motor
             for col, val in ((jq, -k), (nq + jq, -b), (cp + P_K + j, disp + dbdk * wrel)):
-                D[col, jq] += val
+                D[jq, col] += val
                 if m >= 0:
-                    D[col, m] -= val
+                    D[m, col] -= val
             if m >= 0:
-                D[m, jq] += k
+                D[jq, m] += k
                 D[m, m] -= k
-                D[nq + m, jq] += b
-                D[nq + m, m] -= b
+                D[jq, nq + m] += b
+                D[m, nq + m] -= b
             else:
-                D[cp + P_UOFF + j, jq] += k
-            D[cu + j, fi] += 1.0
+                D[jq, cp + P_UOFF + j] += k
+            D[fi, cu + j] += 1.0
 
 
 # ---------------------------------------------------------------------------------------
 # contact (section 3)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _contact(x: np.ndarray, data: np.ndarray, nq: int, g: np.ndarray, J: np.ndarray,
              a: np.ndarray) -> None:
     """Rolling-foot constraints g = [x_f + r gamma - c, y_f - r], J = dg/dq, a = Jdot qd."""
@@ -328,40 +334,40 @@ def _contact(x: np.ndarray, data: np.ndarray, nq: int, g: np.ndarray, J: np.ndar
     a[1] = 2.0 * ld * gd * sg + l * gd * gd * c
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _add_contact_derivatives(x: np.ndarray, data: np.ndarray, nq: int, v: np.ndarray,
                              lam: np.ndarray, D1: np.ndarray, D2: np.ndarray,
                              with_bias: bool) -> None:
-    """D1[col] += (dJ/d col)^T lam, D2[col] -= (dJ/d col) v (+ d(Jdot qd)/d col if
+    """D1[:, col] += (dJ/d col)^T lam, D2[:, col] -= (dJ/d col) v (+ d(Jdot qd)/d col if
     `with_bias`): the constraint part of a differentiated KKT right-hand side."""
     c, sg, l, gd, ld, s, l3r = _leg(x, data, nq)
     v2, v3 = v[Q_PHI] + v[Q_ALPHA], v[Q_L]
     for col in (Q_PHI, Q_ALPHA):  # d/dgamma
         _add_reduced(D1, col, 1.0, 0.0, 0.0, -l * sg * lam[0] + l * c * lam[1],
                      c * lam[0] + sg * lam[1])
-        D2[col, 0] -= -l * sg * v2 + c * v3
-        D2[col, 1] -= l * c * v2 + sg * v3
+        D2[0, col] -= -l * sg * v2 + c * v3
+        D2[1, col] -= l * c * v2 + sg * v3
     _add_reduced(D1, Q_L, 1.0, 0.0, 0.0, c * lam[0] + sg * lam[1], 0.0)
-    D2[Q_L, 0] -= c * v2
-    D2[Q_L, 1] -= sg * v2
+    D2[0, Q_L] -= c * v2
+    D2[1, Q_L] -= sg * v2
     if with_bias:
         for col in (Q_PHI, Q_ALPHA):
-            D2[col, 0] -= -2.0 * ld * gd * sg - l * gd * gd * c
-            D2[col, 1] -= 2.0 * ld * gd * c - l * gd * gd * sg
-        D2[Q_L, 0] -= -gd * gd * sg
-        D2[Q_L, 1] -= gd * gd * c
+            D2[0, col] -= -2.0 * ld * gd * sg - l * gd * gd * c
+            D2[1, col] -= 2.0 * ld * gd * c - l * gd * gd * sg
+        D2[0, Q_L] -= -gd * gd * sg
+        D2[1, Q_L] -= gd * gd * c
         for col in (nq + Q_PHI, nq + Q_ALPHA):
-            D2[col, 0] -= 2.0 * ld * c - 2.0 * l * gd * sg
-            D2[col, 1] -= 2.0 * ld * sg + 2.0 * l * gd * c
-        D2[nq + Q_L, 0] -= 2.0 * gd * c
-        D2[nq + Q_L, 1] -= 2.0 * gd * sg
+            D2[0, col] -= 2.0 * ld * c - 2.0 * l * gd * sg
+            D2[1, col] -= 2.0 * ld * sg + 2.0 * l * gd * c
+        D2[0, nq + Q_L] -= 2.0 * gd * c
+        D2[1, nq + Q_L] -= 2.0 * gd * sg
 
 
 # ---------------------------------------------------------------------------------------
 # linear algebra: M = L L^T (M is SPD), KKT systems by the Schur complement
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _cholesky(A: np.ndarray, n: int, L: np.ndarray) -> None:
     """Lower Cholesky factor; the diagonal holds the reciprocal pivots (saves divisions)."""
     for j in range(n):
@@ -377,7 +383,7 @@ def _cholesky(A: np.ndarray, n: int, L: np.ndarray) -> None:
             L[i, j] = sij * dinv
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _chol_solve(L: np.ndarray, n: int, b: np.ndarray) -> None:
     """b <- M^{-1} b in place."""
     for i in range(n):
@@ -392,7 +398,7 @@ def _chol_solve(L: np.ndarray, n: int, b: np.ndarray) -> None:
         b[i] = si * L[i, i]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _kkt_factor(M: np.ndarray, J: np.ndarray, n: int, nc: int, L: np.ndarray,
                 Y: np.ndarray, S: np.ndarray) -> None:
     """Factor [[M, -J^T], [J, 0]]: L = chol(M), Y = (M^{-1} J^T)^T, S = (J M^{-1} J^T)^{-1}."""
@@ -416,7 +422,7 @@ def _kkt_factor(M: np.ndarray, J: np.ndarray, n: int, nc: int, L: np.ndarray,
     S[0, 1] = S[1, 0] = -s01 / det
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _kkt_solve(L: np.ndarray, J: np.ndarray, Y: np.ndarray, S: np.ndarray, n: int, nc: int,
                z: np.ndarray, lam: np.ndarray) -> None:
     """In place: (z, lam) = (r1, r2) on entry, the solution of
@@ -441,32 +447,79 @@ def _kkt_solve(L: np.ndarray, J: np.ndarray, Y: np.ndarray, S: np.ndarray, n: in
 # phase dynamics: flight M qdd + h = tau, stance KKT (section 3)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
+def _kkt_solve_columns(L: np.ndarray, J: np.ndarray, Y: np.ndarray, S: np.ndarray, n: int,
+                       nc: int, D: np.ndarray, Dl: np.ndarray, ncol: int) -> None:
+    """`_kkt_solve` of the ncol right-hand sides (D[:, c], Dl[:, c]) at once. The column
+    loop runs innermost over contiguous memory, so it vectorizes; one right-hand side at
+    a time is latency-bound and was 4x slower."""
+    for i in range(n):
+        for k in range(i):
+            lik = L[i, k]
+            for c in range(ncol):
+                D[i, c] -= lik * D[k, c]
+        d = L[i, i]
+        for c in range(ncol):
+            D[i, c] *= d
+    for i in range(n - 1, -1, -1):
+        for k in range(i + 1, n):
+            lki = L[k, i]
+            for c in range(ncol):
+                D[i, c] -= lki * D[k, c]
+        d = L[i, i]
+        for c in range(ncol):
+            D[i, c] *= d
+    if nc == 0:
+        return
+    for i in range(n):
+        j0 = J[0, i]
+        j1 = J[1, i]
+        for c in range(ncol):
+            Dl[0, c] -= j0 * D[i, c]
+            Dl[1, c] -= j1 * D[i, c]
+    s00, s01, s10, s11 = S[0, 0], S[0, 1], S[1, 0], S[1, 1]
+    for c in range(ncol):
+        e0 = Dl[0, c]
+        e1 = Dl[1, c]
+        Dl[0, c] = s00 * e0 + s01 * e1
+        Dl[1, c] = s10 * e0 + s11 * e1
+    for i in range(n):
+        y0 = Y[0, i]
+        y1 = Y[1, i]
+        for c in range(ncol):
+            D[i, c] += y0 * Dl[0, c] + y1 * Dl[1, c]
+
+
+@njit(cache=True, error_model="numpy")
 def _dynamics(x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray, nc: int,
-              want: bool, qdd: np.ndarray, lam: np.ndarray, Dq: np.ndarray,
+              want: bool, qdd: np.ndarray, lam: np.ndarray, D: np.ndarray,
               Dl: np.ndarray) -> None:
     """Accelerations qdd and (stance, nc = 2) contact force lam; with `want`, their
-    derivatives Dq[col] = d qdd / d col, Dl[col] = d lam / d col for the columns
+    derivatives D[i, col] = d qdd_i / d col, Dl[r, col] = d lam_r / d col for the columns
     [x | u | p | t]. Differentiating K z = r gives K dz = dr - dK z, solved with the same
     factorization."""
     nq = n_coordinates(data)
     ncol = 2 * nq + NU + NP + 1
-    M = np.empty((nq, nq))
-    L = np.empty((nq, nq))
-    J = np.zeros((2, nq))
-    Y = np.empty((2, nq))
-    S = np.empty((2, 2))
-    h = np.empty(nq)
-    tmp2 = np.empty(2)
+    # one allocation, carved by rows (row slices are free; reshape views cost ~60 ns each)
+    w = np.empty((2 * nq + 10, nq))
+    M = w[:nq]
+    L = w[nq : 2 * nq]
+    J = w[2 * nq : 2 * nq + 2]
+    Y = w[2 * nq + 2 : 2 * nq + 4]
+    S = w[2 * nq + 4 : 2 * nq + 6]  # 2 x 2 in its first two columns
+    h = w[2 * nq + 6]
+    wg = w[2 * nq + 7]
+    wl = w[2 * nq + 8]
+    tmp2 = w[2 * nq + 9]
     _mass_matrix(x, p, data, nq, M)
     _bias(x, data, nq, h)
     if want:
         for col in range(ncol):
             for i in range(nq):
-                Dq[col, i] = 0.0
-            Dl[col, 0] = 0.0
-            Dl[col, 1] = 0.0
-    _forces(x, u, p, data, nq, qdd, Dq, want)
+                D[i, col] = 0.0
+            Dl[0, col] = 0.0
+            Dl[1, col] = 0.0
+    _forces(x, u, p, data, nq, qdd, D, want)
     for i in range(nq):
         qdd[i] -= h[i]
     lam[0] = 0.0
@@ -479,33 +532,32 @@ def _dynamics(x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray, nc:
     _kkt_solve(L, J, Y, S, nq, nc, qdd, lam)
     if not want:
         return
-    _sub_bias_derivatives(x, data, nq, Dq)
-    wg = np.empty(nq)
-    wl = np.empty(nq)
+    _sub_bias_derivatives(x, data, nq, D)
     _dmass_times(x, data, nq, qdd, wg, wl)
     for i in range(nq):
-        Dq[Q_PHI, i] -= wg[i]
-        Dq[Q_ALPHA, i] -= wg[i]
-        Dq[Q_L, i] -= wl[i]
+        D[i, Q_PHI] -= wg[i]
+        D[i, Q_ALPHA] -= wg[i]
+        D[i, Q_L] -= wl[i]
     for j in range(2):
         fi = _force_index(data, j)
-        Dq[2 * nq + NU + P_UBAR + j, fi] -= _motor_inertia(p, data, j)[1] * qdd[fi]
+        D[fi, 2 * nq + NU + P_UBAR + j] -= _motor_inertia(p, data, j)[1] * qdd[fi]
     if nc > 0:
-        _add_contact_derivatives(x, data, nq, qdd, lam, Dq, Dl, True)
-    for col in range(ncol - 1):  # autonomous: the d/dt column stays zero
-        _kkt_solve(L, J, Y, S, nq, nc, Dq[col], Dl[col])
+        _add_contact_derivatives(x, data, nq, qdd, lam, D, Dl, True)
+    # the d/dt column is zero (autonomous) and stays zero through the solve
+    _kkt_solve_columns(L, J, Y, S, nq, nc, D, Dl, ncol)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _phase_rhs(x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray, nc: int,
                out: np.ndarray, jac: np.ndarray, want_jac: bool) -> None:
     nq = n_coordinates(data)
     ncol = 2 * nq + NU + NP + 1
-    qdd = np.empty(nq)
-    lam = np.empty(2)
-    Dq = np.empty((ncol, nq))
-    Dl = np.empty((ncol, 2))
-    _dynamics(x, u, p, data, nc, want_jac, qdd, lam, Dq, Dl)
+    w = np.empty((4, ncol))
+    Dl = w[:2]
+    qdd = w[2]
+    lam = w[3]
+    # d qdd is solved for in place in its rows of jac
+    _dynamics(x, u, p, data, nc, want_jac, qdd, lam, jac[nq : 2 * nq], Dl)
     for i in range(nq):
         out[i] = x[nq + i]
         out[nq + i] = qdd[i]
@@ -514,58 +566,54 @@ def _phase_rhs(x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray, nc
     for i in range(nq):
         for col in range(ncol):
             jac[i, col] = 0.0
-            jac[nq + i, col] = Dq[col, i]
         jac[i, nq + i] = 1.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def flight_rhs(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray,
                out: np.ndarray, jac: np.ndarray, want_jac: bool) -> None:
     """Flight: xdot = [qd, M^{-1}(tau - h)] (section 3)."""
     _phase_rhs(x, u, p, data, 0, out, jac, want_jac)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def stance_rhs(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray,
                out: np.ndarray, jac: np.ndarray, want_jac: bool) -> None:
     """Stance: xdot = [qd, qdd] of [[M, -J^T], [J, 0]] [qdd; lam] = [tau - h; -Jdot qd]."""
     _phase_rhs(x, u, p, data, 2, out, jac, want_jac)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
+def _stance_force(x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray,
+                  lam: np.ndarray, Dl: np.ndarray, want: bool) -> None:
+    nq = n_coordinates(data)
+    ncol = 2 * nq + NU + NP + 1
+    w = np.empty((nq + 1, ncol))
+    _dynamics(x, u, p, data, 2, want, w[nq], lam, w[:nq], Dl)
+
+
+@njit(cache=True, error_model="numpy")
 def contact_force(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray,
                   out: np.ndarray, jac: np.ndarray, want_jac: bool) -> None:
     """Stance contact force lam = [lambda_x, lambda_y] of the stance KKT system."""
-    nq = n_coordinates(data)
-    ncol = 2 * nq + NU + NP + 1
-    qdd = np.empty(nq)
-    Dq = np.empty((ncol, nq))
-    Dl = np.empty((ncol, 2))
-    _dynamics(x, u, p, data, 2, want_jac, qdd, out, Dq, Dl)
-    if want_jac:
-        for col in range(ncol):
-            jac[0, col] = Dl[col, 0]
-            jac[1, col] = Dl[col, 1]
+    _stance_force(x, u, p, data, out, jac, want_jac)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def liftoff_guard(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray,
                   out: np.ndarray, jac: np.ndarray, want_jac: bool) -> None:
     """Liftoff: normal force lambda_y (direction -1)."""
     nq = n_coordinates(data)
     ncol = 2 * nq + NU + NP + 1
-    qdd = np.empty(nq)
-    lam = np.empty(2)
-    Dq = np.empty((ncol, nq))
-    Dl = np.empty((ncol, 2))
-    _dynamics(x, u, p, data, 2, want_jac, qdd, lam, Dq, Dl)
-    out[0] = lam[1]
+    w = np.empty((3, ncol))
+    _stance_force(x, u, p, data, w[2], w[:2], want_jac)
+    out[0] = w[2, 1]
     if want_jac:
         for col in range(ncol):
-            jac[0, col] = Dl[col, 1]
+            jac[0, col] = w[1, col]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def touchdown_guard(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray,
                     out: np.ndarray, jac: np.ndarray, want_jac: bool) -> None:
     """Touchdown: foot height y_f - r_foot (direction -1)."""
@@ -586,23 +634,25 @@ def touchdown_guard(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data:
 # impact (section 3): [[M, -J^T], [J, 0]] [qd+; Lambda] = [M qd-; 0]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _impact(x: np.ndarray, p: np.ndarray, data: np.ndarray, want: bool, qdp: np.ndarray,
-            Dq: np.ndarray, Mqm: np.ndarray) -> float:
-    """qd+ (and Dq[col] = d qd+ / d col with `want`); returns the collision loss and leaves
-    M qd- in Mqm."""
+            D: np.ndarray, M: np.ndarray, Mqm: np.ndarray) -> float:
+    """qd+ (and D[i, col] = d qd+_i / d col with `want`); returns the collision loss and
+    leaves M in M, M qd- in Mqm."""
     nq = n_coordinates(data)
     ncol = 2 * nq + NU + NP + 1
-    M = np.empty((nq, nq))
-    L = np.empty((nq, nq))
-    J = np.empty((2, nq))
-    Y = np.empty((2, nq))
-    S = np.empty((2, 2))
-    g = np.empty(2)
-    a = np.empty(2)
-    lam = np.zeros(2)
+    w = np.empty((nq + 10, nq))
+    L = w[:nq]
+    J = w[nq : nq + 2]
+    Y = w[nq + 2 : nq + 4]
+    S = w[nq + 4 : nq + 6]
+    g = w[nq + 6]
+    a = w[nq + 7]
+    wg = w[nq + 8]
+    wl = w[nq + 9]
     _mass_matrix(x, p, data, nq, M)
     _contact(x, data, nq, g, J, a)
+    lam = np.zeros(2)
     for i in range(nq):
         si = 0.0
         for k in range(nq):
@@ -613,82 +663,81 @@ def _impact(x: np.ndarray, p: np.ndarray, data: np.ndarray, want: bool, qdp: np.
     _kkt_solve(L, J, Y, S, nq, 2, qdp, lam)
     loss = 0.0
     for i in range(nq):
-        loss += 0.5 * (x[nq + i] - qdp[i]) * (Mqm[i] - M[i, :nq] @ qdp[:nq])
+        dMv = Mqm[i]
+        for k in range(nq):
+            dMv -= M[i, k] * qdp[k]
+        loss += 0.5 * (x[nq + i] - qdp[i]) * dMv
     if not want:
         return loss
-    Dl = np.zeros((ncol, 2))
-    for col in range(ncol):
-        for i in range(nq):
-            Dq[col, i] = 0.0
+    Dl = np.zeros((2, ncol))
+    for i in range(nq):
+        for col in range(ncol):
+            D[i, col] = 0.0
     dv = np.empty(nq)
     for i in range(nq):
         dv[i] = x[nq + i] - qdp[i]
-    wg = np.empty(nq)
-    wl = np.empty(nq)
     _dmass_times(x, data, nq, dv, wg, wl)
     for i in range(nq):
-        Dq[Q_PHI, i] += wg[i]
-        Dq[Q_ALPHA, i] += wg[i]
-        Dq[Q_L, i] += wl[i]
+        D[i, Q_PHI] += wg[i]
+        D[i, Q_ALPHA] += wg[i]
+        D[i, Q_L] += wl[i]
         for k in range(nq):
-            Dq[nq + k, i] = M[i, k]
+            D[i, nq + k] = M[i, k]
     for j in range(2):
         fi = _force_index(data, j)
-        Dq[2 * nq + NU + P_UBAR + j, fi] += _motor_inertia(p, data, j)[1] * dv[fi]
-    _add_contact_derivatives(x, data, nq, qdp, lam, Dq, Dl, False)
-    for col in range(ncol - 1):
-        _kkt_solve(L, J, Y, S, nq, 2, Dq[col], Dl[col])
+        D[fi, 2 * nq + NU + P_UBAR + j] += _motor_inertia(p, data, j)[1] * dv[fi]
+    _add_contact_derivatives(x, data, nq, qdp, lam, D, Dl, False)
+    _kkt_solve_columns(L, J, Y, S, nq, 2, D, Dl, ncol)
     return loss
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def impact_jump(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray,
                 out: np.ndarray, jac: np.ndarray, want_jac: bool) -> None:
     """Touchdown impact map x- -> x+ = [q, qd+] (fully plastic, positions unchanged)."""
     nq = n_coordinates(data)
     ncol = 2 * nq + NU + NP + 1
-    qdp = np.empty(nq)
-    Mqm = np.empty(nq)
-    Dq = np.empty((ncol, nq))
-    _impact(x, p, data, want_jac, qdp, Dq, Mqm)
+    w = np.empty((nq + 2, nq))
+    _impact(x, p, data, want_jac, w[nq], jac[nq : 2 * nq], w[:nq], w[nq + 1])
     for i in range(nq):
         out[i] = x[i]
-        out[nq + i] = qdp[i]
+        out[nq + i] = w[nq, i]
     if want_jac:
         for i in range(nq):
             for col in range(ncol):
                 jac[i, col] = 0.0
-                jac[nq + i, col] = Dq[col, i]
             jac[i, i] = 1.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def impact_loss(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray,
                 out: np.ndarray, jac: np.ndarray, want_jac: bool) -> None:
     """Collision loss qd-^T M qd- / 2 - qd+^T M qd+ / 2 = (qd- - qd+)^T M (qd- - qd+) / 2."""
     nq = n_coordinates(data)
     ncol = 2 * nq + NU + NP + 1
-    qdp = np.empty(nq)
-    Mqm = np.empty(nq)
-    Dq = np.empty((ncol, nq))
-    out[0] = _impact(x, p, data, want_jac, qdp, Dq, Mqm)
+    D = np.empty((nq, ncol))
+    w = np.empty((nq + 7, nq))
+    M = w[:nq]
+    qdp = w[nq]
+    Mqm = w[nq + 1]
+    out[0] = _impact(x, p, data, want_jac, qdp, D, M, Mqm)
     if not want_jac:
         return
-    # T- - T+ with T = qd^T M qd / 2: differentiate both terms, qd+ through Dq
-    M = np.empty((nq, nq))
-    _mass_matrix(x, p, data, nq, M)
-    Mqp = M @ qdp
-    wgm = np.empty(nq)
-    wlm = np.empty(nq)
-    wgp = np.empty(nq)
-    wlp = np.empty(nq)
+    # T- - T+ with T = qd^T M qd / 2: differentiate both terms, qd+ through D
+    Mqp, wgm, wlm, wgp, wlp = w[nq + 2], w[nq + 3], w[nq + 4], w[nq + 5], w[nq + 6]
+    for i in range(nq):
+        si = 0.0
+        for k in range(nq):
+            si += M[i, k] * qdp[k]
+        Mqp[i] = si
     _dmass_times(x, data, nq, x[nq:], wgm, wlm)
     _dmass_times(x, data, nq, qdp, wgp, wlp)
     for col in range(ncol):
-        acc = 0.0
-        for i in range(nq):
-            acc -= Mqp[i] * Dq[col, i]
-        jac[0, col] = acc
+        jac[0, col] = 0.0
+    for i in range(nq):
+        mi = Mqp[i]
+        for col in range(ncol):
+            jac[0, col] -= mi * D[i, col]
     dg = 0.5 * (x[nq:] @ wgm - qdp @ wgp)
     jac[0, Q_PHI] += dg
     jac[0, Q_ALPHA] += dg
@@ -705,7 +754,7 @@ def impact_loss(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.
 # motor power, electrical losses, costs (sections 2, 4)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def motor_quad(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray,
                out: np.ndarray, jac: np.ndarray, want_jac: bool) -> None:
     """[P_alpha, P_l, e_alpha, e_l]: motor power P = F w (w: SEA motor velocity, PEA joint
@@ -731,7 +780,7 @@ def motor_quad(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.n
             jac[2 + j, 2 * nq + NU + P_UBAR + j] = 2.0 * ub / data[D_PMAX + j] * F * F
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _positive_part(z: float, eps: float) -> tuple[float, float]:
     """max(z, 0) (eps = 0) or its smoothing (sqrt(z^2 + eps^2) + z) / 2, and d/dz."""
     if eps == 0.0:
@@ -742,7 +791,7 @@ def _positive_part(z: float, eps: float) -> tuple[float, float]:
     return 0.5 * (r + z), 0.5 * (z / r + 1.0)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _costs(x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray, eps: float,
            out: np.ndarray, jac: np.ndarray, want_jac: bool) -> None:
     """The three cost integrands of section 4 from the motor powers and losses."""
@@ -764,7 +813,7 @@ def _costs(x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray, eps: f
             jac[2, col] = de * (mj[0, col] + mj[1, col] + mj[2, col] + mj[3, col])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def cost_quad(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray,
               out: np.ndarray, jac: np.ndarray, want_jac: bool) -> None:
     """[positive motor work, electrical losses, positive electrical work] rates, max(., 0)
@@ -772,14 +821,14 @@ def cost_quad(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.nd
     _costs(x, u, p, data, data[D_SMOOTH], out, jac, want_jac)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def cost_exact_quad(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray,
                     out: np.ndarray, jac: np.ndarray, want_jac: bool) -> None:
     """The three cost rates with the exact max(., 0): what a reported COT integrates."""
     _costs(x, u, p, data, 0.0, out, jac, want_jac)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def objective_quad(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray,
                    out: np.ndarray, jac: np.ndarray, want_jac: bool) -> None:
     """The selected cost rate data[D_COST] (0, 1, 2) of cost_quad."""
@@ -795,7 +844,7 @@ def objective_quad(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: 
             jac[0, col] = cj[k, col]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def loss_quad(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray,
               out: np.ndarray, jac: np.ndarray, want_jac: bool) -> None:
     """Loss breakdown rates (section 4): damping power b w_rel^2 of hip and leg, negative
@@ -822,7 +871,7 @@ def loss_quad(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.nd
             jac[2 + j, 2 * nq + j] = -dneg * w
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def energy_quad(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray,
                 out: np.ndarray, jac: np.ndarray, want_jac: bool) -> None:
     """[kinetic qd^T M qd / 2, gravitational g sum m_i y_i, spring sum k d^2 / 2] energy."""
@@ -873,7 +922,7 @@ def energy_quad(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.
 # path constraints (section 4), all written g >= 0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def path_constraint_count(data: np.ndarray, stance: bool) -> int:
     """Rows of flight_path / stance_path: 2 leg length, 2 per SEA motor position, 8 motor
     force and velocity limits, 1 phase row, and in stance 2 friction rows if mu > 0."""
@@ -883,7 +932,7 @@ def path_constraint_count(data: np.ndarray, stance: bool) -> int:
     return n
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _common_path(x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray,
                  out: np.ndarray, jac: np.ndarray, want_jac: bool) -> int:
     """Rows shared by both phases; returns the next free row. Order: l - l_min, l_max - l;
@@ -935,7 +984,7 @@ def _common_path(x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray,
     return r
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def flight_path(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray,
                 out: np.ndarray, jac: np.ndarray, want_jac: bool) -> None:
     """Flight path constraints >= 0: the common rows, then foot height y_f - r_foot (the
@@ -946,7 +995,7 @@ def flight_path(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.
     touchdown_guard(t, x, u, p, data, o1, j1, want_jac)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def stance_path(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray,
                 out: np.ndarray, jac: np.ndarray, want_jac: bool) -> None:
     """Stance path constraints >= 0: the common rows, lambda_y, and if mu > 0 the friction
@@ -974,19 +1023,19 @@ def stance_path(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.
 # helpers of the Python API (monoped.model); the same functions the kernels use
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def mass_matrix_kernel(x: np.ndarray, p: np.ndarray, data: np.ndarray, M: np.ndarray) -> None:
     """M (nq, nq) at q = x[:nq]."""
     _mass_matrix(x, p, data, n_coordinates(data), M)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def bias_kernel(x: np.ndarray, data: np.ndarray, h: np.ndarray) -> None:
     """h (nq,) with M qdd + h = tau."""
     _bias(x, data, n_coordinates(data), h)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def generalized_forces_kernel(x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray,
                               tau: np.ndarray) -> None:
     """tau (nq,) of springs, dampers and motor forces u."""
@@ -995,7 +1044,7 @@ def generalized_forces_kernel(x: np.ndarray, u: np.ndarray, p: np.ndarray, data:
     _forces(x, u, p, data, nq, tau, dummy, False)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def contact_kernel(x: np.ndarray, data: np.ndarray, foot: np.ndarray, g: np.ndarray,
                    J: np.ndarray, a: np.ndarray) -> None:
     """Foot centre (x_f, y_f), contact constraints g, J = dg/dq (2, nq), a = Jdot qd."""
