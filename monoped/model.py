@@ -64,6 +64,8 @@ class Monoped:
     np = kn.NP
     parameter_names = FREE_PARAMETER_NAMES
     kernels = kn
+    # guard kernel -> zero-crossing direction (as solve_ivp events), MODEL.md section 3
+    guard_directions = {"touchdown_guard": -1, "liftoff_guard": -1}
 
     def __init__(self, hip: str = "PEA", leg: str = "SEA", **fixed_overrides: float) -> None:
         self.hip = _actuator(hip, "hip")

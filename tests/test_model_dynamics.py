@@ -252,7 +252,10 @@ def energy_of(model, sol, p, times):
 def test_passive_model_conserves_energy(hip, leg, phase):
     """Sections 1-3: with zero damping (zeta = 0) and no motor force, kinetic +
     gravitational + spring energy stays constant to 1e-9 relative over 10 time units of
-    flight and of stance (rolling constraint forces do no work)."""
+    flight and of stance (rolling constraint forces do no work). An unpowered SEA motor is
+    free, so a SEA joint and its motor may drift together far from rest (stance: the leg
+    collapses under the body's weight); the equations hold for any joint value, so the
+    energy must still be conserved."""
     model = Monoped(hip, leg, zeta_alpha=0.0, zeta_l=0.0)
     rng = seeded("passive", hip, leg, phase)
     p = random_parameters(model, rng)
