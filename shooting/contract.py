@@ -9,7 +9,11 @@ compiles the kernel for exactly these argument types, from the model's own cache
 
 from __future__ import annotations
 
+from typing import Any
+
 from numba import njit, types
+from numba.core.types.function_type import CompileResultWAP
+from numba.core.typing.typeof import typeof_impl
 
 _vec = types.float64[::1]
 _mat = types.float64[:, ::1]
@@ -22,3 +26,38 @@ KERNEL_TYPE = types.FunctionType(KERNEL_SIGNATURE)
 def null_kernel(t, x, u, p, data, out, jac, want_jac):  # noqa: ANN001, ANN201
     """Stands in for an absent quadrature or guard; the core never reads what it writes."""
     return None
+
+
+class KernelRef(CompileResultWAP):
+    """A compiled contract kernel as a first-class function: its address, resolved once."""
+
+
+@typeof_impl.register(KernelRef)
+def _typeof_kernel_ref(val: KernelRef, c: Any) -> types.FunctionType:
+    # numba's generic rule builds a new FunctionType per call (~40 us, measured); every
+    # KernelRef has the one contract type.
+    return KERNEL_TYPE
+
+
+_REFS: dict[int, tuple[Any, KernelRef]] = {}
+
+
+def kernel_ref(kernel: Any) -> KernelRef:
+    """The kernel compiled for :data:`KERNEL_SIGNATURE`, as a first-class function object.
+
+    Passing a dispatcher to the core makes numba look its compiled address up again on
+    every call (about 0.1 ms per kernel, measured: more than a whole short interval); this
+    resolves it once per kernel (memoized) and hands the core a plain address.
+    """
+    if isinstance(kernel, KernelRef):
+        return kernel
+    hit = _REFS.get(id(kernel))
+    if hit is not None and hit[0] is kernel:
+        return hit[1]
+    if not hasattr(kernel, "compile") or not hasattr(kernel, "overloads"):
+        raise TypeError(f"a kernel must be a numba @njit function, got {type(kernel)!r}")
+    args = KERNEL_SIGNATURE.args
+    kernel.compile(args)
+    ref = KernelRef(kernel.overloads[args])
+    _REFS[id(kernel)] = (kernel, ref)
+    return ref

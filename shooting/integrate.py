@@ -35,7 +35,7 @@ from typing import Any
 import numpy as np
 
 from shooting._core import integrate_batch_core, integrate_core
-from shooting.contract import null_kernel
+from shooting.contract import kernel_ref, null_kernel
 from shooting.events import Guard
 from shooting.result import Result
 from shooting.tableaus import Tableau, get_tableau
@@ -119,8 +119,8 @@ def _grid(n_steps: int | None, grid: Any) -> np.ndarray:
 
 def _guard_args(event: Guard | None, max_events: int) -> tuple[Any, int, bool, int]:
     if event is None:
-        return null_kernel, 0, True, 0
-    return event.kernel, int(event.direction), bool(event.terminal), (
+        return kernel_ref(null_kernel), 0, True, 0
+    return kernel_ref(event.kernel), int(event.direction), bool(event.terminal), (
         1 if event.terminal else max_events)
 
 
@@ -134,7 +134,7 @@ def _blocks(prefix: str, jac: np.ndarray, cols: dict[str, slice]) -> dict[str, n
 def integrate_interval(system: OdeSystem, x0: Any, u0: Any, u1: Any, p: Any, h: float,
                        t0: float = 0.0, *, method: str | Tableau = "dopri5",
                        n_steps: int | None = None, grid: Any = None, rtol: float = 1e-8,
-                       atol: float = 1e-10, first_step: float = 0.0, max_steps: int = 100000,
+                       atol: float = 1e-10, first_step: float = 0.0, max_steps: int = 10000,
                        sensitivities: bool = True, event: Guard | None = None,
                        max_events: int = 16, step_sensitivities: bool = False) -> Result:
     """Integrate one shooting interval; returns the end state, quadratures and derivatives.
@@ -166,16 +166,19 @@ def integrate_interval(system: OdeSystem, x0: Any, u0: Any, u1: Any, p: Any, h: 
     gk, direction, terminal, me = _guard_args(event, max_events)
     out = {
         "x": np.zeros(nx), "q": np.zeros(nq), "jac": np.zeros((nx, nz)),
-        "jac_q": np.zeros((nq, nz)), "s_steps": np.zeros(cap + 1),
-        "x_steps": np.zeros((cap + 1, nx)),
-        "jac_steps": np.zeros((cap + 1 if step_sensitivities else 0, nx, nz)),
+        # Step storage is sized for the worst case and sliced to n_steps afterwards, so it
+        # is left uninitialized (zeroing max_steps rows cost more than a short interval).
+        "jac_q": np.zeros((nq, nz)), "s_steps": np.empty(cap + 1),
+        "x_steps": np.empty((cap + 1, nx)),
+        "jac_steps": np.empty((cap + 1 if step_sensitivities else 0, nx, nz)),
     }
     ev = np.zeros((me, 2 + nx))
     dte = np.zeros(nz)
     stats = np.zeros(6, dtype=np.int64)
     tab = sch.tab
-    integrate_core(system.rhs, system.quad or null_kernel, gk, tab.A, tab.B, tab.C, tab.E,
-                   tab.P, sch.adaptive, g, float(rtol), float(atol), float(first_step), cap,
+    integrate_core(kernel_ref(system.rhs), kernel_ref(system.quad or null_kernel), gk, tab.A,
+                   tab.B, tab.C, tab.E, tab.P, sch.adaptive, g, float(rtol), float(atol),
+                   float(first_step), cap,
                    sch.err_exp, direction, terminal, float(t0), float(h), x0_, u0_, u1_, p_,
                    system.data, bool(sensitivities), out["x"], out["q"], out["jac"],
                    out["jac_q"], out["s_steps"], out["x_steps"], out["jac_steps"], ev, dte,
@@ -214,8 +217,9 @@ def integrate_phase(system: OdeSystem, X0: Any, U: Any, p: Any, H: Any, T0: Any,
 
     ``X0`` (N, nx) interval start states, ``U`` (N + 1, nu) control node values, ``H`` (N,)
     durations, ``T0`` (N,) start times. Returns stacked ``x`` (N, nx), ``q`` (N, nq),
-    ``jac`` (N, nx, nz), ``jac_q`` (N, nq, nz), per-interval step data (``n_steps`` (N,),
-    ``s_steps``/``x_steps`` padded to the longest interval) and ``status`` per interval.
+    ``jac`` (N, nx, nz), ``jac_q`` (N, nq, nz), per-interval step data (``n_steps`` (N,);
+    ``s_steps[i, :n_steps[i] + 1]``, ``x_steps[i, :n_steps[i] + 1]``, ``jac_steps`` likewise;
+    rows beyond are undefined) and ``status`` per interval.
     """
     nx, nu = system.nx, system.nu
     X0_ = np.ascontiguousarray(X0, dtype=float)
@@ -246,15 +250,16 @@ def integrate_phase(system: OdeSystem, X0: Any, U: Any, p: Any, H: Any, T0: Any,
     Q = np.zeros((N, nq))
     S = np.zeros((N, nx, nz))
     SQ = np.zeros((N, nq, nz))
-    s_steps = np.zeros((N, cap + 1))
-    x_steps = np.zeros((N, cap + 1, nx))
-    S_steps = np.zeros((N, cap + 1 if step_sensitivities else 0, nx, nz))
+    s_steps = np.empty((N, cap + 1))
+    x_steps = np.empty((N, cap + 1, nx))
+    S_steps = np.empty((N, cap + 1 if step_sensitivities else 0, nx, nz))
     ev = np.zeros((N, me, 2 + nx))
     dte = np.zeros((N, nz))
     stats = np.zeros((N, 6), dtype=np.int64)
     tab = sch.tab
-    integrate_batch_core(system.rhs, system.quad or null_kernel, gk, tab.A, tab.B, tab.C, tab.E,
-                         tab.P, sch.adaptive, flat, ptr, float(rtol), float(atol),
+    integrate_batch_core(kernel_ref(system.rhs), kernel_ref(system.quad or null_kernel), gk,
+                         tab.A, tab.B, tab.C, tab.E, tab.P, sch.adaptive, flat, ptr, float(rtol),
+                         float(atol),
                          float(first_step), cap, sch.err_exp, direction, terminal, T0_, H_, X0_,
                          U_, p_, system.data, bool(sensitivities), X, Q, S, SQ, s_steps,
                          x_steps, S_steps, ev, dte, stats)
