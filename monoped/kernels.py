@@ -4,7 +4,7 @@ How the derivatives are obtained: by hand. The model is small enough for that to
 simplest option that stays exact: every body sits on the leg axis, so the mass matrix
 depends only on gamma = phi + alpha and l, and in the *reduced* velocities
 `vr = [xd, yd, gamma_d, ld]` (`vr = B qd`, `B` sums the phi and alpha columns) the kinetic
-energy has only eight distinct entries. Each partial derivative below is one line of
+energy has only six distinct non-constant entries. Each partial derivative below is one line of
 trigonometry; the linear solves (flight `M qdd = tau - h`, stance and impact KKT systems)
 are differentiated by re-solving with the factorization already at hand, so a Jacobian
 costs a handful of triangular solves and no code generator or dual-number type is needed
@@ -218,11 +218,11 @@ def _dmass_times(x: np.ndarray, data: np.ndarray, nq: int, v: np.ndarray, wg: np
     wg[Q_PHI] = g2
     wg[Q_ALPHA] = g2
     wg[Q_L] = m3 * c * v0 + m3 * sg * v1
-    l2_ = m3 * c * v0 + m3 * sg * v1 + 2.0 * m3 * l3r * v2
+    wl_gamma = m3 * c * v0 + m3 * sg * v1 + 2.0 * m3 * l3r * v2
     wl[0] = m3 * c * v2
     wl[1] = m3 * sg * v2
-    wl[Q_PHI] = l2_
-    wl[Q_ALPHA] = l2_
+    wl[Q_PHI] = wl_gamma
+    wl[Q_ALPHA] = wl_gamma
     wl[Q_L] = 0.0
     for i in range(5, nq):
         wg[i] = 0.0
