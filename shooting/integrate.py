@@ -219,7 +219,8 @@ def integrate_phase(system: OdeSystem, X0: Any, U: Any, p: Any, H: Any, T0: Any,
     durations, ``T0`` (N,) start times. Returns stacked ``x`` (N, nx), ``q`` (N, nq),
     ``jac`` (N, nx, nz), ``jac_q`` (N, nq, nz), per-interval step data (``n_steps`` (N,);
     ``s_steps[i, :n_steps[i] + 1]``, ``x_steps[i, :n_steps[i] + 1]``, ``jac_steps`` likewise;
-    rows beyond are undefined) and ``status`` per interval.
+    beyond that ``s_steps`` is NaN and the other arrays undefined) and ``status`` per
+    interval.
     """
     nx, nu = system.nx, system.nu
     X0_ = np.ascontiguousarray(X0, dtype=float)
@@ -250,7 +251,7 @@ def integrate_phase(system: OdeSystem, X0: Any, U: Any, p: Any, H: Any, T0: Any,
     Q = np.zeros((N, nq))
     S = np.zeros((N, nx, nz))
     SQ = np.zeros((N, nq, nz))
-    s_steps = np.empty((N, cap + 1))
+    s_steps = np.full((N, cap + 1), np.nan)   # NaN marks the padding; it is cheap here
     x_steps = np.empty((N, cap + 1, nx))
     S_steps = np.empty((N, cap + 1 if step_sensitivities else 0, nx, nz))
     ev = np.zeros((N, me, 2 + nx))

@@ -101,3 +101,16 @@ def test_batch_entry_equals_interval_calls():
             np.testing.assert_allclose(b.jac[i], r.jac, rtol=0, atol=1e-15)
             np.testing.assert_allclose(b.jac_q[i], r.jac_q, rtol=0, atol=1e-15)
             assert b.n_steps[i] == r.n_steps
+
+
+@pytest.mark.parametrize("method,kw", [("rk4", {"n_steps": 10}), ("dopri5", {"rtol": 1e-7})])
+def test_step_sensitivities_match_fd_at_every_step(method, kw):
+    """States on the integrator's own steps (for path constraints between nodes) and their
+    stored derivatives: jac_steps[k] = d x_steps[k] / dz, by FD on the frozen grid."""
+    r = _run(_z(), sens=True, method=method, step_sensitivities=True, **kw)
+    frozen = {"grid": r.s_steps}
+    fd = central_fd(lambda z: _run(z, method=method, **frozen).x_steps, _z())
+    assert r.jac_steps.shape == (r.n_steps + 1, 2, 9)
+    np.testing.assert_allclose(r.jac_steps[-1], r.jac, rtol=0, atol=1e-15)
+    for k in range(r.n_steps + 1):
+        assert_blocks_close(r.jac_steps[k], fd[k], r.columns, what=f"x_steps[{k}]")
