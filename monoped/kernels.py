@@ -4,7 +4,7 @@ How the derivatives are obtained: by hand. The model is small enough for that to
 simplest option that stays exact: every body sits on the leg axis, so the mass matrix
 depends only on gamma = phi + alpha and l, and in the *reduced* velocities
 `vr = [xd, yd, gamma_d, ld]` (`vr = B qd`, `B` sums the phi and alpha columns) the kinetic
-energy has only six distinct non-constant entries. Each partial derivative below is one line of
+energy has only five distinct non-constant entries. Each partial derivative below is one line of
 trigonometry; the linear solves (flight `M qdd = tau - h`, stance and impact KKT systems)
 are differentiated by re-solving with the factorization already at hand, so a Jacobian
 costs a handful of triangular solves and no code generator or dual-number type is needed

@@ -151,3 +151,20 @@ def test_path_constraints_follow_section_4(hip, leg, phase):
         assert g["lambda_y"] == pytest.approx(lam[1])
         assert g["friction_upper"] == pytest.approx(mu * lam[1] - lam[0])
         assert g["friction_lower"] == pytest.approx(mu * lam[1] + lam[0])
+
+
+def test_kernels_compile_for_the_contract_signature():
+    """docs/kernel-contract.md: every kernel accepts exactly
+    (float64, float64[::1] x 5, float64[:, ::1], boolean) -> none, the type the shooting
+    core calls it through."""
+    from numba import types
+
+    vec, mat = types.float64[::1], types.float64[:, ::1]
+    args = (types.float64, vec, vec, vec, vec, vec, mat, types.boolean)
+    names = ["flight_rhs", "stance_rhs", "touchdown_guard", "liftoff_guard", "impact_jump",
+             "impact_loss", "contact_force", "motor_quad", "cost_quad", "cost_exact_quad",
+             "objective_quad", "loss_quad", "energy_quad", "flight_path", "stance_path"]
+    for name in names:
+        kernel = getattr(kn, name)
+        kernel.compile(args)
+        assert kernel.overloads[args].signature.return_type == types.none
