@@ -43,28 +43,37 @@ import sys
 sys.path.insert(0, {root!r})
 from benchmarks.integrator import problem
 from shooting import integrate_interval
-system, x0, u0, u1, p, h = problem()
+system, x0, u0, u1, p, h = problem({name!r})
 integrate_interval(system, x0, u0, u1, p, h, sensitivities=True)
 integrate_interval(system, x0, u0, u1, p, h, sensitivities=False)
 print(time.perf_counter() - t)
 """
 
 
-def problem():
+def chain_problem():
+    """The generic stiff-ish spring chain (7 masses, nx = 14): a cheap kernel, so its
+    timings show the core's own speed rather than the model's."""
+    from shooting import OdeSystem
+    from shooting.examples import chain_rhs
+
+    n = 7
+    x0 = np.concatenate([0.05 * np.sin(np.arange(1, n + 1)), np.zeros(n)])
+    system = OdeSystem(chain_rhs, 2 * n, 2, name="spring chain")
+    return system, x0, np.array([0.5, -0.2]), np.array([-0.3, 0.4]), \
+        np.array([400.0, 50.0, 0.5]), 1.0
+
+
+def problem(name="monoped"):
     """(system, x0, u0, u1, p, h): monoped stance if available, else the spring chain."""
     from shooting import OdeSystem
 
+    if name == "chain":
+        return chain_problem()
     try:
         from monoped import Monoped
         from monoped import kernels as kn
     except ImportError:
-        from shooting.examples import chain_rhs
-
-        n = 7
-        x0 = np.concatenate([0.05 * np.sin(np.arange(1, n + 1)), np.zeros(n)])
-        system = OdeSystem(chain_rhs, 2 * n, 2, name="spring chain (fallback)")
-        return system, x0, np.array([0.5, -0.2]), np.array([-0.3, 0.4]), \
-            np.array([400.0, 50.0, 0.5]), 1.0
+        return chain_problem()
     model = Monoped("PEA", "SEA")
     p = model.parameter_vector()
     q = np.zeros(model.nq)
@@ -102,9 +111,9 @@ def best_time(fun, min_total=0.3, repeat=5):
     return min(times)
 
 
-def compile_times():
+def compile_times(name):
     """Seconds to first result in fresh processes: empty numba cache, then warm cache."""
-    code = FIRST_CALL.format(root=str(ROOT))
+    code = FIRST_CALL.format(root=str(ROOT), name=name)
     out = {}
     with tempfile.TemporaryDirectory() as cache:
         for key, env_cache in (("compile_s", cache), ("load_s", None)):
@@ -117,22 +126,41 @@ def compile_times():
     return out
 
 
+def kernel_time(system, x0, u0, p, n=20000):
+    """Seconds per right-hand-side evaluation, called from compiled code (no core)."""
+    from numba import njit
+
+    rhs = system.rhs
+
+    @njit
+    def loop(n, x, u, p, d, out, jac):
+        for _ in range(n):
+            rhs(0.0, x, u, p, d, out, jac, False)
+
+    out = np.empty(system.nx)
+    jac = np.empty((system.nx, system.nx + system.nu + p.shape[0] + 1))
+    loop(1, x0, u0, p, system.data, out, jac)
+    return best_time(lambda: loop(n, x0, u0, p, system.data, out, jac), repeat=3) / n
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", type=Path, default=None, help="write the summary here")
     ap.add_argument("--rtol", type=float, default=1e-8)
     ap.add_argument("--atol", type=float, default=1e-10)
     ap.add_argument("--no-compile", action="store_true", help="skip the compile-time runs")
+    ap.add_argument("--problem", choices=("monoped", "chain"), default="monoped",
+                    help="monoped stance (default; chain if monoped is absent) or the chain")
     args = ap.parse_args(argv)
 
     from scipy.integrate import solve_ivp
 
     from shooting import integrate_interval
 
-    system, x0, u0, u1, p, h = problem()
+    system, x0, u0, u1, p, h = problem(args.problem)
     tol = {"rtol": args.rtol, "atol": args.atol}
     ctimes = {"compile_s": float("nan"), "load_s": float("nan")} if args.no_compile \
-        else compile_times()
+        else compile_times(args.problem)
 
     plain = integrate_interval(system, x0, u0, u1, p, h, sensitivities=False, **tol)
     sens = integrate_interval(system, x0, u0, u1, p, h, sensitivities=True, **tol)
@@ -194,6 +222,9 @@ def main(argv=None):
     print(f"  one-sided FD ({n_dir}+1 runs)   {t_fd * 1e3:9.3f} ms   "
           f"sensitivities cost {summary['sensitivity_cost_vs_fd']:.3f} x FD")
     print(f"  max |sens - central FD| / scale: {err:.1e}")
+    t_kernel = kernel_time(system, x0, u0, p)
+    print(f"  model kernel alone: {t_kernel * 1e6:.2f} us per evaluation, "
+          f"{plain.nfev} evaluations = {plain.nfev * t_kernel * 1e3:.3f} ms of the plain run")
     print(f"  compile (empty cache, fresh process): {ctimes['compile_s']:.1f} s; "
           f"load from cache: {ctimes['load_s']:.2f} s")
     if args.json is not None:

@@ -121,10 +121,14 @@ def linearized_stage(Jm, fm, dX, out, h, si, ci, u0, u1, nx, nu, npar, with_tau)
     jt = nx + nu + npar
     for r in range(nout):
         for c in range(ncols):
-            acc = 0.0
-            for m in range(nx):
-                acc += Jm[r, m] * dX[m, c]
-            out[r, c] = h * acc
+            out[r, c] = 0.0
+        # Row-wise with zero skipping: mechanical Jacobians are half structural zeros, and
+        # the inner loop runs along contiguous memory.
+        for m in range(nx):
+            a = h * Jm[r, m]
+            if a != 0.0:
+                for c in range(ncols):
+                    out[r, c] += a * dX[m, c]
         for a in range(nu):
             jua = Jm[r, ju + a]
             out[r, iu0 + a] += h * (1.0 - si) * jua
@@ -159,12 +163,13 @@ def rk_sensitivity(quad, A, B, C, t0, h, s, ds, x, u0, u1, p, data, F, J, S, SQ,
     itau = ncols - 1
     for i in range(ns):
         si = s + C[i] * ds
-        for k in range(nx):
-            for c in range(ncols):
-                acc = 0.0
-                for j in range(i):
-                    acc += A[i, j] * dK[j, k, c]
-                dX[k, c] = S[k, c] + ds * acc
+        dX[:, :] = S
+        for j in range(i):
+            a = ds * A[i, j]
+            if a != 0.0:
+                for k in range(nx):
+                    for c in range(ncols):
+                        dX[k, c] += a * dK[j, k, c]
         if with_tau:
             for k in range(nx):
                 acc = 0.0
@@ -183,12 +188,13 @@ def rk_sensitivity(quad, A, B, C, t0, h, s, ds, x, u0, u1, p, data, F, J, S, SQ,
                     SQ[r, c] += ds * B[i] * dKq[r, c]
                 if with_tau:
                     SQ[r, itau] += B[i] * h * fq[r]
+    for i in range(ns):
+        b = ds * B[i]
+        if b != 0.0:
+            for k in range(nx):
+                for c in range(ncols):
+                    S[k, c] += b * dK[i, k, c]
     for k in range(nx):
-        for c in range(ncols):
-            acc = 0.0
-            for i in range(ns):
-                acc += B[i] * dK[i, k, c]
-            S[k, c] += ds * acc
         if with_tau:
             acc = 0.0
             for i in range(ns):

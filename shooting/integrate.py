@@ -11,20 +11,24 @@ equations pushed through the same stages and the same accepted steps, so they ar
 derivative of the discrete map with the step-size sequence frozen. Quadratures (``quad``
 kernel, e.g. a cost integrand) are integrated on the same stages with their gradients.
 
-Numba approach (measured with numba 0.68, see ``docs/kernel-contract.md``):
+Numba approach (measured with numba 0.68 on this project's machine, 2 cores):
 
 * Passing model kernels to a jitted core as *dispatcher* arguments specializes the core
-  per kernel, but the cache never hits: the dispatcher's type is keyed on the object, so
-  every new process recompiles the core (and appends another cache file). Closures/factories
-  have the same problem.
-* Chosen: the core is compiled **eagerly once** against a numba first-class function type
-  (:data:`shooting.contract.KERNEL_TYPE`) with ``cache=True``. Any ``@njit`` kernel with the
-  contract signature is converted at the call; the core's cache hits in every later process
-  and is shared by all models, phases and configurations. The cost is an indirect call per
-  kernel evaluation (no inlining across the model/core boundary), which is small next to a
-  multibody right-hand side. Compile time of the core on a cold cache is a few seconds,
-  once per installation; from the cache it loads in well under a second
-  (``benchmarks/integrator.py`` prints both).
+  per kernel, but its cache never hits: the argument type is keyed on the dispatcher
+  object, so every new process recompiles the core (and appends another cache file).
+  Factories/closures over the kernels have the same problem.
+* Chosen: the core (:mod:`shooting._core`) is compiled **eagerly, once**, against a numba
+  first-class function type (:data:`shooting.contract.KERNEL_TYPE`) with ``cache=True``:
+  one cached binary serves every model, phase and configuration, and a model's own
+  ``@njit(cache=True)`` kernels load from the model's cache. The Python layer resolves each
+  kernel once to its compiled address (:func:`shooting.contract.kernel_ref`); handing numba
+  the dispatcher instead costs ~0.1 ms of address lookup per kernel per call.
+* The price is an indirect call per kernel evaluation (no inlining across the model/core
+  boundary): measured at 1.01 vs 1.01 us per monoped stance evaluation, i.e. nothing.
+* Compile times, fresh process, empty cache: core ~19 s; core + the monoped kernels (all
+  four configurations share them) + first integration 28 s. Warm cache: 0.6 s to the
+  first result. Per call, the Python layer costs ~75 us (validation, allocation, result);
+  :func:`integrate_phase` pays it once for all intervals of a phase.
 """
 
 from __future__ import annotations
@@ -217,7 +221,9 @@ def integrate_phase(system: OdeSystem, X0: Any, U: Any, p: Any, H: Any, T0: Any,
 
     ``X0`` (N, nx) interval start states, ``U`` (N + 1, nu) control node values, ``H`` (N,)
     durations, ``T0`` (N,) start times. Returns stacked ``x`` (N, nx), ``q`` (N, nq),
-    ``jac`` (N, nx, nz), ``jac_q`` (N, nq, nz), per-interval step data (``n_steps`` (N,);
+    ``jac`` (N, nx, nz), ``jac_q`` (N, nq, nz), end times ``t`` (N,) (with a terminal
+    ``event``: ``t_dz`` (N, nz) where it fired, NaN elsewhere), per-interval step data
+    (``n_steps`` (N,);
     ``s_steps[i, :n_steps[i] + 1]``, ``x_steps[i, :n_steps[i] + 1]``, ``jac_steps`` likewise;
     beyond that ``s_steps`` is NaN and the other arrays undefined) and ``status`` per
     interval.
@@ -266,9 +272,12 @@ def integrate_phase(system: OdeSystem, X0: Any, U: Any, p: Any, H: Any, T0: Any,
                          x_steps, S_steps, ev, dte, stats)
     status = stats[:, 0].copy()
     worst = int(status.min()) if status.min() < 0 else int(status.max())
+    n = stats[:, 1]
+    s_end = s_steps[np.arange(N), n]
     return Result(
         status=status, message=STATUS_MESSAGES[worst], success=bool(np.all(status >= 0)),
         x=X, q=Q, jac=S, jac_q=SQ, columns=column_slices(nx, nu, npar),
+        t=T0_ + H_ * s_end, s=s_end, t_dz=np.where((status == 1)[:, None], dte, np.nan),
         n_steps=stats[:, 1].copy(), s_steps=s_steps, t_steps=T0_[:, None] + H_[:, None] * s_steps,
         x_steps=x_steps, jac_steps=S_steps if step_sensitivities else None,
         nfev=stats[:, 2].copy(), njev=stats[:, 3].copy(),

@@ -147,3 +147,15 @@ def test_hybrid_derivative_equals_saltation_product():
     sigma = saltation_matrix(f_minus, f_plus, np.array([0.0, 1.0, 0.0, 0.0]), D)
     np.testing.assert_allclose(r.saltation[0], sigma, rtol=1e-10, atol=1e-12)
     np.testing.assert_allclose(r.x1_dx0, b.x_dx0 @ sigma @ a.x_dx0, rtol=0, atol=1e-8)
+
+
+def test_batch_entry_reports_event_times_per_interval():
+    """integrate_phase with a terminal guard: each interval ends at its own event."""
+    from shooting import integrate_phase
+    X0 = np.array([[0.0, 1.3, 0.5, 0.4], [0.0, 0.2, 0.0, -1.5], [0.0, 5.0, 0.0, 0.0]])
+    r = integrate_phase(BALL, X0, np.zeros((4, 2)), [1.0, 0.0, 0.8], [5.0, 5.0, 1.0],
+                        [0.0, 1.0, 2.0], method="rk4", n_steps=6, event=GROUND)
+    np.testing.assert_array_equal(r.status, [1, 1, 0])
+    y0, v0 = X0[:2, 1], X0[:2, 3]
+    np.testing.assert_allclose(r.t[:2], [0.0, 1.0] + v0 + np.sqrt(v0**2 + 2 * y0), atol=1e-12)
+    assert r.t[2] == 3.0 and np.all(np.isnan(r.t_dz[2]))
