@@ -1,16 +1,27 @@
 """Generic shooting core: Runge-Kutta integration with exact sensitivities, events, hybrid runs.
 
 Knows nothing of any model; models hand in numba kernels of ``docs/kernel-contract.md``.
+
+* :func:`integrate_interval` -- one interval ``t0 .. t0 + h`` with ``u`` linear from ``u0``
+  to ``u1``: end state, quadratures, derivatives w.r.t. ``[x0 | u0 | u1 | p | h | t0]``,
+  optionally ending at a :class:`Guard`; :func:`integrate_phase` -- all intervals of a
+  phase in one jitted call.
+* Schemes as data (:mod:`shooting.tableaus`): ``"rk4"`` (fixed step), ``"rkf45"``,
+  ``"dopri5"`` (fixed step with ``n_steps``/``grid``, or error-controlled).
+* :func:`simulate` -- hybrid runs over :class:`Phase` sequences (guards, :class:`Jump`
+  maps, :class:`ControlGrid` controls), with derivatives through every event.
 """
 
-from shooting.contract import KERNEL_SIGNATURE, KERNEL_TYPE, null_kernel
+from shooting.contract import KERNEL_SIGNATURE, KERNEL_TYPE, kernel_ref, null_kernel
 from shooting.events import Guard, Jump, jump_chain, saltation_matrix
+from shooting.hybrid import ControlGrid, Phase, simulate
 from shooting.integrate import OdeSystem, column_slices, integrate_interval, integrate_phase
 from shooting.result import Result
 from shooting.tableaus import DOPRI5, RK4, RKF45, Tableau, get_tableau
 
 __all__ = [
-    "DOPRI5", "KERNEL_SIGNATURE", "KERNEL_TYPE", "RK4", "RKF45", "Guard", "Jump", "OdeSystem",
-    "Result", "Tableau", "column_slices", "get_tableau", "integrate_interval",
-    "integrate_phase", "jump_chain", "null_kernel", "saltation_matrix",
+    "DOPRI5", "KERNEL_SIGNATURE", "KERNEL_TYPE", "RK4", "RKF45", "ControlGrid", "Guard", "Jump",
+    "OdeSystem", "Phase", "Result", "Tableau", "column_slices", "get_tableau",
+    "integrate_interval", "integrate_phase", "jump_chain", "kernel_ref", "null_kernel",
+    "saltation_matrix", "simulate",
 ]
