@@ -152,7 +152,7 @@ def simulate(phases: Sequence[Phase], x0: Any, p: Any, *, t0: float = 0.0,
                                                           max_phase_duration):
                 n = n_steps
                 if n is not None and max_step is not None:
-                    n = max(n, int(np.ceil(h / max_step)))
+                    n = max(n, int(np.ceil(h / max_step - 1e-9)))
                 r = integrate_interval(
                     sys_, tr.x, u_a, u_b, p_, h, t_a, method=method, n_steps=n,
                     rtol=rtol, atol=atol, sensitivities=sensitivities, event=watch)
@@ -253,7 +253,10 @@ def _intervals(grid: ControlGrid | None, nu: int, tr: _Track, watch: Guard | Non
                 u_end = _interp(grid, k, t_final - tr.phase_t0)
                 yield tr.t, t_final - tr.t, grid.values[k], u_end, "final"
                 return
-            yield t_a, t_b - t_a, grid.values[k], grid.values[k + 1], "node"
+            # h from the grid, not t_b - t_a: the latter rounds with the phase start, and
+            # the step count derived from it must not flicker under perturbations.
+            yield t_a, grid.times[k + 1] - grid.times[k], grid.values[k], grid.values[k + 1], \
+                "node"
         if watch is None:
             return
         u_hold = grid.values[-1]

@@ -155,3 +155,43 @@ def test_touchdown_saltation_matches_fd_of_hybrid_map(hip, leg):
     scale = max(1.0, np.abs(fd).max())
     assert np.abs(J - fd).max() <= 1e-6 * scale
     assert r.saltation[0].shape == (nx, nx)
+
+
+@pytest.mark.parametrize(("hip", "leg"), CONFIGS)
+def test_touchdown_stance_liftoff_run(hip, leg):
+    """flight -> touchdown (impact) -> stance -> liftoff (lambda_y = 0, direction -1) ->
+    flight: the liftoff is located on the normal force to 1e-10, and the derivative of the
+    whole run through both events equals FD of the simulator."""
+    model = Monoped(hip, leg)
+    p = model.parameter_vector()
+    nx, nq = model.nx, model.nq
+    flight, stance = systems(model, 0.0)
+
+    def contact_constant(t, x):
+        return model.stance_data(model.contact_constraints(x[:nq], 0.0)[0])
+
+    phases = [Phase(flight, Guard(kernels.touchdown_guard, -1), Jump(kernels.impact_jump),
+                    "flight"),
+              Phase(stance, Guard(kernels.liftoff_guard, -1), None, "stance",
+                    entry_data=contact_constant),
+              Phase(flight, None, None, "flight2")]
+    # the leg motor pushes off, so every configuration lifts off
+    controls = [None, ControlGrid([0, 0.2, 0.4], [[0.0, 0.0], [0.0, 1.0], [0.0, 1.0]]),
+                ControlGrid.constant([0.0, 0.0], 0.1)]
+    x0 = touchdown_state(model, height=0.05)
+    kw = {"method": "rk4", "n_steps": 4, "max_step": 0.02, "max_phase_duration": 3.0}
+
+    def run_map(z):
+        rr = simulate(phases, z[:nx], z[nx:], controls=controls, sensitivities=False, **kw)
+        assert rr.success and len(rr.t_events) == 2
+        return np.concatenate([rr.x1, [rr.t1]])
+
+    r = simulate(phases, x0, p, controls=controls, **kw)
+    assert r.success and [ph.name for ph in r.phases] == ["flight", "stance", "flight2"]
+    lam = np.zeros(2)
+    kernels.contact_force(r.t_events[1], r.phases[1].x1, controls[1].values[-1], p,
+                          contact_constant(0.0, r.phases[1].x0), lam, np.zeros((2, 1)), False)
+    assert abs(lam[1]) < 1e-10
+    J = np.vstack([np.hstack([r.x1_dx0, r.x1_dp]), np.concatenate([r.t1_dx0, r.t1_dp])])
+    fd = central_fd(run_map, np.concatenate([x0, p]))
+    assert np.abs(J - fd).max() <= 1e-6 * max(1.0, np.abs(fd).max())
