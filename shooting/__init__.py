@@ -10,6 +10,18 @@ Knows nothing of any model; models hand in numba kernels of ``docs/kernel-contra
   ``"dopri5"`` (fixed step with ``n_steps``/``grid``, or error-controlled).
 * :func:`simulate` -- hybrid runs over :class:`Phase` sequences (guards, :class:`Jump`
   maps, :class:`ControlGrid` controls), with derivatives through every event.
+
+Example (kernels are plain ``@njit(cache=True)`` functions of the contract)::
+
+    from monoped import Monoped
+    from monoped import kernels as kn
+    from shooting import Guard, OdeSystem, integrate_interval
+
+    m = Monoped("PEA", "SEA")
+    flight = OdeSystem(kn.flight_rhs, m.nx, 2, data=m.data)
+    r = integrate_interval(flight, x0, u0, u1, m.parameter_vector(), h=0.3,
+                           event=Guard(kn.touchdown_guard, direction=-1))
+    r.x, r.x_dx0, r.x_du0, r.x_du1, r.x_dp, r.x_dh, r.x_dt0, r.t, r.t_dz
 """
 
 from shooting.contract import KERNEL_SIGNATURE, KERNEL_TYPE, kernel_ref, null_kernel

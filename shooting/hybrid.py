@@ -95,9 +95,11 @@ def simulate(phases: Sequence[Phase], x0: Any, p: Any, *, t0: float = 0.0,
     than ``n_steps * max_step`` (the held-control tail of a phase, a run to ``t_final``).
 
     Result: ``status`` (0 finished, 1 t_final reached, <0 failure), ``message``, ``success``,
-    ``t``/``x``/``phase`` at every accepted step, ``t_events``, ``x_minus``, ``x_plus``,
-    ``saltation`` (one per event), ``phases`` (list of per-phase Results: t0, t1, x0, x1,
-    q, t/x steps), final ``t1``, ``x1`` and ``x1_dx0``, ``x1_dp``, ``t1_dx0``, ``t1_dp``.
+    ``t``/``x``/``phase`` at every accepted step (an event time appears twice: before and
+    after the jump), ``sol`` (dense output, :class:`HybridSolution`), ``t_events``,
+    ``x_minus``, ``x_plus``, ``saltation`` (one per event), ``phases`` (list of per-phase
+    Results: t0, t1, x0, x1, q, t/x/f at the steps), final ``t1``, ``x1`` and ``x1_dx0``,
+    ``x1_dp``, ``t1_dx0``, ``t1_dp``.
     """
     if switching not in ("guard", "time"):
         raise ValueError("switching must be 'guard' or 'time'")
@@ -190,9 +192,11 @@ def simulate(phases: Sequence[Phase], x0: Any, p: Any, *, t0: float = 0.0,
             ts.append(t_steps)
             xs.append(x_steps)
             idx.append(np.full(t_steps.shape[0], len(phase_out)))
+            f_steps = _rates(sys_, grid, tr.phase_t0, t_steps, x_steps, p_)
             phase_out.append(Result(name=ph.name or f"phase{ip}", index=ip, t0=tr.phase_t0,
                                     t1=tr.t, x0=x_start, x1=tr.x.copy(), q=q,
-                                    t_steps=t_steps, x_steps=x_steps, event=fired))
+                                    t_steps=t_steps, x_steps=x_steps, f_steps=f_steps,
+                                    event=fired))
             if ended:
                 status, message, stop = 1, "t_final was reached.", True
                 break
@@ -231,12 +235,65 @@ def simulate(phases: Sequence[Phase], x0: Any, p: Any, *, t0: float = 0.0,
         status=status, message=message, success=status >= 0,
         t=np.concatenate(ts), x=np.concatenate(xs) if same else xs, phase=np.concatenate(idx),
         t_events=np.array(ev_t), x_minus=ev_minus, x_plus=ev_plus, event_phase=ev_phase,
-        saltation=salt, phases=phase_out, t1=tr.t, x1=tr.x,
+        saltation=salt, phases=phase_out, t1=tr.t, x1=tr.x, sol=HybridSolution(phase_out),
         x1_dx0=tr.dx[:, :nx0] if sensitivities else None,
         x1_dp=tr.dx[:, nx0:] if sensitivities else None,
         t1_dx0=tr.dt[:nx0] if sensitivities else None,
         t1_dp=tr.dt[nx0:] if sensitivities else None,
     )
+
+
+def control_at(grid: ControlGrid | None, tau: float, nu: int) -> np.ndarray:
+    """Control ``tau`` after the phase start: the grid's piecewise-linear value, held after
+    its last node (as the simulator does); zero without a grid."""
+    if grid is None:
+        return np.zeros(nu)
+    return np.array([np.interp(tau, grid.times, grid.values[:, j]) for j in range(nu)])
+
+
+def _rates(sys_: OdeSystem, grid: ControlGrid | None, t_start: float, t: np.ndarray,
+           x: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """xdot at the stored steps, for the Hermite dense output (verification, not hot)."""
+    f = np.empty_like(x)
+    jac = np.empty((1, 1))
+    for k in range(t.shape[0]):
+        u = control_at(grid, t[k] - t_start, sys_.nu)
+        sys_.rhs(float(t[k]), np.ascontiguousarray(x[k]), u, p, sys_.data, f[k], jac, False)
+    return f
+
+
+class HybridSolution:
+    """Dense output of a hybrid run: cubic Hermite between the integrator's steps on the
+    (x, xdot) the run stored, phase by phase; right-continuous at events (the state just
+    after a jump is returned at its time). Third-order accurate between steps."""
+
+    def __init__(self, phases: list[Result]) -> None:
+        self.phases = phases
+        self.t0 = np.array([ph.t0 for ph in phases])
+
+    def __call__(self, t: Any) -> np.ndarray:
+        tt = np.atleast_1d(np.asarray(t, dtype=float))
+        out = np.array([self._one(v) for v in tt])
+        return out[0] if np.ndim(t) == 0 else out
+
+    def _one(self, t: float) -> np.ndarray:
+        i = max(int(np.searchsorted(self.t0, t, side="right")) - 1, 0)
+        ph = self.phases[i]
+        ts, xs, fs = ph.t_steps, ph.x_steps, ph.f_steps
+        if ts.shape[0] == 1 or t <= ts[0]:
+            return xs[0].copy()
+        if t >= ts[-1]:
+            return xs[-1].copy()
+        k = min(int(np.searchsorted(ts, t, side="right")) - 1, ts.shape[0] - 2)
+        dt = ts[k + 1] - ts[k]
+        if dt <= 0.0:
+            return xs[k + 1].copy()
+        th = (t - ts[k]) / dt
+        h00 = 2 * th**3 - 3 * th**2 + 1
+        h10 = th**3 - 2 * th**2 + th
+        h01 = -2 * th**3 + 3 * th**2
+        h11 = th**3 - th**2
+        return h00 * xs[k] + h10 * dt * fs[k] + h01 * xs[k + 1] + h11 * dt * fs[k + 1]
 
 
 def _intervals(grid: ControlGrid | None, nu: int, tr: _Track, watch: Guard | None,

@@ -141,3 +141,28 @@ def test_guard_that_never_fires_is_a_failure():
     phases = _hopper()
     r = simulate(phases[:1], [3.0, 5.0], [1.0, 40.0, 0.8], max_phase_duration=1.0)
     assert not r.success and r.status == -2 and "guard" in r.message
+
+
+def test_dense_output_of_a_bouncing_ball_is_the_parabola():
+    """sol(t) (cubic Hermite on the stored steps) reproduces the piecewise parabola of the
+    bouncing ball exactly, including right-continuity at the impacts."""
+    ph = Phase(OdeSystem(ball_rhs, 4, 2), Guard(ball_ground_guard, -1), Jump(ball_bounce_jump))
+    y0, v0, e = 1.0, 0.5, 0.8
+    r = simulate([ph], [0.0, y0, 0.3, v0], [1.0, 0.0, e], t_final=5.0, cycle=True,
+                 method="rk4", n_steps=3)
+    t1 = v0 + np.sqrt(v0**2 + 2 * y0)
+    v1 = e * np.sqrt(v0**2 + 2 * y0)
+    tt = np.linspace(0.0, 4.9, 97)
+
+    def y_exact(t):
+        if t < t1:
+            return y0 + v0 * t - t**2 / 2
+        s = t - t1
+        if s < 2 * v1:
+            return v1 * s - s**2 / 2
+        s -= 2 * v1
+        return e * v1 * s - s**2 / 2
+
+    np.testing.assert_allclose(r.sol(tt)[:, 1], [y_exact(t) for t in tt], atol=1e-12)
+    np.testing.assert_allclose(r.sol(tt)[:, 0], 0.3 * tt, atol=1e-12)
+    assert r.sol(t1)[3] == pytest.approx(v1, abs=1e-12)      # after the jump
