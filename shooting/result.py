@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from typing import Any
 
 import numpy as np
@@ -33,19 +34,37 @@ class Result(dict):
     def __dir__(self) -> list[str]:
         return list(self.keys())
 
-    def save_npz(self, path: str) -> None:
-        """Arrays and scalars to one ``.npz`` (nested results are flattened with '.')."""
-        flat: dict[str, Any] = {}
+    def flat(self) -> dict[str, Any]:
+        """Plain data only, nested results and lists flattened to dotted keys; callables
+        (e.g. a dense-output ``sol``), slices and None are left out."""
+        out: dict[str, Any] = {}
 
         def walk(prefix: str, obj: Any) -> None:
             if isinstance(obj, dict):
                 for k, v in obj.items():
                     walk(f"{prefix}{k}.", v)
-            elif isinstance(obj, list):
+            elif isinstance(obj, list | tuple):
                 for i, v in enumerate(obj):
                     walk(f"{prefix}{i}.", v)
-            elif obj is not None:
-                flat[prefix[:-1]] = np.asarray(obj)
+            elif obj is None or callable(obj) or isinstance(obj, slice):
+                return
+            else:
+                out[prefix[:-1]] = obj
 
         walk("", self)
-        np.savez(path, **flat)
+        return out
+
+    def save_npz(self, path: str) -> None:
+        """All arrays and scalars to one ``.npz`` (keys as in :meth:`flat`)."""
+        np.savez(path, **{k: np.asarray(v) for k, v in self.flat().items()})
+
+    def to_json(self) -> str:
+        """The scalars and arrays as JSON (arrays as nested lists; keys as in :meth:`flat`)."""
+        def plain(v: Any) -> Any:
+            if isinstance(v, np.ndarray):
+                return v.tolist()
+            if isinstance(v, np.generic):
+                return v.item()
+            return v
+
+        return json.dumps({k: plain(v) for k, v in self.flat().items()})

@@ -166,3 +166,19 @@ def test_dense_output_of_a_bouncing_ball_is_the_parabola():
     np.testing.assert_allclose(r.sol(tt)[:, 1], [y_exact(t) for t in tt], atol=1e-12)
     np.testing.assert_allclose(r.sol(tt)[:, 0], 0.3 * tt, atol=1e-12)
     assert r.sol(t1)[3] == pytest.approx(v1, abs=1e-12)      # after the jump
+
+
+def test_results_serialize_to_json_and_npz(tmp_path):
+    """A hybrid result (nested phase results, lists, a dense-output callable) round-trips
+    its data through JSON and NPZ."""
+    import json
+    ph = Phase(OdeSystem(ball_rhs, 4, 2), Guard(ball_ground_guard, -1), Jump(ball_bounce_jump))
+    r = simulate([ph], [0.0, 1.0, 0.3, 0.5], [1.0, 0.0, 0.8], t_final=3.0, cycle=True,
+                 method="rk4", n_steps=4)
+    data = json.loads(r.to_json())
+    assert data["status"] == 1 and data["t_events"] == list(r.t_events)
+    np.testing.assert_array_equal(data["phases.1.x_steps"], r.phases[1].x_steps)
+    r.save_npz(tmp_path / "run.npz")
+    with np.load(tmp_path / "run.npz") as z:
+        np.testing.assert_array_equal(z["x1_dx0"], r.x1_dx0)
+        assert "sol" not in z.files

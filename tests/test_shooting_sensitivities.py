@@ -114,3 +114,21 @@ def test_step_sensitivities_match_fd_at_every_step(method, kw):
     np.testing.assert_allclose(r.jac_steps[-1], r.jac, rtol=0, atol=1e-15)
     for k in range(r.n_steps + 1):
         assert_blocks_close(r.jac_steps[k], fd[k], r.columns, what=f"x_steps[{k}]")
+
+
+@pytest.mark.parametrize("method,kw", [("rk4", {"n_steps": 3}), ("dopri5", {})])
+def test_zero_duration_interval(method, kw):
+    """h = 0: x = x0, dx/dx0 = I, and dx/dh = int_0^1 f(t0, x0, u(s), p) ds (u linear)."""
+    r = integrate_interval(SYS, X0, U0, U1, P, 0.0, T0, method=method, **kw)
+    assert r.success
+    np.testing.assert_array_equal(r.x, X0)
+    np.testing.assert_array_equal(r.x_dx0, np.eye(2))
+    f = np.zeros(2)
+    pendulum_rhs(T0, X0, 0.5 * (U0 + U1), P, SYS.data, f, np.zeros((2, 7)), False)
+    np.testing.assert_allclose(r.x_dh, f, rtol=1e-14)   # f is affine in u
+
+
+def test_step_limit_is_reported():
+    r = integrate_interval(SYS, X0, U0, U1, P, 50.0, method="dopri5", max_steps=10)
+    assert r.status == -1 and not r.success and r.n_steps == 10 and r.s < 1.0
+    assert "steps" in r.message
