@@ -4,12 +4,14 @@
   solve_ivp (DOP853, rtol 1e-12) to 1e-8 with the adaptive DOPRI5 scheme.
 * Every sensitivity block (x0, u0, u1, p, h, t0) equals central finite differences of the
   same integrator (1e-6 relative), for each of the four actuator configurations and both
-  phases, fixed-step RK4 and adaptive DOPRI5 (step sequence frozen).
+  phases, fixed-step RK4 and adaptive DOPRI5 (step sequence frozen); likewise the
+  quadrature of the motor power / loss rates and its gradient.
 * Across a touchdown (guard y_f - r_foot, direction -1, plastic impact map), the derivative
   of the full hybrid map flight -> impact -> stance equals FD of that map.
 """
 
 import itertools
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -106,7 +108,10 @@ def central_fd(fun, z, rel=1e-6):
 @pytest.mark.parametrize("phase", ["flight", "stance"])
 @pytest.mark.parametrize("method", ["rk4", "dopri5"])
 def test_every_sensitivity_block_matches_fd(hip, leg, phase, method):
+    """Every block of the end state and of the motor_quad quadrature (motor power and
+    electrical loss rates, integrated on the same steps) against central FD."""
     model, system, x0, p = setup(hip, leg, phase)
+    system = replace(system, quad=kernels.motor_quad, nquad=4)
     nx = model.nx
     h, t0 = 0.3, 0.2
     kw = {"n_steps": 12} if method == "rk4" else {"rtol": 1e-8, "atol": 1e-10}
@@ -114,15 +119,18 @@ def test_every_sensitivity_block_matches_fd(hip, leg, phase, method):
     frozen = kw if method == "rk4" else {"grid": r.s_steps}
 
     def end_state(z):
-        return integrate_interval(system, z[:nx], z[nx:nx + 2], z[nx + 2:nx + 4],
-                                  z[nx + 4:nx + 10], z[-2], z[-1], method=method,
-                                  sensitivities=False, **frozen).x
+        rr = integrate_interval(system, z[:nx], z[nx:nx + 2], z[nx + 2:nx + 4],
+                                z[nx + 4:nx + 10], z[-2], z[-1], method=method,
+                                sensitivities=False, **frozen)
+        return np.concatenate([rr.x, rr.q])
 
     fd = central_fd(end_state, np.concatenate([x0, U0, U1, p, [h, t0]]))
-    scale = max(1.0, np.abs(fd).max())
-    for name, cols in r.columns.items():
-        err = np.abs(r.jac[:, cols] - fd[:, cols]).max()
-        assert err <= 1e-6 * scale, f"d x / d {name}: {err:.2e}"
+    assert np.abs(r.q).max() > 1e-3
+    for what, jac, ref in (("x", r.jac, fd[:nx]), ("q", r.jac_q, fd[nx:])):
+        scale = max(1.0, np.abs(ref).max())
+        for name, cols in r.columns.items():
+            err = np.abs(jac[:, cols] - ref[:, cols]).max()
+            assert err <= 1e-6 * scale, f"d {what} / d {name}: {err:.2e}"
 
 
 @pytest.mark.parametrize(("hip", "leg"), CONFIGS)
