@@ -8,7 +8,9 @@ See :mod:`shooting.integrate` for the problem, the Python API and why it is buil
 
 from __future__ import annotations
 
+import hashlib
 import warnings
+from pathlib import Path
 
 import numpy as np
 from numba import njit, types
@@ -23,6 +25,43 @@ _EPS = float(np.finfo(float).eps)
 # First-class function types are flagged experimental; they are what makes the cache work.
 warnings.filterwarnings("ignore", category=NumbaExperimentalFeatureWarning)
 
+# numba keys a cached function on its own source file only, but the core compiles in the
+# code of _rk.py, _locate.py and contract.py: after an edit there, the cache would go on
+# serving the old binary (observed: a 3x slower sensitivity loop survived a rewrite).
+# The stamp below is a digest of all four files; a mismatch drops the core's cache entries.
+_SOURCES = ("_core.py", "_rk.py", "_locate.py", "contract.py")
+_DIGEST = hashlib.sha1(b"".join((Path(__file__).parent / n).read_bytes()
+                                for n in _SOURCES)).hexdigest()
+_checked: list[bool] = []
+
+
+def _drop_stale_cache(dispatcher) -> None:
+    if _checked:
+        return
+    _checked.append(True)
+    try:
+        cache_dir = Path(dispatcher._cache._cache_path)
+        stamp = cache_dir / "shooting_core.stamp"
+        if stamp.exists() and stamp.read_text() == _DIGEST:
+            return
+        for f in cache_dir.glob("_core.*.nb[ic]"):
+            f.unlink()
+        cache_dir.mkdir(parents=True, exist_ok=True)
+        stamp.write_text(_DIGEST)
+    except OSError:
+        pass  # read-only install: the cache is then as fresh as the install itself
+
+
+def _core_jit(sig):
+    """``@njit(sig, cache=True)`` (eager, one signature) after the stale-cache check."""
+    def wrap(fn):
+        disp = njit(cache=True)(fn)
+        _drop_stale_cache(disp)
+        disp.compile(sig.args)
+        disp.disable_compile()
+        return disp
+    return wrap
+
 _f = types.float64
 _i = types.int64
 _b = types.boolean
@@ -35,7 +74,7 @@ _im = types.int64[:, ::1]
 _K = KERNEL_TYPE
 
 
-@njit(_f(_K, _f, _f, _v, _v, _v, _v, _v, _v, _v, _v, _m, _f, _f, _f), cache=True)
+@_core_jit(_f(_K, _f, _f, _v, _v, _v, _v, _v, _v, _v, _v, _m, _f, _f, _f))
 def _initial_step(rhs, t0, h, x, f0, u0, u1, p, data, xs, f1, jac, rtol, atol, err_exp):
     """First step in s by Hairer's rule (as scipy's ``select_initial_step``), at most 1."""
     nx = x.shape[0]
@@ -79,7 +118,7 @@ _CORE_SIG = types.void(
 )
 
 
-@njit(_CORE_SIG, cache=True)
+@_core_jit(_CORE_SIG)
 def integrate_core(rhs, quad, guard, A, B, C, E, P, adaptive, grid, rtol, atol, first_step,
                    max_steps, err_exp, direction, terminal, t0, h, x0, u0, u1, p, data,
                    want_sens, x_out, q_out, S_out, SQ_out, s_steps, x_steps, S_steps, ev, dte,
@@ -273,7 +312,7 @@ _BATCH_SIG = types.void(
 )
 
 
-@njit(_BATCH_SIG, cache=True)
+@_core_jit(_BATCH_SIG)
 def integrate_batch_core(rhs, quad, guard, A, B, C, E, P, adaptive, grid_flat, grid_ptr, rtol,
                          atol, first_step, max_steps, err_exp, direction, terminal, t0s, hs, X0,
                          U, p, data, want_sens, X_out, Q_out, S_out, SQ_out, s_steps, x_steps,

@@ -29,6 +29,10 @@ Numba approach (measured with numba 0.68 on this project's machine, 2 cores):
   four configurations share them) + first integration 28 s. Warm cache: 0.6 s to the
   first result. Per call, the Python layer costs ~75 us (validation, allocation, result);
   :func:`integrate_phase` pays it once for all intervals of a phase.
+* numba's cache is keyed on each function's own file, while the core compiles in code
+  from ``_rk.py``/``_locate.py``/``contract.py``; ``_core.py`` therefore stamps its cache
+  with a digest of all four and drops stale entries (an edit of ``_rk.py`` once left a
+  3x slower binary in use).
 """
 
 from __future__ import annotations
