@@ -185,8 +185,7 @@ def simulate(phases: Sequence[Phase], x0: Any, p: Any, *, t0: float = 0.0,
                     tr.t = float(t_final)   # t_a + (t_final - t_a) may round below it
                     ended = True
                     break
-            if stop:
-                break
+            # A failed phase is kept up to where it failed, for diagnosis.
             t_steps = np.concatenate(steps_t)
             x_steps = np.concatenate(steps_x)
             ts.append(t_steps)
@@ -197,6 +196,8 @@ def simulate(phases: Sequence[Phase], x0: Any, p: Any, *, t0: float = 0.0,
                                     t1=tr.t, x0=x_start, x1=tr.x.copy(), q=q,
                                     t_steps=t_steps, x_steps=x_steps, f_steps=f_steps,
                                     event=fired))
+            if stop:
+                break
             if ended:
                 status, message, stop = 1, "t_final was reached.", True
                 break
@@ -223,11 +224,14 @@ def simulate(phases: Sequence[Phase], x0: Any, p: Any, *, t0: float = 0.0,
                 ev_plus.append(x_plus.copy())
                 ev_phase.append(ip)
             elif fired:
+                nxt = phases[(ip + 1) % len(phases)] if (cycle or ip + 1 < len(phases)) \
+                    else None
+                # no jump, but the dynamics switch: Sigma = I + (f+ - f-) g_x / (g_x f-)
+                salt.append(_saltation(ph, sys_, nxt, tr.t, tr.x, tr.x, u_e, p_))
                 ev_t.append(tr.t)
                 ev_minus.append(tr.x.copy())
                 ev_plus.append(tr.x.copy())
                 ev_phase.append(ip)
-                salt.append(None)
         if not cycle:
             break
     same = len({x.shape[1] for x in xs}) == 1

@@ -105,6 +105,12 @@ def test_hopper_switching_times_match_solve_ivp():
     np.testing.assert_allclose(r.phases[1].x1, b.y_events[0][0], atol=1e-9)
     assert r.phases[2].t1 == pytest.approx(r.t_events[1] + 0.4, abs=1e-14)
     assert [ph.name for ph in r.phases] == ["flight", "stance", "flight2"]
+    # switching without a jump still has a saltation matrix: I + (f+ - f-) g_x / (g_x f-)
+    lift = r.phases[1].x1
+    f_minus = np.array([lift[1], -p[0] + p[1] * (1 - lift[0]) - p[2] * lift[1]])
+    f_plus = np.array([lift[1], -p[0]])
+    expected = np.eye(2) + np.outer(f_plus - f_minus, [1.0, 0.0]) / f_minus[0]
+    np.testing.assert_allclose(r.saltation[1], expected, rtol=1e-12, atol=1e-12)
 
 
 @pytest.mark.parametrize("method,kw", [("rk4", {"n_steps": 6}), ("dopri5", {"n_steps": 3})])
@@ -182,3 +188,13 @@ def test_results_serialize_to_json_and_npz(tmp_path):
     with np.load(tmp_path / "run.npz") as z:
         np.testing.assert_array_equal(z["x1_dx0"], r.x1_dx0)
         assert "sol" not in z.files
+
+
+def test_failed_integration_is_reported_with_its_partial_trajectory():
+    """A phase that exceeds the step limit ends the run with success False; the phase's
+    trajectory up to the failure is kept."""
+    stiff = [Phase(OdeSystem(hop_stance, 2, 1, data=np.array([1.0])), None, None, "stiff")]
+    r = simulate(stiff, [0.9, 0.0], [1.0, 1e12, 0.0], method="dopri5",
+                 controls=[ControlGrid.constant([0.0], 1.0)])
+    assert not r.success and r.status < 0 and "phase 0" in r.message
+    assert len(r.phases) == 1 and r.t.size >= 1
