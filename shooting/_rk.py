@@ -34,8 +34,8 @@ def rk_step(rhs, A, B, C, t0, h, s, ds, x, u0, u1, p, data, F, J, x_new, u, f,
 
     Writes the stages into F/J, the new state into x_new and f(s + ds, x_new) into the extra
     row ``F[ns]``/``J[ns]`` (error estimate, dense output, first stage of the next step).
-    Stage states go to a scratch row of ``x_new`` users do not see, so they are recomputed
-    by :func:`stage_state` where needed (cheaper than storing ns * nx per step).
+    ``x_new`` doubles as scratch for the stage states, which are not kept: the quadrature
+    pass recomputes them with :func:`stage_state` (cheaper than storing ns * nx per trial).
     """
     ns = B.shape[0]
     nx = x.shape[0]

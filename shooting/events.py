@@ -12,9 +12,10 @@ and ``terminal``. The event is located in two stages:
 Locating the root of the real, truncated step (not of the interpolant) makes the event state
 the result of an ordinary Runge-Kutta step of length tau; its derivative is then that of the
 discrete scheme: the sensitivity twin gives dx/dz and dx/dtau, and the implicit function
-theorem on g = 0 gives dtau/dz (:func:`event_correction`). A jump map after the event is a
-chain rule (:func:`jump_chain`). In the limit of exact integration this product is the
-saltation matrix, which :func:`saltation_matrix` computes from f-, f+ in closed form.
+theorem on g = 0 gives dtau/dz. The jitted parts (location, ``event_correction``) live in
+:mod:`shooting._locate`. A jump map after the event is a chain rule (:func:`jump_chain`).
+In the limit of exact integration this product is the saltation matrix, which
+:func:`saltation_matrix` computes from f-, f+ in closed form.
 """
 
 from __future__ import annotations
@@ -76,8 +77,8 @@ def saltation_matrix(f_minus: np.ndarray, f_plus: np.ndarray, g_x: np.ndarray,
 
     ``Sigma = D + (f+ - D f- - D_t) g_x / (g_x f- + g_t)`` with D = dDelta/dx (identity when
     there is no jump). Sensitivities to u, p follow the same pattern with g_x, D replaced by
-    their u, p columns added (see :func:`event_correction`, which the core uses and which
-    agrees with this to integration accuracy).
+    their u, p columns added (see ``shooting._locate.event_correction``, which the core uses
+    and which agrees with this to integration accuracy).
     """
     f_minus = np.asarray(f_minus, dtype=float)
     n = f_minus.shape[0]
