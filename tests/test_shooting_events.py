@@ -13,6 +13,7 @@
 
 import numpy as np
 import pytest
+from finite_differences import central_fd
 from scipy.integrate import solve_ivp
 
 from shooting import Guard, Jump, OdeSystem, integrate_interval, saltation_matrix
@@ -72,15 +73,6 @@ def test_direction_and_non_terminal_events():
     assert r.status == 0 and r.t == 3.0
 
 
-def _fd(fun, z, rel=1e-6):
-    cols = []
-    for i in range(z.shape[0]):
-        dz = rel * max(1.0, abs(z[i]))
-        e = np.zeros_like(z)
-        e[i] = dz
-        cols.append((fun(z + e) - fun(z - e)) / (2 * dz))
-    return np.stack(cols, axis=-1)
-
 
 @pytest.mark.parametrize("method,kw", [("rk4", {"n_steps": 7}), ("dopri5", {"n_steps": 5}),
                                         ("rkf45", {"n_steps": 5})])
@@ -98,7 +90,7 @@ def test_terminal_event_total_derivatives_match_fd(method, kw):
 
     r = integrate_interval(BALL, x0, u0, u1, p, 5.0, 0.1, method=method, event=GROUND, **kw)
     J = np.vstack([r.jac, r.t_dz])
-    fd = _fd(hybrid_map, z0)
+    fd = central_fd(hybrid_map, z0)
     scale = np.abs(fd).max()
     assert np.abs(J - fd).max() <= 1e-6 * scale
 
@@ -123,7 +115,7 @@ def test_hybrid_map_derivative_across_jump_matches_fd(method, kw):
 
     r = simulate(phases, x0, p, t_final=2.5, method=method, **kw)
     J = np.hstack([r.x1_dx0, r.x1_dp])
-    fd = _fd(hybrid_map, np.concatenate([x0, p]))
+    fd = central_fd(hybrid_map, np.concatenate([x0, p]))
     assert np.abs(J - fd).max() <= 1e-6 * np.abs(fd).max()
     # A smooth-flow derivative would miss the jump: make sure the test can tell.
     assert np.abs(r.x1_dx0[3, 1]) > 0.1

@@ -21,6 +21,7 @@ if not all(hasattr(kernels, k) for k in ("flight_rhs", "stance_rhs", "touchdown_
                                          "liftoff_guard", "impact_jump")):
     pytest.skip("monoped.kernels lacks the contract kernels", allow_module_level=True)
 
+from finite_differences import central_fd  # noqa: E402
 from scipy.integrate import solve_ivp  # noqa: E402
 
 from monoped import Monoped  # noqa: E402
@@ -93,15 +94,6 @@ def test_end_state_matches_solve_ivp(hip, leg, phase):
     assert np.abs(r.x - x0).max() > 1e-2          # the state does move
     np.testing.assert_allclose(r.x, ref, rtol=0, atol=1e-8)
 
-
-def central_fd(fun, z, rel=1e-6):
-    cols = []
-    for i in range(z.shape[0]):
-        dz = rel * max(1.0, abs(z[i]))
-        e = np.zeros_like(z)
-        e[i] = dz
-        cols.append((fun(z + e) - fun(z - e)) / (2 * dz))
-    return np.stack(cols, axis=-1)
 
 
 @pytest.mark.parametrize(("hip", "leg"), CONFIGS)

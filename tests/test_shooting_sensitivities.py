@@ -8,6 +8,7 @@ internal numerical differentiation computes. Also: the batch entry equals interv
 
 import numpy as np
 import pytest
+from finite_differences import central_fd
 
 from shooting import OdeSystem, integrate_interval, integrate_phase
 from shooting.examples import pendulum_quad, pendulum_rhs
@@ -27,15 +28,6 @@ def _run(z, sens=False, **kw):
     return integrate_interval(SYS, z[:2], z[2:3], z[3:4], z[4:7], z[7], z[8],
                               sensitivities=sens, **kw)
 
-
-def central_fd(fun, z, rel=1e-6):
-    cols = []
-    for i in range(z.shape[0]):
-        dz = rel * max(1.0, abs(z[i]))
-        e = np.zeros_like(z)
-        e[i] = dz
-        cols.append((fun(z + e) - fun(z - e)) / (2 * dz))
-    return np.stack(cols, axis=-1)
 
 
 def assert_blocks_close(jac, fd, columns, rtol=1e-6, what="x"):
