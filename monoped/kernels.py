@@ -205,42 +205,35 @@ def _mass_matrix(x: np.ndarray, p: np.ndarray, data: np.ndarray, nq: int,
 
 
 @njit(cache=True, error_model="numpy")
-def _dmass_times(x: np.ndarray, data: np.ndarray, nq: int, v: np.ndarray, wg: np.ndarray,
-                 wl: np.ndarray) -> None:
-    """wg = (dM/dgamma) v, wl = (dM/dl) v in full coordinates (motor part excluded:
-    it depends on p only)."""
+def _dmass_times(x: np.ndarray, data: np.ndarray, nq: int, v0: float, v1: float, vg: float,
+                 vl: float) -> tuple:
+    """(dM/dgamma) v and (dM/dl) v for the reduced velocity v = [v0, v1, vg, vl] (motor part
+    excluded: it depends on p only), as the reduced generalized forces
+    (wg0, wg1, wg_gamma, wg_l, wl0, wl1, wl_gamma); the l entry of (dM/dl) v is zero."""
     c, sg, l, gd, ld, s, l3r = _leg(x, data, nq)
     m3 = data[D_M3]
-    v0, v1, v2, v3 = v[0], v[1], v[Q_PHI] + v[Q_ALPHA], v[Q_L]
-    g2 = -s * sg * v0 + s * c * v1
-    wg[0] = -s * sg * v2 + m3 * c * v3
-    wg[1] = s * c * v2 + m3 * sg * v3
-    wg[Q_PHI] = g2
-    wg[Q_ALPHA] = g2
-    wg[Q_L] = m3 * c * v0 + m3 * sg * v1
-    wl_gamma = m3 * c * v0 + m3 * sg * v1 + 2.0 * m3 * l3r * v2
-    wl[0] = m3 * c * v2
-    wl[1] = m3 * sg * v2
-    wl[Q_PHI] = wl_gamma
-    wl[Q_ALPHA] = wl_gamma
-    wl[Q_L] = 0.0
-    for i in range(5, nq):
-        wg[i] = 0.0
-        wl[i] = 0.0
+    return (-s * sg * vg + m3 * c * vl, s * c * vg + m3 * sg * vl, -s * sg * v0 + s * c * v1,
+            m3 * c * v0 + m3 * sg * v1, m3 * c * vg, m3 * sg * vg,
+            m3 * c * v0 + m3 * sg * v1 + 2.0 * m3 * l3r * vg)
+
+
+@njit(cache=True, error_model="numpy")
+def _bias_terms(x: np.ndarray, data: np.ndarray, nq: int) -> tuple:
+    """h(q, qd) in reduced form (h_x, h_y, h_gamma, h_l): Coriolis, centrifugal and gravity
+    terms, M qdd + h = tau (section 1); h_phi = h_alpha = h_gamma, zero on the motors."""
+    c, sg, l, gd, ld, s, l3r = _leg(x, data, nq)
+    m3, g = data[D_M3], data[D_GRAVITY]
+    mt = data[D_M1] + data[D_M2] + m3
+    return (-s * gd * gd * sg + 2.0 * m3 * ld * gd * c,
+            s * gd * gd * c + 2.0 * m3 * ld * gd * sg + g * mt,
+            2.0 * m3 * l3r * ld * gd + g * s * sg, -m3 * l3r * gd * gd - g * m3 * c)
 
 
 @njit(cache=True, error_model="numpy")
 def _bias(x: np.ndarray, data: np.ndarray, nq: int, h: np.ndarray) -> None:
-    """h(q, qd): Coriolis, centrifugal and gravity terms, M qdd + h = tau (section 1)."""
-    c, sg, l, gd, ld, s, l3r = _leg(x, data, nq)
-    m3, g = data[D_M3], data[D_GRAVITY]
-    mt = data[D_M1] + data[D_M2] + m3
-    hg = 2.0 * m3 * l3r * ld * gd + g * s * sg
-    h[0] = -s * gd * gd * sg + 2.0 * m3 * ld * gd * c
-    h[1] = s * gd * gd * c + 2.0 * m3 * ld * gd * sg + g * mt
-    h[Q_PHI] = hg
-    h[Q_ALPHA] = hg
-    h[Q_L] = -m3 * l3r * gd * gd - g * m3 * c
+    """h(q, qd) in full coordinates."""
+    h[0], h[1], h[Q_PHI], h[Q_L] = _bias_terms(x, data, nq)
+    h[Q_ALPHA] = h[Q_PHI]
     for i in range(5, nq):
         h[i] = 0.0
 
@@ -277,23 +270,22 @@ def _sub_bias_derivatives(x: np.ndarray, data: np.ndarray, nq: int, D: np.ndarra
 
 @njit(cache=True, error_model="numpy")
 def _forces(x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray, nq: int,
-            tau: np.ndarray, D: np.ndarray, want: bool) -> None:
-    """Generalized forces tau of springs, dampers and motors (section 2, eqs. 1-4);
-    with `want`, D[:, col] += dtau/d(column)."""
-    for i in range(nq):
-        tau[i] = 0.0
+            D: np.ndarray, want: bool) -> tuple[float, float]:
+    """Spring + damper forces (ts_alpha, ts_l) of section 2, eqs. 1-4: ts acts +1 on the
+    joint and -1 on a SEA motor, the motor force F_j on `_force_index(j)`; with `want`,
+    D[:, col] += dtau/d(column) of the generalized forces tau."""
     cu = 2 * nq
     cp = cu + NU
+    ts0 = 0.0
+    ts1 = 0.0
     for j in range(2):
         disp, wrel, k, b, dbdk, jq, m = _spring(x, p, data, nq, j)
         ts = k * disp + b * wrel
-        fi = _force_index(data, j)
-        tau[jq] += ts
-        if m >= 0:
-            tau[m] -= ts  # SEA: the spring reacts on the motor
-        tau[fi] += u[j]
+        if j == 0:
+            ts0 = ts
+        else:
+            ts1 = ts
         if want:
-            # the spring force ts acts +1 on the joint and -1 on a SEA motor
             for col, val in ((jq, -k), (nq + jq, -b), (cp + P_K + j, disp + dbdk * wrel)):
                 D[jq, col] += val
                 if m >= 0:
@@ -305,7 +297,8 @@ def _forces(x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray, nq: i
                 D[m, nq + m] -= b
             else:
                 D[jq, cp + P_UOFF + j] += k
-            D[fi, cu + j] += 1.0
+            D[_force_index(data, j), cu + j] += 1.0
+    return ts0, ts1
 
 
 # ---------------------------------------------------------------------------------------
@@ -313,43 +306,50 @@ def _forces(x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray, nq: i
 
 
 @njit(cache=True, error_model="numpy")
-def _contact(x: np.ndarray, data: np.ndarray, nq: int, g: np.ndarray, J: np.ndarray,
-             a: np.ndarray) -> None:
-    """Rolling-foot constraints g = [x_f + r gamma - c, y_f - r], J = dg/dq, a = Jdot qd."""
+def _contact_terms(x: np.ndarray, data: np.ndarray, nq: int) -> tuple:
+    """Rolling-foot constraints g = [x_f + r gamma - c, y_f - r], the distinct entries of
+    J = dg/dq (J = [[1, 0, J02, J02, J04], [0, 1, J12, J12, J14]], zero on the motors) and
+    a = Jdot qd: (g0, g1, J02, J04, J12, J14, a0, a1)."""
     c, sg, l, gd, ld, s, l3r = _leg(x, data, nq)
     r = data[D_RFOOT]
     gam = x[Q_PHI] + x[Q_ALPHA]
-    g[0] = x[Q_X] + l * sg + r * gam - data[D_CONTACT]
-    g[1] = x[Q_Y] - l * c - r
+    return (x[Q_X] + l * sg + r * gam - data[D_CONTACT], x[Q_Y] - l * c - r, l * c + r, sg,
+            l * sg, -c, 2.0 * ld * gd * c - l * gd * gd * sg,
+            2.0 * ld * gd * sg + l * gd * gd * c)
+
+
+@njit(cache=True, error_model="numpy")
+def _contact(x: np.ndarray, data: np.ndarray, nq: int, g: np.ndarray, J: np.ndarray,
+             a: np.ndarray) -> None:
+    """g, J (2, nq), a of `_contact_terms` as arrays."""
+    g[0], g[1], j02, j04, j12, j14, a[0], a[1] = _contact_terms(x, data, nq)
     for i in range(2):
         for k in range(nq):
             J[i, k] = 0.0
     J[0, 0] = 1.0
     J[1, 1] = 1.0
-    J[0, Q_PHI] = J[0, Q_ALPHA] = l * c + r
-    J[1, Q_PHI] = J[1, Q_ALPHA] = l * sg
-    J[0, Q_L] = sg
-    J[1, Q_L] = -c
-    a[0] = 2.0 * ld * gd * c - l * gd * gd * sg
-    a[1] = 2.0 * ld * gd * sg + l * gd * gd * c
+    J[0, Q_PHI] = J[0, Q_ALPHA] = j02
+    J[1, Q_PHI] = J[1, Q_ALPHA] = j12
+    J[0, Q_L] = j04
+    J[1, Q_L] = j14
 
 
 @njit(cache=True, error_model="numpy")
-def _add_contact_derivatives(x: np.ndarray, data: np.ndarray, nq: int, v: np.ndarray,
-                             lam: np.ndarray, D1: np.ndarray, D2: np.ndarray,
+def _add_contact_derivatives(x: np.ndarray, data: np.ndarray, nq: int, vg: float, vl: float,
+                             lam0: float, lam1: float, D1: np.ndarray, D2: np.ndarray,
                              with_bias: bool) -> None:
     """D1[:, col] += (dJ/d col)^T lam, D2[:, col] -= (dJ/d col) v (+ d(Jdot qd)/d col if
-    `with_bias`): the constraint part of a differentiated KKT right-hand side."""
+    `with_bias`): the constraint part of a differentiated KKT right-hand side; v enters
+    through its reduced entries vg = v_phi + v_alpha, vl = v_l."""
     c, sg, l, gd, ld, s, l3r = _leg(x, data, nq)
-    v2, v3 = v[Q_PHI] + v[Q_ALPHA], v[Q_L]
     for col in (Q_PHI, Q_ALPHA):  # d/dgamma
-        _add_reduced(D1, col, 1.0, 0.0, 0.0, -l * sg * lam[0] + l * c * lam[1],
-                     c * lam[0] + sg * lam[1])
-        D2[0, col] -= -l * sg * v2 + c * v3
-        D2[1, col] -= l * c * v2 + sg * v3
-    _add_reduced(D1, Q_L, 1.0, 0.0, 0.0, c * lam[0] + sg * lam[1], 0.0)
-    D2[0, Q_L] -= c * v2
-    D2[1, Q_L] -= sg * v2
+        _add_reduced(D1, col, 1.0, 0.0, 0.0, -l * sg * lam0 + l * c * lam1,
+                     c * lam0 + sg * lam1)
+        D2[0, col] -= -l * sg * vg + c * vl
+        D2[1, col] -= l * c * vg + sg * vl
+    _add_reduced(D1, Q_L, 1.0, 0.0, 0.0, c * lam0 + sg * lam1, 0.0)
+    D2[0, Q_L] -= c * vg
+    D2[1, Q_L] -= sg * vg
     if with_bias:
         for col in (Q_PHI, Q_ALPHA):
             D2[0, col] -= -2.0 * ld * gd * sg - l * gd * gd * c
@@ -364,83 +364,107 @@ def _add_contact_derivatives(x: np.ndarray, data: np.ndarray, nq: int, v: np.nda
 
 
 # ---------------------------------------------------------------------------------------
-# linear algebra: M = L L^T (M is SPD), KKT systems by the Schur complement
+# linear algebra: the structure of M and the KKT systems, in scalars
+#
+# M = [[mt I, B, 0], [B^T, A, 0], [0, 0, diag(j_mot)]] on (x, y | phi, alpha, l | motors)
+# with B = [[s c, s c, m3 sg], [s sg, s sg, -m3 c]] and A = [[j1 + jg, jg, 0],
+# [jg, jg + jA, 0], [0, 0, m3 + jL]] (jA, jL: PEA rotor inertias). B^T B = diag(s^2, s^2,
+# m3^2) on (phi+alpha, l), so the Schur complement of the (x, y) block, A - B^T B / mt,
+# is a 2 x 2 block (phi, alpha) plus a scalar (l): M^{-1} r costs ~30 flops, no pivoting
+# (every block is SPD), and the SEA motor rows are decoupled. The stance KKT system is
+# solved by the Schur complement of M: Y = M^{-1} J^T (2 base vectors, zero on the motors),
+# S = (J M^{-1} J^T)^{-1} (2 x 2).
 
 
 @njit(cache=True, error_model="numpy")
-def _cholesky(A: np.ndarray, n: int, L: np.ndarray) -> None:
-    """Lower Cholesky factor; the diagonal holds the reciprocal pivots (saves divisions)."""
-    for j in range(n):
-        sjj = A[j, j]
-        for k in range(j):
-            sjj -= L[j, k] * L[j, k]
-        dinv = 1.0 / math.sqrt(sjj)
-        L[j, j] = dinv
-        for i in range(j + 1, n):
-            sij = A[i, j]
-            for k in range(j):
-                sij -= L[i, k] * L[j, k]
-            L[i, j] = sij * dinv
-
-
-@njit(cache=True, error_model="numpy")
-def _chol_solve(L: np.ndarray, n: int, b: np.ndarray) -> None:
-    """b <- M^{-1} b in place."""
-    for i in range(n):
-        si = b[i]
-        for k in range(i):
-            si -= L[i, k] * b[k]
-        b[i] = si * L[i, i]
-    for i in range(n - 1, -1, -1):
-        si = b[i]
-        for k in range(i + 1, n):
-            si -= L[k, i] * b[k]
-        b[i] = si * L[i, i]
-
-
-@njit(cache=True, error_model="numpy")
-def _kkt_factor(M: np.ndarray, J: np.ndarray, n: int, nc: int, L: np.ndarray,
-                Y: np.ndarray, S: np.ndarray) -> None:
-    """Factor [[M, -J^T], [J, 0]]: L = chol(M), Y = (M^{-1} J^T)^T, S = (J M^{-1} J^T)^{-1}."""
-    _cholesky(M, n, L)
+def _factor(x: np.ndarray, p: np.ndarray, data: np.ndarray, nq: int, nc: int) -> tuple:
+    """(F, K, mot): F the reduced inverse of M's base block, K the contact part (J entries,
+    Y, S; zero for nc = 0), mot = (motor index hip, leg, 1 / j_mot hip, leg)."""
+    c, sg, l, gd, ld, s, l3r = _leg(x, data, nq)
+    m3 = data[D_M3]
+    imt = 1.0 / (data[D_M1] + data[D_M2] + m3)
+    jg = data[D_J2] + data[D_J3] + data[D_M2] * data[D_L2] ** 2 + m3 * l3r * l3r
+    ma = _motor_index(data, 0)
+    ml = _motor_index(data, 1)
+    jma = _motor_inertia(p, data, 0)[0]
+    jml = _motor_inertia(p, data, 1)[0]
+    a12 = jg - s * s * imt
+    a11 = data[D_J1] + a12
+    a22 = a12 + (jma if ma < 0 else 0.0)
+    a33 = m3 - m3 * m3 * imt + (jml if ml < 0 else 0.0)
+    idet = 1.0 / (a11 * a22 - a12 * a12)
+    F = (imt, s * c, s * sg, m3 * sg, m3 * c, a22 * idet, -a12 * idet, a11 * idet, 1.0 / a33)
+    mot = (ma, ml, 1.0 / jma, 1.0 / jml)
     if nc == 0:
-        return
-    for r in range(2):
-        for i in range(n):
-            Y[r, i] = J[r, i]
-        _chol_solve(L, n, Y[r])
-    s00 = 0.0
-    s01 = 0.0
-    s11 = 0.0
-    for i in range(n):
-        s00 += J[0, i] * Y[0, i]
-        s01 += J[0, i] * Y[1, i]
-        s11 += J[1, i] * Y[1, i]
-    det = s00 * s11 - s01 * s01
-    S[0, 0] = s11 / det
-    S[1, 1] = s00 / det
-    S[0, 1] = S[1, 0] = -s01 / det
+        return F, (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+                   0.0, 0.0), mot
+    r = data[D_RFOOT]
+    j02, j04, j12, j14 = l * c + r, sg, l * sg, -c
+    y00, y01, y02, y03, y04 = _msolve(F, 1.0, 0.0, j02, j02, j04)
+    y10, y11, y12, y13, y14 = _msolve(F, 0.0, 1.0, j12, j12, j14)
+    s00 = y00 + j02 * (y02 + y03) + j04 * y04
+    s01 = y10 + j02 * (y12 + y13) + j04 * y14
+    s11 = y11 + j12 * (y12 + y13) + j14 * y14
+    idet = 1.0 / (s00 * s11 - s01 * s01)
+    return F, (j02, j04, j12, j14, y00, y01, y02, y03, y04, y10, y11, y12, y13, y14,
+               s11 * idet, -s01 * idet, s00 * idet), mot
 
 
 @njit(cache=True, error_model="numpy")
-def _kkt_solve(L: np.ndarray, J: np.ndarray, Y: np.ndarray, S: np.ndarray, n: int, nc: int,
-               z: np.ndarray, lam: np.ndarray) -> None:
-    """In place: (z, lam) = (r1, r2) on entry, the solution of
-    [[M, -J^T], [J, 0]] [z; lam] = [r1; r2] on exit (nc = 0: M z = r1)."""
-    _chol_solve(L, n, z)
+def _msolve(F: tuple, r0: float, r1: float, r2: float, r3: float, r4: float) -> tuple:
+    """M^{-1} r on the base coordinates (x, y, phi, alpha, l) by the Schur complement of
+    the (x, y) block (see above)."""
+    imt, sc, ssg, m3sg, m3c, i11, i12, i22, i33 = F
+    t0 = r0 * imt
+    t1 = r1 * imt
+    bt = sc * t0 + ssg * t1
+    rp = r2 - bt
+    ra = r3 - bt
+    zl = i33 * (r4 - m3sg * t0 + m3c * t1)
+    zp = i11 * rp + i12 * ra
+    za = i12 * rp + i22 * ra
+    zg = zp + za
+    return (t0 - imt * (sc * zg + m3sg * zl), t1 - imt * (ssg * zg - m3c * zl), zp, za, zl)
+
+
+@njit(cache=True, error_model="numpy")
+def _kkt_core(F: tuple, K: tuple, nc: int, r0: float, r1: float, r2: float, r3: float,
+              r4: float, e0: float, e1: float) -> tuple:
+    """[[M, -J^T], [J, 0]] [z; lam] = [r; e] on the base coordinates (nc = 0: M z = r,
+    lam = 0): returns (z0, ..., z4, lam0, lam1)."""
+    z0, z1, z2, z3, z4 = _msolve(F, r0, r1, r2, r3, r4)
     if nc == 0:
-        return
-    e0 = lam[0]
-    e1 = lam[1]
-    for i in range(n):
-        e0 -= J[0, i] * z[i]
-        e1 -= J[1, i] * z[i]
-    l0 = S[0, 0] * e0 + S[0, 1] * e1
-    l1 = S[1, 0] * e0 + S[1, 1] * e1
-    for i in range(n):
-        z[i] += Y[0, i] * l0 + Y[1, i] * l1
-    lam[0] = l0
-    lam[1] = l1
+        return z0, z1, z2, z3, z4, 0.0, 0.0
+    (j02, j04, j12, j14, y00, y01, y02, y03, y04, y10, y11, y12, y13, y14,
+     s00, s01, s11) = K
+    zg = z2 + z3
+    e0 -= z0 + j02 * zg + j04 * z4
+    e1 -= z1 + j12 * zg + j14 * z4
+    l0 = s00 * e0 + s01 * e1
+    l1 = s01 * e0 + s11 * e1
+    return (z0 + y00 * l0 + y10 * l1, z1 + y01 * l0 + y11 * l1, z2 + y02 * l0 + y12 * l1,
+            z3 + y03 * l0 + y13 * l1, z4 + y04 * l0 + y14 * l1, l0, l1)
+
+
+@njit(cache=True, error_model="numpy")
+def _kkt_solve_columns(F: tuple, K: tuple, mot: tuple, nc: int, D: np.ndarray,
+                       Dl: np.ndarray, ncol: int) -> None:
+    """`_kkt_core` in place on the ncol right-hand sides (D[:, c], Dl[:, c]) (Dl gets
+    zeros for nc = 0); the SEA motor rows are divided by their inertia."""
+    for c in range(ncol):
+        z0, z1, z2, z3, z4, l0, l1 = _kkt_core(F, K, nc, D[0, c], D[1, c], D[2, c], D[3, c],
+                                               D[4, c], Dl[0, c], Dl[1, c])
+        D[0, c] = z0
+        D[1, c] = z1
+        D[2, c] = z2
+        D[3, c] = z3
+        D[4, c] = z4
+        Dl[0, c] = l0
+        Dl[1, c] = l1
+    for m, im in ((mot[0], mot[2]), (mot[1], mot[3])):
+        if m >= 0:
+            for c in range(ncol):
+                D[m, c] *= im
 
 
 # ---------------------------------------------------------------------------------------
@@ -448,103 +472,65 @@ def _kkt_solve(L: np.ndarray, J: np.ndarray, Y: np.ndarray, S: np.ndarray, n: in
 
 
 @njit(cache=True, error_model="numpy")
-def _kkt_solve_columns(L: np.ndarray, J: np.ndarray, Y: np.ndarray, S: np.ndarray, n: int,
-                       nc: int, D: np.ndarray, Dl: np.ndarray, ncol: int) -> None:
-    """`_kkt_solve` of the ncol right-hand sides (D[:, c], Dl[:, c]) at once. The column
-    loop runs innermost over contiguous memory, so it vectorizes; one right-hand side at
-    a time is latency-bound and was 4x slower."""
-    for i in range(n):
-        for k in range(i):
-            lik = L[i, k]
-            for c in range(ncol):
-                D[i, c] -= lik * D[k, c]
-        d = L[i, i]
-        for c in range(ncol):
-            D[i, c] *= d
-    for i in range(n - 1, -1, -1):
-        for k in range(i + 1, n):
-            lki = L[k, i]
-            for c in range(ncol):
-                D[i, c] -= lki * D[k, c]
-        d = L[i, i]
-        for c in range(ncol):
-            D[i, c] *= d
-    if nc == 0:
-        return
-    for i in range(n):
-        j0 = J[0, i]
-        j1 = J[1, i]
-        for c in range(ncol):
-            Dl[0, c] -= j0 * D[i, c]
-            Dl[1, c] -= j1 * D[i, c]
-    s00, s01, s10, s11 = S[0, 0], S[0, 1], S[1, 0], S[1, 1]
-    for c in range(ncol):
-        e0 = Dl[0, c]
-        e1 = Dl[1, c]
-        Dl[0, c] = s00 * e0 + s01 * e1
-        Dl[1, c] = s10 * e0 + s11 * e1
-    for i in range(n):
-        y0 = Y[0, i]
-        y1 = Y[1, i]
-        for c in range(ncol):
-            D[i, c] += y0 * Dl[0, c] + y1 * Dl[1, c]
-
-
-@njit(cache=True, error_model="numpy")
 def _dynamics(x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray, nc: int,
-              want: bool, qdd: np.ndarray, lam: np.ndarray, D: np.ndarray,
-              Dl: np.ndarray) -> None:
-    """Accelerations qdd and (stance, nc = 2) contact force lam; with `want`, their
-    derivatives D[i, col] = d qdd_i / d col, Dl[r, col] = d lam_r / d col for the columns
-    [x | u | p | t]. Differentiating K z = r gives K dz = dr - dK z, solved with the same
-    factorization."""
+              want: bool, qdd: np.ndarray, o: int, D: np.ndarray,
+              Dl: np.ndarray) -> tuple[float, float]:
+    """Accelerations qdd[o : o + nq]; returns the (stance, nc = 2) contact force lam (zero
+    in flight); with `want`, their derivatives D[i, col] = d qdd_i / d col,
+    Dl[r, col] = d lam_r / d col for the columns [x | u | p | t]. Differentiating K z = r
+    gives K dz = dr - dK z, solved with the same factorization. The value path is scalar
+    code (no array is allocated)."""
     nq = n_coordinates(data)
     ncol = 2 * nq + NU + NP + 1
-    # one allocation, carved by rows (row slices are free; reshape views cost ~60 ns each)
-    w = np.empty((2 * nq + 10, nq))
-    M = w[:nq]
-    L = w[nq : 2 * nq]
-    J = w[2 * nq : 2 * nq + 2]
-    Y = w[2 * nq + 2 : 2 * nq + 4]
-    S = w[2 * nq + 4 : 2 * nq + 6]  # 2 x 2 in its first two columns
-    h = w[2 * nq + 6]
-    wg = w[2 * nq + 7]
-    wl = w[2 * nq + 8]
-    tmp2 = w[2 * nq + 9]
-    _mass_matrix(x, p, data, nq, M)
-    _bias(x, data, nq, h)
+    F, K, mot = _factor(x, p, data, nq, nc)
+    ma, ml, ima, iml = mot
+    h0, h1, hg, hl = _bias_terms(x, data, nq)
     if want:
-        for col in range(ncol):
-            for i in range(nq):
+        for i in range(nq):
+            for col in range(ncol):
                 D[i, col] = 0.0
+        for col in range(ncol):
             Dl[0, col] = 0.0
             Dl[1, col] = 0.0
-    _forces(x, u, p, data, nq, qdd, D, want)
-    for i in range(nq):
-        qdd[i] -= h[i]
-    lam[0] = 0.0
-    lam[1] = 0.0
+    ts0, ts1 = _forces(x, u, p, data, nq, D, want)
+    # tau - h: a SEA motor takes F - ts (decoupled), a PEA joint F + ts
+    fa = ts0 - hg
+    fl = ts1 - hl
+    if ma >= 0:
+        qdd[o + ma] = (u[0] - ts0) * ima
+    else:
+        fa += u[0]
+    if ml >= 0:
+        qdd[o + ml] = (u[1] - ts1) * iml
+    else:
+        fl += u[1]
+    e0 = 0.0
+    e1 = 0.0
     if nc > 0:
-        _contact(x, data, nq, tmp2, J, lam)
-        lam[0] = -lam[0]
-        lam[1] = -lam[1]
-    _kkt_factor(M, J, nq, nc, L, Y, S)
-    _kkt_solve(L, J, Y, S, nq, nc, qdd, lam)
+        a = _contact_terms(x, data, nq)
+        e0 = -a[6]
+        e1 = -a[7]
+    z0, z1, z2, z3, z4, l0, l1 = _kkt_core(F, K, nc, -h0, -h1, -hg, fa, fl, e0, e1)
+    qdd[o] = z0
+    qdd[o + 1] = z1
+    qdd[o + 2] = z2
+    qdd[o + 3] = z3
+    qdd[o + 4] = z4
     if not want:
-        return
+        return l0, l1
     _sub_bias_derivatives(x, data, nq, D)
-    _dmass_times(x, data, nq, qdd, wg, wl)
-    for i in range(nq):
-        D[i, Q_PHI] -= wg[i]
-        D[i, Q_ALPHA] -= wg[i]
-        D[i, Q_L] -= wl[i]
+    wg0, wg1, wgg, wgl, wl0, wl1, wlg = _dmass_times(x, data, nq, z0, z1, z2 + z3, z4)
+    _add_reduced(D, Q_PHI, -1.0, wg0, wg1, wgg, wgl)
+    _add_reduced(D, Q_ALPHA, -1.0, wg0, wg1, wgg, wgl)
+    _add_reduced(D, Q_L, -1.0, wl0, wl1, wlg, 0.0)
     for j in range(2):
         fi = _force_index(data, j)
-        D[fi, 2 * nq + NU + P_UBAR + j] -= _motor_inertia(p, data, j)[1] * qdd[fi]
+        D[fi, 2 * nq + NU + P_UBAR + j] -= _motor_inertia(p, data, j)[1] * qdd[o + fi]
     if nc > 0:
-        _add_contact_derivatives(x, data, nq, qdd, lam, D, Dl, True)
+        _add_contact_derivatives(x, data, nq, z2 + z3, z4, l0, l1, D, Dl, True)
     # the d/dt column is zero (autonomous) and stays zero through the solve
-    _kkt_solve_columns(L, J, Y, S, nq, nc, D, Dl, ncol)
+    _kkt_solve_columns(F, K, mot, nc, D, Dl, ncol)
+    return l0, l1
 
 
 @njit(cache=True, error_model="numpy")
@@ -552,15 +538,11 @@ def _phase_rhs(x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray, nc
                out: np.ndarray, jac: np.ndarray, want_jac: bool) -> None:
     nq = n_coordinates(data)
     ncol = 2 * nq + NU + NP + 1
-    w = np.empty((4, ncol))
-    Dl = w[:2]
-    qdd = w[2]
-    lam = w[3]
-    # d qdd is solved for in place in its rows of jac
-    _dynamics(x, u, p, data, nc, want_jac, qdd, lam, jac[nq : 2 * nq], Dl)
+    # qdd straight into out; with want_jac, d qdd in place in its rows of jac and d lam
+    # (not needed) in rows 0, 1 of jac, overwritten below
+    _dynamics(x, u, p, data, nc, want_jac, out, nq, jac[nq : 2 * nq], jac)
     for i in range(nq):
         out[i] = x[nq + i]
-        out[nq + i] = qdd[i]
     if not want_jac:
         return
     for i in range(nq):
@@ -585,32 +567,34 @@ def stance_rhs(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.n
 
 @njit(cache=True, error_model="numpy")
 def _stance_force(x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray,
-                  lam: np.ndarray, Dl: np.ndarray, want: bool) -> None:
+                  jac: np.ndarray, want: bool) -> tuple[float, float]:
+    """lam and with `want` its derivative into jac[:2] (qdd's in a scratch buffer)."""
     nq = n_coordinates(data)
-    ncol = 2 * nq + NU + NP + 1
-    w = np.empty((nq + 1, ncol))
-    _dynamics(x, u, p, data, 2, want, w[nq], lam, w[:nq], Dl)
+    if not want:
+        return _dynamics(x, u, p, data, 2, False, np.empty(nq), 0, jac, jac)
+    w = np.empty((nq + 1, 2 * nq + NU + NP + 1))
+    return _dynamics(x, u, p, data, 2, True, w[nq], 0, w[:nq], jac)
 
 
 @njit(cache=True, error_model="numpy")
 def contact_force(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray,
                   out: np.ndarray, jac: np.ndarray, want_jac: bool) -> None:
     """Stance contact force lam = [lambda_x, lambda_y] of the stance KKT system."""
-    _stance_force(x, u, p, data, out, jac, want_jac)
+    out[0], out[1] = _stance_force(x, u, p, data, jac, want_jac)
 
 
 @njit(cache=True, error_model="numpy")
 def liftoff_guard(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray,
                   out: np.ndarray, jac: np.ndarray, want_jac: bool) -> None:
     """Liftoff: normal force lambda_y (direction -1)."""
-    nq = n_coordinates(data)
-    ncol = 2 * nq + NU + NP + 1
-    w = np.empty((3, ncol))
-    _stance_force(x, u, p, data, w[2], w[:2], want_jac)
-    out[0] = w[2, 1]
-    if want_jac:
-        for col in range(ncol):
-            jac[0, col] = w[1, col]
+    if not want_jac:
+        out[0] = _stance_force(x, u, p, data, jac, False)[1]
+        return
+    ncol = n_columns(data)
+    w = np.empty((2, ncol))
+    out[0] = _stance_force(x, u, p, data, w, True)[1]
+    for col in range(ncol):
+        jac[0, col] = w[1, col]
 
 
 @njit(cache=True, error_model="numpy")
@@ -641,26 +625,18 @@ def _impact(x: np.ndarray, p: np.ndarray, data: np.ndarray, want: bool, qdp: np.
     leaves M in M, M qd- in Mqm."""
     nq = n_coordinates(data)
     ncol = 2 * nq + NU + NP + 1
-    w = np.empty((nq + 10, nq))
-    L = w[:nq]
-    J = w[nq : nq + 2]
-    Y = w[nq + 2 : nq + 4]
-    S = w[nq + 4 : nq + 6]
-    g = w[nq + 6]
-    a = w[nq + 7]
-    wg = w[nq + 8]
-    wl = w[nq + 9]
+    F, K, mot = _factor(x, p, data, nq, 2)
     _mass_matrix(x, p, data, nq, M)
-    _contact(x, data, nq, g, J, a)
-    lam = np.zeros(2)
     for i in range(nq):
         si = 0.0
         for k in range(nq):
             si += M[i, k] * x[nq + k]
         Mqm[i] = si
-        qdp[i] = si
-    _kkt_factor(M, J, nq, 2, L, Y, S)
-    _kkt_solve(L, J, Y, S, nq, 2, qdp, lam)
+    z0, z1, z2, z3, z4, l0, l1 = _kkt_core(F, K, 2, Mqm[0], Mqm[1], Mqm[2], Mqm[3], Mqm[4],
+                                           0.0, 0.0)
+    qdp[0], qdp[1], qdp[2], qdp[3], qdp[4] = z0, z1, z2, z3, z4
+    for i in range(5, nq):
+        qdp[i] = x[nq + i]  # a SEA motor is decoupled from the contact: M qd-/j_mot
     loss = 0.0
     for i in range(nq):
         dMv = Mqm[i]
@@ -673,21 +649,20 @@ def _impact(x: np.ndarray, p: np.ndarray, data: np.ndarray, want: bool, qdp: np.
     for i in range(nq):
         for col in range(ncol):
             D[i, col] = 0.0
-    dv = np.empty(nq)
+    v = x[nq:]
+    wg0, wg1, wgg, wgl, wl0, wl1, wlg = _dmass_times(x, data, nq, v[0] - z0, v[1] - z1,
+                                                     v[2] + v[3] - z2 - z3, v[4] - z4)
+    _add_reduced(D, Q_PHI, 1.0, wg0, wg1, wgg, wgl)
+    _add_reduced(D, Q_ALPHA, 1.0, wg0, wg1, wgg, wgl)
+    _add_reduced(D, Q_L, 1.0, wl0, wl1, wlg, 0.0)
     for i in range(nq):
-        dv[i] = x[nq + i] - qdp[i]
-    _dmass_times(x, data, nq, dv, wg, wl)
-    for i in range(nq):
-        D[i, Q_PHI] += wg[i]
-        D[i, Q_ALPHA] += wg[i]
-        D[i, Q_L] += wl[i]
         for k in range(nq):
             D[i, nq + k] = M[i, k]
     for j in range(2):
         fi = _force_index(data, j)
-        D[fi, 2 * nq + NU + P_UBAR + j] += _motor_inertia(p, data, j)[1] * dv[fi]
-    _add_contact_derivatives(x, data, nq, qdp, lam, D, Dl, False)
-    _kkt_solve_columns(L, J, Y, S, nq, 2, D, Dl, ncol)
+        D[fi, 2 * nq + NU + P_UBAR + j] += _motor_inertia(p, data, j)[1] * (v[fi] - qdp[fi])
+    _add_contact_derivatives(x, data, nq, z2 + z3, z4, l0, l1, D, Dl, False)
+    _kkt_solve_columns(F, K, mot, 2, D, Dl, ncol)
     return loss
 
 
@@ -710,13 +685,22 @@ def impact_jump(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.
 
 
 @njit(cache=True, error_model="numpy")
+def _dot_dmass(x: np.ndarray, data: np.ndarray, nq: int, v: np.ndarray) -> tuple:
+    """(v^T (dM/dgamma) v, v^T (dM/dl) v)."""
+    vg = v[Q_PHI] + v[Q_ALPHA]
+    wg0, wg1, wgg, wgl, wl0, wl1, wlg = _dmass_times(x, data, nq, v[0], v[1], vg, v[Q_L])
+    return (v[0] * wg0 + v[1] * wg1 + vg * wgg + v[Q_L] * wgl,
+            v[0] * wl0 + v[1] * wl1 + vg * wlg)
+
+
+@njit(cache=True, error_model="numpy")
 def impact_loss(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray,
                 out: np.ndarray, jac: np.ndarray, want_jac: bool) -> None:
     """Collision loss qd-^T M qd- / 2 - qd+^T M qd+ / 2 = (qd- - qd+)^T M (qd- - qd+) / 2."""
     nq = n_coordinates(data)
     ncol = 2 * nq + NU + NP + 1
     D = np.empty((nq, ncol))
-    w = np.empty((nq + 7, nq))
+    w = np.empty((nq + 3, nq))
     M = w[:nq]
     qdp = w[nq]
     Mqm = w[nq + 1]
@@ -724,24 +708,23 @@ def impact_loss(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.
     if not want_jac:
         return
     # T- - T+ with T = qd^T M qd / 2: differentiate both terms, qd+ through D
-    Mqp, wgm, wlm, wgp, wlp = w[nq + 2], w[nq + 3], w[nq + 4], w[nq + 5], w[nq + 6]
+    Mqp = w[nq + 2]
     for i in range(nq):
         si = 0.0
         for k in range(nq):
             si += M[i, k] * qdp[k]
         Mqp[i] = si
-    _dmass_times(x, data, nq, x[nq:], wgm, wlm)
-    _dmass_times(x, data, nq, qdp, wgp, wlp)
     for col in range(ncol):
         jac[0, col] = 0.0
     for i in range(nq):
         mi = Mqp[i]
         for col in range(ncol):
             jac[0, col] -= mi * D[i, col]
-    dg = 0.5 * (x[nq:] @ wgm - qdp @ wgp)
-    jac[0, Q_PHI] += dg
-    jac[0, Q_ALPHA] += dg
-    jac[0, Q_L] += 0.5 * (x[nq:] @ wlm - qdp @ wlp)
+    gm, lm = _dot_dmass(x, data, nq, x[nq:])
+    gp, lp = _dot_dmass(x, data, nq, qdp)
+    jac[0, Q_PHI] += 0.5 * (gm - gp)
+    jac[0, Q_ALPHA] += 0.5 * (gm - gp)
+    jac[0, Q_L] += 0.5 * (lm - lp)
     for i in range(nq):
         jac[0, nq + i] += Mqm[i]
     for j in range(2):
@@ -895,11 +878,9 @@ def energy_quad(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.
     for r in range(3):
         for col in range(ncol):
             jac[r, col] = 0.0
-    wg = np.empty(nq)
-    wl = np.empty(nq)
-    _dmass_times(x, data, nq, qd, wg, wl)
-    jac[0, Q_PHI] = jac[0, Q_ALPHA] = 0.5 * (qd @ wg)
-    jac[0, Q_L] = 0.5 * (qd @ wl)
+    dg, dl = _dot_dmass(x, data, nq, qd)
+    jac[0, Q_PHI] = jac[0, Q_ALPHA] = 0.5 * dg
+    jac[0, Q_L] = 0.5 * dl
     for i in range(nq):
         jac[0, nq + i] = Mqd[i]
     for j in range(2):
@@ -1040,8 +1021,15 @@ def generalized_forces_kernel(x: np.ndarray, u: np.ndarray, p: np.ndarray, data:
                               tau: np.ndarray) -> None:
     """tau (nq,) of springs, dampers and motor forces u."""
     nq = n_coordinates(data)
-    dummy = np.empty((1, 1))
-    _forces(x, u, p, data, nq, tau, dummy, False)
+    ts = _forces(x, u, p, data, nq, np.empty((1, 1)), False)
+    for i in range(nq):
+        tau[i] = 0.0
+    for j in range(2):
+        m = _motor_index(data, j)
+        tau[3 + j] += ts[j]
+        if m >= 0:
+            tau[m] -= ts[j]
+        tau[_force_index(data, j)] += u[j]
 
 
 @njit(cache=True, error_model="numpy")
