@@ -471,7 +471,7 @@ def _kkt_solve_columns(F: tuple, K: tuple, mot: tuple, nc: int, D: np.ndarray,
 # phase dynamics: flight M qdd + h = tau, stance KKT (section 3)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _dynamics(x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray, nc: int,
               want: bool, qdd: np.ndarray, o: int, D: np.ndarray,
               Dl: np.ndarray) -> tuple[float, float]:
@@ -533,7 +533,7 @@ def _dynamics(x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray, nc:
     return l0, l1
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _phase_rhs(x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray, nc: int,
                out: np.ndarray, jac: np.ndarray, want_jac: bool) -> None:
     nq = n_coordinates(data)
@@ -551,14 +551,20 @@ def _phase_rhs(x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray, nc
         jac[i, nq + i] = 1.0
 
 
-@njit(cache=True, error_model="numpy")
+# The two dynamics kernels are compiled without numba's reference-counting runtime
+# (`_nrt=False`; `_phase_rhs` and `_dynamics` are inlined at numba IR level, so they are
+# lowered under the same flag): they allocate nothing, and the atomic incref/decref pairs
+# numba otherwise puts around every array argument and view (its pruning pass gives up on
+# a function this size) cost ~100 ns per call, as much as the model itself (measured). An
+# allocation added to this call tree fails to compile ("NRT required but not enabled").
+@njit(cache=True, error_model="numpy", _nrt=False)
 def flight_rhs(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray,
                out: np.ndarray, jac: np.ndarray, want_jac: bool) -> None:
     """Flight: xdot = [qd, M^{-1}(tau - h)] (section 3)."""
     _phase_rhs(x, u, p, data, 0, out, jac, want_jac)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def stance_rhs(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray,
                out: np.ndarray, jac: np.ndarray, want_jac: bool) -> None:
     """Stance: xdot = [qd, qdd] of [[M, -J^T], [J, 0]] [qdd; lam] = [tau - h; -Jdot qd]."""
