@@ -205,12 +205,12 @@ def _mass_matrix(x: np.ndarray, p: np.ndarray, data: np.ndarray, nq: int,
 
 
 @njit(cache=True, error_model="numpy")
-def _dmass_times(x: np.ndarray, data: np.ndarray, nq: int, v0: float, v1: float, vg: float,
+def _dmass_times(lg: tuple, data: np.ndarray, v0: float, v1: float, vg: float,
                  vl: float) -> tuple:
     """(dM/dgamma) v and (dM/dl) v for the reduced velocity v = [v0, v1, vg, vl] (motor part
     excluded: it depends on p only), as the reduced generalized forces
     (wg0, wg1, wg_gamma, wg_l, wl0, wl1, wl_gamma); the l entry of (dM/dl) v is zero."""
-    c, sg, l, gd, ld, s, l3r = _leg(x, data, nq)
+    c, sg, l, gd, ld, s, l3r = lg
     m3 = data[D_M3]
     return (-s * sg * vg + m3 * c * vl, s * c * vg + m3 * sg * vl, -s * sg * v0 + s * c * v1,
             m3 * c * v0 + m3 * sg * v1, m3 * c * vg, m3 * sg * vg,
@@ -218,10 +218,10 @@ def _dmass_times(x: np.ndarray, data: np.ndarray, nq: int, v0: float, v1: float,
 
 
 @njit(cache=True, error_model="numpy")
-def _bias_terms(x: np.ndarray, data: np.ndarray, nq: int) -> tuple:
+def _bias_terms(lg: tuple, data: np.ndarray) -> tuple:
     """h(q, qd) in reduced form (h_x, h_y, h_gamma, h_l): Coriolis, centrifugal and gravity
     terms, M qdd + h = tau (section 1); h_phi = h_alpha = h_gamma, zero on the motors."""
-    c, sg, l, gd, ld, s, l3r = _leg(x, data, nq)
+    c, sg, l, gd, ld, s, l3r = lg
     m3, g = data[D_M3], data[D_GRAVITY]
     mt = data[D_M1] + data[D_M2] + m3
     return (-s * gd * gd * sg + 2.0 * m3 * ld * gd * c,
@@ -232,7 +232,7 @@ def _bias_terms(x: np.ndarray, data: np.ndarray, nq: int) -> tuple:
 @njit(cache=True, error_model="numpy")
 def _bias(x: np.ndarray, data: np.ndarray, nq: int, h: np.ndarray) -> None:
     """h(q, qd) in full coordinates."""
-    h[0], h[1], h[Q_PHI], h[Q_L] = _bias_terms(x, data, nq)
+    h[0], h[1], h[Q_PHI], h[Q_L] = _bias_terms(_leg(x, data, nq), data)
     h[Q_ALPHA] = h[Q_PHI]
     for i in range(5, nq):
         h[i] = 0.0
@@ -251,9 +251,9 @@ def _add_reduced(D: np.ndarray, col: int, sign: float, r0: float, r1: float, r2:
 
 
 @njit(cache=True, error_model="numpy")
-def _sub_bias_derivatives(x: np.ndarray, data: np.ndarray, nq: int, D: np.ndarray) -> None:
+def _sub_bias_derivatives(lg: tuple, data: np.ndarray, nq: int, D: np.ndarray) -> None:
     """D[:, col] -= dh/d(column) for the columns h depends on (gamma, l, gamma_d, l_d)."""
-    c, sg, l, gd, ld, s, l3r = _leg(x, data, nq)
+    c, sg, l, gd, ld, s, l3r = lg
     m3, g = data[D_M3], data[D_GRAVITY]
     for col in (Q_PHI, Q_ALPHA):  # d/dgamma
         _add_reduced(D, col, -1.0, -s * gd * gd * c - 2.0 * m3 * ld * gd * sg,
@@ -306,11 +306,11 @@ def _forces(x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray, nq: i
 
 
 @njit(cache=True, error_model="numpy")
-def _contact_terms(x: np.ndarray, data: np.ndarray, nq: int) -> tuple:
+def _contact_terms(x: np.ndarray, lg: tuple, data: np.ndarray) -> tuple:
     """Rolling-foot constraints g = [x_f + r gamma - c, y_f - r], the distinct entries of
     J = dg/dq (J = [[1, 0, J02, J02, J04], [0, 1, J12, J12, J14]], zero on the motors) and
     a = Jdot qd: (g0, g1, J02, J04, J12, J14, a0, a1)."""
-    c, sg, l, gd, ld, s, l3r = _leg(x, data, nq)
+    c, sg, l, gd, ld, s, l3r = lg
     r = data[D_RFOOT]
     gam = x[Q_PHI] + x[Q_ALPHA]
     return (x[Q_X] + l * sg + r * gam - data[D_CONTACT], x[Q_Y] - l * c - r, l * c + r, sg,
@@ -322,7 +322,7 @@ def _contact_terms(x: np.ndarray, data: np.ndarray, nq: int) -> tuple:
 def _contact(x: np.ndarray, data: np.ndarray, nq: int, g: np.ndarray, J: np.ndarray,
              a: np.ndarray) -> None:
     """g, J (2, nq), a of `_contact_terms` as arrays."""
-    g[0], g[1], j02, j04, j12, j14, a[0], a[1] = _contact_terms(x, data, nq)
+    g[0], g[1], j02, j04, j12, j14, a[0], a[1] = _contact_terms(x, _leg(x, data, nq), data)
     for i in range(2):
         for k in range(nq):
             J[i, k] = 0.0
@@ -335,13 +335,13 @@ def _contact(x: np.ndarray, data: np.ndarray, nq: int, g: np.ndarray, J: np.ndar
 
 
 @njit(cache=True, error_model="numpy")
-def _add_contact_derivatives(x: np.ndarray, data: np.ndarray, nq: int, vg: float, vl: float,
+def _add_contact_derivatives(lg: tuple, nq: int, vg: float, vl: float,
                              lam0: float, lam1: float, D1: np.ndarray, D2: np.ndarray,
                              with_bias: bool) -> None:
     """D1[:, col] += (dJ/d col)^T lam, D2[:, col] -= (dJ/d col) v (+ d(Jdot qd)/d col if
     `with_bias`): the constraint part of a differentiated KKT right-hand side; v enters
     through its reduced entries vg = v_phi + v_alpha, vl = v_l."""
-    c, sg, l, gd, ld, s, l3r = _leg(x, data, nq)
+    c, sg, l, gd, ld, s, l3r = lg
     for col in (Q_PHI, Q_ALPHA):  # d/dgamma
         _add_reduced(D1, col, 1.0, 0.0, 0.0, -l * sg * lam0 + l * c * lam1,
                      c * lam0 + sg * lam1)
@@ -364,95 +364,93 @@ def _add_contact_derivatives(x: np.ndarray, data: np.ndarray, nq: int, vg: float
 
 
 # ---------------------------------------------------------------------------------------
-# linear algebra: the structure of M and the KKT systems, in scalars
+# linear algebra: the structure of M and of the KKT systems, in scalars
 #
 # M = [[mt I, B, 0], [B^T, A, 0], [0, 0, diag(j_mot)]] on (x, y | phi, alpha, l | motors)
-# with B = [[s c, s c, m3 sg], [s sg, s sg, -m3 c]] and A = [[j1 + jg, jg, 0],
-# [jg, jg + jA, 0], [0, 0, m3 + jL]] (jA, jL: PEA rotor inertias). B^T B = diag(s^2, s^2,
-# m3^2) on (phi+alpha, l), so the Schur complement of the (x, y) block, A - B^T B / mt,
-# is a 2 x 2 block (phi, alpha) plus a scalar (l): M^{-1} r costs ~30 flops, no pivoting
-# (every block is SPD), and the SEA motor rows are decoupled. The stance KKT system is
-# solved by the Schur complement of M: Y = M^{-1} J^T (2 base vectors, zero on the motors),
-# S = (J M^{-1} J^T)^{-1} (2 x 2).
+# with B = [bg, bg, bl], bg = s (c, sg), bl = m3 (sg, -c), A = [[j1 + jg, jg, 0],
+# [jg, jg + jA, 0], [0, 0, m3 + jL]] (jA, jL: PEA rotor inertias); the SEA motor rows are
+# decoupled. Both phases eliminate (x, y): qdd_xy = -a - E z with z = (phi, alpha, l)dd and
+# E = [eg, eg, el]. Stance: E = the (x, y)-free part of J = [I, E] and a = Jdot qd (the
+# contact rows); flight: E = B / mt, a = -f_xy / mt (the (x, y) rows of M qdd = f). The
+# remaining rows, projected with T = [-E; I] (T^T J^T = 0 removes lam in stance), are
+# Mr z = T^T (f - M [-a; 0]) with Mr = T^T M T = A + P, P spanned by the gamma direction
+# (1, 1, 0) and l: P = [[pgg, pgg, pgl], [pgg, pgg, pgl], [pgl, pgl, pll]]. Mr's
+# phi - alpha row difference is [j1, -jA, 0], which leaves a 2 x 2 SPD system in
+# (gamma, l) accelerations: one reciprocal determinant per state, no pivoting, ~60 flops.
+# Then lam = (M qdd - f)_xy (zero in flight).
 
 
 @njit(cache=True, error_model="numpy")
-def _factor(x: np.ndarray, p: np.ndarray, data: np.ndarray, nq: int, nc: int) -> tuple:
-    """(F, K, mot): F the reduced inverse of M's base block, K the contact part (J entries,
-    Y, S; zero for nc = 0), mot = (motor index hip, leg, 1 / j_mot hip, leg)."""
-    c, sg, l, gd, ld, s, l3r = _leg(x, data, nq)
+def _factor(lg: tuple, p: np.ndarray, data: np.ndarray, nc: int) -> tuple:
+    """(R, mot): R the reduced factorization of the phase's system (above), mot = (motor
+    index hip, leg (-1: PEA), 1 / j_mot hip, leg)."""
+    c, sg, l, gd, ld, s, l3r = lg
     m3 = data[D_M3]
-    imt = 1.0 / (data[D_M1] + data[D_M2] + m3)
+    mt = data[D_M1] + data[D_M2] + m3
+    imt = 1.0 / mt
     jg = data[D_J2] + data[D_J3] + data[D_M2] * data[D_L2] ** 2 + m3 * l3r * l3r
     ma = _motor_index(data, 0)
     ml = _motor_index(data, 1)
     jma = _motor_inertia(p, data, 0)[0]
     jml = _motor_inertia(p, data, 1)[0]
-    a12 = jg - s * s * imt
-    a11 = data[D_J1] + a12
-    a22 = a12 + (jma if ma < 0 else 0.0)
-    a33 = m3 - m3 * m3 * imt + (jml if ml < 0 else 0.0)
-    idet = 1.0 / (a11 * a22 - a12 * a12)
-    F = (imt, s * c, s * sg, m3 * sg, m3 * c, a22 * idet, -a12 * idet, a11 * idet, 1.0 / a33)
-    mot = (ma, ml, 1.0 / jma, 1.0 / jml)
+    ja = jma if ma < 0 else 0.0
+    jl = jml if ml < 0 else 0.0
+    j1 = data[D_J1]
+    bg0, bg1, bl0, bl1 = s * c, s * sg, m3 * sg, -m3 * c
     if nc == 0:
-        return F, (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-                   0.0, 0.0), mot
-    r = data[D_RFOOT]
-    j02, j04, j12, j14 = l * c + r, sg, l * sg, -c
-    y00, y01, y02, y03, y04 = _msolve(F, 1.0, 0.0, j02, j02, j04)
-    y10, y11, y12, y13, y14 = _msolve(F, 0.0, 1.0, j12, j12, j14)
-    s00 = y00 + j02 * (y02 + y03) + j04 * y04
-    s01 = y10 + j02 * (y12 + y13) + j04 * y14
-    s11 = y11 + j12 * (y12 + y13) + j14 * y14
-    idet = 1.0 / (s00 * s11 - s01 * s01)
-    return F, (j02, j04, j12, j14, y00, y01, y02, y03, y04, y10, y11, y12, y13, y14,
-               s11 * idet, -s01 * idet, s00 * idet), mot
+        eg0, eg1, el0, el1 = bg0 * imt, bg1 * imt, bl0 * imt, bl1 * imt
+    else:
+        eg0, eg1, el0, el1 = l * c + data[D_RFOOT], l * sg, sg, -c
+    pgg = mt * (eg0 * eg0 + eg1 * eg1) - 2.0 * (eg0 * bg0 + eg1 * bg1)
+    pgl = mt * (eg0 * el0 + eg1 * el1) - (eg0 * bl0 + eg1 * bl1) - (el0 * bg0 + el1 * bg1)
+    pll = mt * (el0 * el0 + el1 * el1) - 2.0 * (el0 * bl0 + el1 * bl1)
+    ij = 1.0 / (j1 + ja)
+    gp = jg + pgg + j1 * ja * ij
+    lm = m3 + jl + pll
+    idet = 1.0 / (gp * lm - pgl * pgl)
+    return ((mt, imt, j1, ja, ij, gp, pgl, lm, idet, eg0, eg1, el0, el1, bg0, bg1, bl0, bl1),
+            (ma, ml, 1.0 / jma, 1.0 / jml))
 
 
 @njit(cache=True, error_model="numpy")
-def _msolve(F: tuple, r0: float, r1: float, r2: float, r3: float, r4: float) -> tuple:
-    """M^{-1} r on the base coordinates (x, y, phi, alpha, l) by the Schur complement of
-    the (x, y) block (see above)."""
-    imt, sc, ssg, m3sg, m3c, i11, i12, i22, i33 = F
-    t0 = r0 * imt
-    t1 = r1 * imt
-    bt = sc * t0 + ssg * t1
-    rp = r2 - bt
-    ra = r3 - bt
-    zl = i33 * (r4 - m3sg * t0 + m3c * t1)
-    zp = i11 * rp + i12 * ra
-    za = i12 * rp + i22 * ra
-    zg = zp + za
-    return (t0 - imt * (sc * zg + m3sg * zl), t1 - imt * (ssg * zg - m3c * zl), zp, za, zl)
-
-
-@njit(cache=True, error_model="numpy")
-def _kkt_core(F: tuple, K: tuple, nc: int, r0: float, r1: float, r2: float, r3: float,
-              r4: float, e0: float, e1: float) -> tuple:
-    """[[M, -J^T], [J, 0]] [z; lam] = [r; e] on the base coordinates (nc = 0: M z = r,
-    lam = 0): returns (z0, ..., z4, lam0, lam1)."""
-    z0, z1, z2, z3, z4 = _msolve(F, r0, r1, r2, r3, r4)
+def _kkt_core(R: tuple, nc: int, f0: float, f1: float, f2: float, f3: float, f4: float,
+              e0: float, e1: float) -> tuple:
+    """[[M, -J^T], [J, 0]] [z; lam] = [f; e] on the base coordinates (nc = 0: M z = f,
+    lam = 0) with the factorization R of `_factor`: returns (z0, ..., z4, lam0, lam1)."""
+    mt, imt, j1, ja, ij, gp, pgl, lm, idet, eg0, eg1, el0, el1, bg0, bg1, bl0, bl1 = R
     if nc == 0:
-        return z0, z1, z2, z3, z4, 0.0, 0.0
-    (j02, j04, j12, j14, y00, y01, y02, y03, y04, y10, y11, y12, y13, y14,
-     s00, s01, s11) = K
-    zg = z2 + z3
-    e0 -= z0 + j02 * zg + j04 * z4
-    e1 -= z1 + j12 * zg + j14 * z4
-    l0 = s00 * e0 + s01 * e1
-    l1 = s01 * e0 + s11 * e1
-    return (z0 + y00 * l0 + y10 * l1, z1 + y01 * l0 + y11 * l1, z2 + y02 * l0 + y12 * l1,
-            z3 + y03 * l0 + y13 * l1, z4 + y04 * l0 + y14 * l1, l0, l1)
+        a0 = -f0 * imt
+        a1 = -f1 * imt
+        gf0 = 0.0  # f_xy + mt a
+        gf1 = 0.0
+    else:
+        a0 = -e0
+        a1 = -e1
+        gf0 = f0 + mt * a0
+        gf1 = f1 + mt * a1
+    bag = bg0 * a0 + bg1 * a1 - eg0 * gf0 - eg1 * gf1
+    rp = f2 + bag
+    ra = f3 + bag
+    rl = f4 + bl0 * a0 + bl1 * a1 - el0 * gf0 - el1 * gf1
+    rg = (ja * rp + j1 * ra) * ij
+    zg = (lm * rg - pgl * rl) * idet
+    zl = (gp * rl - pgl * rg) * idet
+    zp = (rp - ra + ja * zg) * ij
+    q0 = -a0 - eg0 * zg - el0 * zl
+    q1 = -a1 - eg1 * zg - el1 * zl
+    if nc == 0:
+        return q0, q1, zp, zg - zp, zl, 0.0, 0.0
+    return (q0, q1, zp, zg - zp, zl, mt * q0 + bg0 * zg + bl0 * zl - f0,
+            mt * q1 + bg1 * zg + bl1 * zl - f1)
 
 
 @njit(cache=True, error_model="numpy")
-def _kkt_solve_columns(F: tuple, K: tuple, mot: tuple, nc: int, D: np.ndarray,
-                       Dl: np.ndarray, ncol: int) -> None:
+def _kkt_solve_columns(R: tuple, mot: tuple, nc: int, D: np.ndarray, Dl: np.ndarray,
+                       ncol: int) -> None:
     """`_kkt_core` in place on the ncol right-hand sides (D[:, c], Dl[:, c]) (Dl gets
     zeros for nc = 0); the SEA motor rows are divided by their inertia."""
     for c in range(ncol):
-        z0, z1, z2, z3, z4, l0, l1 = _kkt_core(F, K, nc, D[0, c], D[1, c], D[2, c], D[3, c],
+        z0, z1, z2, z3, z4, l0, l1 = _kkt_core(R, nc, D[0, c], D[1, c], D[2, c], D[3, c],
                                                D[4, c], Dl[0, c], Dl[1, c])
         D[0, c] = z0
         D[1, c] = z1
@@ -482,9 +480,10 @@ def _dynamics(x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray, nc:
     code (no array is allocated)."""
     nq = n_coordinates(data)
     ncol = 2 * nq + NU + NP + 1
-    F, K, mot = _factor(x, p, data, nq, nc)
+    lg = _leg(x, data, nq)
+    R, mot = _factor(lg, p, data, nc)
     ma, ml, ima, iml = mot
-    h0, h1, hg, hl = _bias_terms(x, data, nq)
+    h0, h1, hg, hl = _bias_terms(lg, data)
     if want:
         for i in range(nq):
             for col in range(ncol):
@@ -507,10 +506,10 @@ def _dynamics(x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray, nc:
     e0 = 0.0
     e1 = 0.0
     if nc > 0:
-        a = _contact_terms(x, data, nq)
+        a = _contact_terms(x, lg, data)
         e0 = -a[6]
         e1 = -a[7]
-    z0, z1, z2, z3, z4, l0, l1 = _kkt_core(F, K, nc, -h0, -h1, -hg, fa, fl, e0, e1)
+    z0, z1, z2, z3, z4, l0, l1 = _kkt_core(R, nc, -h0, -h1, -hg, fa, fl, e0, e1)
     qdd[o] = z0
     qdd[o + 1] = z1
     qdd[o + 2] = z2
@@ -518,8 +517,8 @@ def _dynamics(x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray, nc:
     qdd[o + 4] = z4
     if not want:
         return l0, l1
-    _sub_bias_derivatives(x, data, nq, D)
-    wg0, wg1, wgg, wgl, wl0, wl1, wlg = _dmass_times(x, data, nq, z0, z1, z2 + z3, z4)
+    _sub_bias_derivatives(lg, data, nq, D)
+    wg0, wg1, wgg, wgl, wl0, wl1, wlg = _dmass_times(lg, data, z0, z1, z2 + z3, z4)
     _add_reduced(D, Q_PHI, -1.0, wg0, wg1, wgg, wgl)
     _add_reduced(D, Q_ALPHA, -1.0, wg0, wg1, wgg, wgl)
     _add_reduced(D, Q_L, -1.0, wl0, wl1, wlg, 0.0)
@@ -527,9 +526,9 @@ def _dynamics(x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray, nc:
         fi = _force_index(data, j)
         D[fi, 2 * nq + NU + P_UBAR + j] -= _motor_inertia(p, data, j)[1] * qdd[o + fi]
     if nc > 0:
-        _add_contact_derivatives(x, data, nq, z2 + z3, z4, l0, l1, D, Dl, True)
+        _add_contact_derivatives(lg, nq, z2 + z3, z4, l0, l1, D, Dl, True)
     # the d/dt column is zero (autonomous) and stays zero through the solve
-    _kkt_solve_columns(F, K, mot, nc, D, Dl, ncol)
+    _kkt_solve_columns(R, mot, nc, D, Dl, ncol)
     return l0, l1
 
 
@@ -554,8 +553,8 @@ def _phase_rhs(x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray, nc
 # The two dynamics kernels are compiled without numba's reference-counting runtime
 # (`_nrt=False`; `_phase_rhs` and `_dynamics` are inlined at numba IR level, so they are
 # lowered under the same flag): they allocate nothing, and the atomic incref/decref pairs
-# numba otherwise puts around every array argument and view (its pruning pass gives up on
-# a function this size) cost ~100 ns per call, as much as the model itself (measured). An
+# numba otherwise puts around every array argument and view (its pruning pass left ~10
+# pairs in these functions) cost ~100 ns per call, as much as the model itself. An
 # allocation added to this call tree fails to compile ("NRT required but not enabled").
 @njit(cache=True, error_model="numpy", _nrt=False)
 def flight_rhs(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray,
@@ -631,15 +630,16 @@ def _impact(x: np.ndarray, p: np.ndarray, data: np.ndarray, want: bool, qdp: np.
     leaves M in M, M qd- in Mqm."""
     nq = n_coordinates(data)
     ncol = 2 * nq + NU + NP + 1
-    F, K, mot = _factor(x, p, data, nq, 2)
+    lg = _leg(x, data, nq)
+    R, mot = _factor(lg, p, data, 2)
     _mass_matrix(x, p, data, nq, M)
     for i in range(nq):
         si = 0.0
         for k in range(nq):
             si += M[i, k] * x[nq + k]
         Mqm[i] = si
-    z0, z1, z2, z3, z4, l0, l1 = _kkt_core(F, K, 2, Mqm[0], Mqm[1], Mqm[2], Mqm[3], Mqm[4],
-                                           0.0, 0.0)
+    z0, z1, z2, z3, z4, l0, l1 = _kkt_core(R, 2, Mqm[0], Mqm[1], Mqm[2], Mqm[3], Mqm[4], 0.0,
+                                           0.0)
     qdp[0], qdp[1], qdp[2], qdp[3], qdp[4] = z0, z1, z2, z3, z4
     for i in range(5, nq):
         qdp[i] = x[nq + i]  # a SEA motor is decoupled from the contact: M qd-/j_mot
@@ -656,7 +656,7 @@ def _impact(x: np.ndarray, p: np.ndarray, data: np.ndarray, want: bool, qdp: np.
         for col in range(ncol):
             D[i, col] = 0.0
     v = x[nq:]
-    wg0, wg1, wgg, wgl, wl0, wl1, wlg = _dmass_times(x, data, nq, v[0] - z0, v[1] - z1,
+    wg0, wg1, wgg, wgl, wl0, wl1, wlg = _dmass_times(lg, data, v[0] - z0, v[1] - z1,
                                                      v[2] + v[3] - z2 - z3, v[4] - z4)
     _add_reduced(D, Q_PHI, 1.0, wg0, wg1, wgg, wgl)
     _add_reduced(D, Q_ALPHA, 1.0, wg0, wg1, wgg, wgl)
@@ -667,8 +667,8 @@ def _impact(x: np.ndarray, p: np.ndarray, data: np.ndarray, want: bool, qdp: np.
     for j in range(2):
         fi = _force_index(data, j)
         D[fi, 2 * nq + NU + P_UBAR + j] += _motor_inertia(p, data, j)[1] * (v[fi] - qdp[fi])
-    _add_contact_derivatives(x, data, nq, z2 + z3, z4, l0, l1, D, Dl, False)
-    _kkt_solve_columns(F, K, mot, 2, D, Dl, ncol)
+    _add_contact_derivatives(lg, nq, z2 + z3, z4, l0, l1, D, Dl, False)
+    _kkt_solve_columns(R, mot, 2, D, Dl, ncol)
     return loss
 
 
@@ -694,7 +694,8 @@ def impact_jump(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.
 def _dot_dmass(x: np.ndarray, data: np.ndarray, nq: int, v: np.ndarray) -> tuple:
     """(v^T (dM/dgamma) v, v^T (dM/dl) v)."""
     vg = v[Q_PHI] + v[Q_ALPHA]
-    wg0, wg1, wgg, wgl, wl0, wl1, wlg = _dmass_times(x, data, nq, v[0], v[1], vg, v[Q_L])
+    wg0, wg1, wgg, wgl, wl0, wl1, wlg = _dmass_times(_leg(x, data, nq), data, v[0], v[1], vg,
+                                                     v[Q_L])
     return (v[0] * wg0 + v[1] * wg1 + vg * wgg + v[Q_L] * wgl,
             v[0] * wl0 + v[1] * wl1 + vg * wlg)
 
