@@ -250,7 +250,7 @@ def _add_reduced(D: np.ndarray, col: int, sign: float, r0: float, r1: float, r2:
     D[Q_L, col] += sign * r3
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _sub_bias_derivatives(lg: tuple, data: np.ndarray, nq: int, D: np.ndarray) -> None:
     """D[:, col] -= dh/d(column) for the columns h depends on (gamma, l, gamma_d, l_d)."""
     c, sg, l, gd, ld, s, l3r = lg
@@ -268,7 +268,7 @@ def _sub_bias_derivatives(lg: tuple, data: np.ndarray, nq: int, D: np.ndarray) -
                  2.0 * m3 * l3r * gd, 0.0)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _forces(x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray, nq: int,
             D: np.ndarray, want: bool) -> tuple[float, float]:
     """Spring + damper forces (ts_alpha, ts_l) of section 2, eqs. 1-4: ts acts +1 on the
@@ -334,7 +334,7 @@ def _contact(x: np.ndarray, data: np.ndarray, nq: int, g: np.ndarray, J: np.ndar
     J[1, Q_L] = j14
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _add_contact_derivatives(lg: tuple, nq: int, vg: float, vl: float,
                              lam0: float, lam1: float, D1: np.ndarray, D2: np.ndarray,
                              with_bias: bool) -> None:
@@ -444,7 +444,7 @@ def _kkt_core(R: tuple, nc: int, f0: float, f1: float, f2: float, f3: float, f4:
             mt * q1 + bg1 * zg + bl1 * zl - f1)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _kkt_solve_columns(R: tuple, mot: tuple, nc: int, D: np.ndarray, Dl: np.ndarray,
                        ncol: int) -> None:
     """`_kkt_core` in place on the ncol right-hand sides (D[:, c], Dl[:, c]) (Dl gets
@@ -573,12 +573,12 @@ def stance_rhs(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.n
 @njit(cache=True, error_model="numpy")
 def _stance_force(x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray,
                   jac: np.ndarray, want: bool) -> tuple[float, float]:
-    """lam and with `want` its derivative into jac[:2] (qdd's in a scratch buffer)."""
+    """lam and with `want` its derivative into jac[:2]; qdd (and d qdd) in a scratch buffer.
+    One call of the inlined `_dynamics` for both paths (each call site is compiled)."""
     nq = n_coordinates(data)
-    if not want:
-        return _dynamics(x, u, p, data, 2, False, np.empty(nq), 0, jac, jac)
-    w = np.empty((nq + 1, 2 * nq + NU + NP + 1))
-    return _dynamics(x, u, p, data, 2, True, w[nq], 0, w[:nq], jac)
+    rows = nq + 1 if want else 1
+    w = np.empty((rows, 2 * nq + NU + NP + 1))
+    return _dynamics(x, u, p, data, 2, want, w[rows - 1], 0, w, jac)
 
 
 @njit(cache=True, error_model="numpy")
@@ -592,14 +592,12 @@ def contact_force(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: n
 def liftoff_guard(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray,
                   out: np.ndarray, jac: np.ndarray, want_jac: bool) -> None:
     """Liftoff: normal force lambda_y (direction -1)."""
-    if not want_jac:
-        out[0] = _stance_force(x, u, p, data, jac, False)[1]
-        return
     ncol = n_columns(data)
-    w = np.empty((2, ncol))
-    out[0] = _stance_force(x, u, p, data, w, True)[1]
-    for col in range(ncol):
-        jac[0, col] = w[1, col]
+    w = np.empty((2, ncol)) if want_jac else jac
+    out[0] = _stance_force(x, u, p, data, w, want_jac)[1]
+    if want_jac:
+        for col in range(ncol):
+            jac[0, col] = w[1, col]
 
 
 @njit(cache=True, error_model="numpy")
