@@ -18,7 +18,7 @@ from numba.core.errors import NumbaExperimentalFeatureWarning
 
 from shooting._locate import crossed, event_correction, locate_event
 from shooting._rk import control, error_norm, rk_quadrature, rk_sensitivity, rk_step
-from shooting.contract import KERNEL_TYPE
+from shooting.contract import KERNEL_TYPE, as_kernel
 
 _EPS = float(np.finfo(float).eps)
 
@@ -106,7 +106,7 @@ def _initial_step(rhs, t0, h, x, f0, u0, u1, p, data, xs, f1, jac, rtol, atol, e
 
 
 _CORE_SIG = types.void(
-    _K, _K, _K,                          # rhs, quad, guard
+    _iv,                                 # kernel addresses [rhs, quad, guard]
     _m, _v, _v, _v, _m,                  # A, B, C, E, P
     _b, _v, _f, _f, _f, _i, _f,          # adaptive, grid, rtol, atol, ds0, max_steps, err_exp
     _i, _b,                              # guard direction, terminal
@@ -119,7 +119,7 @@ _CORE_SIG = types.void(
 
 
 @_core_jit(_CORE_SIG)
-def integrate_core(rhs, quad, guard, A, B, C, E, P, adaptive, grid, rtol, atol, first_step,
+def integrate_core(kernels, A, B, C, E, P, adaptive, grid, rtol, atol, first_step,
                    max_steps, err_exp, direction, terminal, t0, h, x0, u0, u1, p, data,
                    want_sens, x_out, q_out, S_out, SQ_out, s_steps, x_steps, S_steps, ev, dte,
                    stats):
@@ -127,7 +127,12 @@ def integrate_core(rhs, quad, guard, A, B, C, E, P, adaptive, grid, rtol, atol, 
 
     ``ev.shape[0] == 0`` switches the guard off; ``S_steps.shape[0] == 0`` skips storing
     per-step sensitivities. stats = [status, n_steps, nfev, njev, n_rejected, n_events].
+    ``kernels`` holds the addresses (:func:`shooting.contract.kernel_address`) of the rhs,
+    quadrature and guard kernels.
     """
+    rhs = as_kernel(kernels[0])
+    quad = as_kernel(kernels[1])
+    guard = as_kernel(kernels[2])
     ns = B.shape[0]
     nx = x0.shape[0]
     nu = u0.shape[0]
@@ -301,7 +306,7 @@ def integrate_core(rhs, quad, guard, A, B, C, E, P, adaptive, grid, rtol, atol, 
 
 
 _BATCH_SIG = types.void(
-    _K, _K, _K, _m, _v, _v, _v, _m,
+    _iv, _m, _v, _v, _v, _m,
     _b, _v, _iv, _f, _f, _f, _i, _f,
     _i, _b,
     _v, _v, _m, _m, _v, _v,              # t0s (N,), hs (N,), X0 (N, nx), U (N + 1, nu), p, data
@@ -313,14 +318,14 @@ _BATCH_SIG = types.void(
 
 
 @_core_jit(_BATCH_SIG)
-def integrate_batch_core(rhs, quad, guard, A, B, C, E, P, adaptive, grid_flat, grid_ptr, rtol,
+def integrate_batch_core(kernels, A, B, C, E, P, adaptive, grid_flat, grid_ptr, rtol,
                          atol, first_step, max_steps, err_exp, direction, terminal, t0s, hs, X0,
                          U, p, data, want_sens, X_out, Q_out, S_out, SQ_out, s_steps, x_steps,
                          S_steps, ev, dte, stats):
     """All intervals of a phase in one call: interval i runs from X0[i] with U[i] -> U[i+1]."""
     for i in range(X0.shape[0]):
         grid = grid_flat[grid_ptr[i]:grid_ptr[i + 1]]
-        integrate_core(rhs, quad, guard, A, B, C, E, P, adaptive, grid, rtol, atol, first_step,
+        integrate_core(kernels, A, B, C, E, P, adaptive, grid, rtol, atol, first_step,
                        max_steps, err_exp, direction, terminal, t0s[i], hs[i], X0[i], U[i],
                        U[i + 1], p, data, want_sens, X_out[i], Q_out[i], S_out[i], SQ_out[i],
                        s_steps[i], x_steps[i], S_steps[i], ev[i], dte[i], stats[i])

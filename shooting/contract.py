@@ -12,8 +12,10 @@ from __future__ import annotations
 from typing import Any
 
 from numba import njit, types
+from numba.core import cgutils
 from numba.core.types.function_type import CompileResultWAP
 from numba.core.typing.typeof import typeof_impl
+from numba.extending import intrinsic
 
 _vec = types.float64[::1]
 _mat = types.float64[:, ::1]
@@ -61,3 +63,35 @@ def kernel_ref(kernel: Any) -> KernelRef:
     ref = KernelRef(kernel.overloads[args])
     _REFS[id(kernel)] = (kernel, ref)
     return ref
+
+
+def kernel_address(kernel: Any) -> int:
+    """Address of the kernel's C wrapper for :data:`KERNEL_SIGNATURE` (memoized).
+
+    The core takes kernels as these plain integers and turns them into first-class
+    functions inside (:func:`as_kernel`): a ``KERNEL_TYPE`` *argument* is unboxed on every
+    call by two Python-level address look-ups that unpickle the signature (~5 us per
+    kernel, measured), an integer costs nothing.
+    """
+    return kernel_ref(kernel).address
+
+
+@intrinsic
+def as_kernel(typingctx, addr):  # noqa: ANN001, ANN201, ARG001
+    """``KERNEL_TYPE`` value calling the C wrapper at ``addr`` (from :func:`kernel_address`).
+
+    The same struct numba unboxes from a :class:`KernelRef` (its ``jit_addr`` is null there
+    too), so the call sites compile exactly as before.
+    """
+    if not isinstance(addr, types.Integer):
+        return None
+
+    def codegen(context, builder, signature, args):  # noqa: ANN001, ANN202, ARG001
+        sfunc = cgutils.create_struct_proxy(KERNEL_TYPE)(context, builder)
+        vp = context.get_value_type(types.voidptr)
+        sfunc.c_addr = builder.inttoptr(args[0], vp)
+        sfunc.py_addr = vp(None)
+        sfunc.jit_addr = vp(None)
+        return sfunc._getvalue()
+
+    return KERNEL_TYPE(addr), codegen

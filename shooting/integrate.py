@@ -21,8 +21,11 @@ Numba approach (measured with numba 0.68 on this project's machine, 2 cores):
   first-class function type (:data:`shooting.contract.KERNEL_TYPE`) with ``cache=True``:
   one cached binary serves every model, phase and configuration, and a model's own
   ``@njit(cache=True)`` kernels load from the model's cache. The Python layer resolves each
-  kernel once to its compiled address (:func:`shooting.contract.kernel_ref`); handing numba
-  the dispatcher instead costs ~0.1 ms of address lookup per kernel per call.
+  kernel once to its compiled address (:func:`shooting.contract.kernel_address`) and passes
+  the addresses as plain integers, which the core turns into first-class functions
+  (:func:`shooting.contract.as_kernel`). Handing numba the dispatcher instead costs ~0.1 ms
+  of address lookup per kernel per call, a ``KERNEL_TYPE`` argument still ~5 us per kernel
+  (numba unboxes it through two Python calls that unpickle the signature).
 * The price is an indirect call per kernel evaluation (no inlining across the model/core
   boundary): measured at 1.01 vs 1.01 us per monoped stance evaluation, i.e. nothing.
 * Compile times, fresh process, empty cache: core ~19 s; core + the monoped kernels (all
@@ -43,7 +46,7 @@ from typing import Any
 import numpy as np
 
 from shooting._core import integrate_batch_core, integrate_core
-from shooting.contract import kernel_ref, null_kernel
+from shooting.contract import kernel_address, null_kernel
 from shooting.events import Guard
 from shooting.result import Result
 from shooting.tableaus import Tableau, get_tableau
@@ -127,9 +130,14 @@ def _grid(n_steps: int | None, grid: Any) -> np.ndarray:
 
 def _guard_args(event: Guard | None, max_events: int) -> tuple[Any, int, bool, int]:
     if event is None:
-        return kernel_ref(null_kernel), 0, True, 0
-    return kernel_ref(event.kernel), int(event.direction), bool(event.terminal), (
+        return null_kernel, 0, True, 0
+    return event.kernel, int(event.direction), bool(event.terminal), (
         1 if event.terminal else max_events)
+
+
+def _kernels(system: OdeSystem, guard: Any) -> np.ndarray:
+    return np.array([kernel_address(system.rhs), kernel_address(system.quad or null_kernel),
+                     kernel_address(guard)], dtype=np.int64)
 
 
 def _blocks(prefix: str, jac: np.ndarray, cols: dict[str, slice]) -> dict[str, np.ndarray]:
@@ -184,7 +192,7 @@ def integrate_interval(system: OdeSystem, x0: Any, u0: Any, u1: Any, p: Any, h: 
     dte = np.zeros(nz)
     stats = np.zeros(6, dtype=np.int64)
     tab = sch.tab
-    integrate_core(kernel_ref(system.rhs), kernel_ref(system.quad or null_kernel), gk, tab.A,
+    integrate_core(_kernels(system, gk), tab.A,
                    tab.B, tab.C, tab.E, tab.P, sch.adaptive, g, float(rtol), float(atol),
                    float(first_step), cap,
                    sch.err_exp, direction, terminal, float(t0), float(h), x0_, u0_, u1_, p_,
@@ -268,9 +276,8 @@ def integrate_phase(system: OdeSystem, X0: Any, U: Any, p: Any, H: Any, T0: Any,
     dte = np.zeros((N, nz))
     stats = np.zeros((N, 6), dtype=np.int64)
     tab = sch.tab
-    integrate_batch_core(kernel_ref(system.rhs), kernel_ref(system.quad or null_kernel), gk,
-                         tab.A, tab.B, tab.C, tab.E, tab.P, sch.adaptive, flat, ptr, float(rtol),
-                         float(atol),
+    integrate_batch_core(_kernels(system, gk), tab.A, tab.B, tab.C, tab.E, tab.P, sch.adaptive,
+                         flat, ptr, float(rtol), float(atol),
                          float(first_step), cap, sch.err_exp, direction, terminal, T0_, H_, X0_,
                          U_, p_, system.data, bool(sensitivities), X, Q, S, SQ, s_steps,
                          x_steps, S_steps, ev, dte, stats)
