@@ -473,11 +473,11 @@ def _kkt_solve_columns(R: tuple, mot: tuple, nc: int, D: np.ndarray, Dl: np.ndar
 def _dynamics(x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray, nc: int,
               want: bool, qdd: np.ndarray, o: int, D: np.ndarray,
               Dl: np.ndarray) -> tuple[float, float]:
-    """Accelerations qdd[o : o + nq]; returns the (stance, nc = 2) contact force lam (zero
-    in flight); with `want`, their derivatives D[i, col] = d qdd_i / d col,
-    Dl[r, col] = d lam_r / d col for the columns [x | u | p | t]. Differentiating K z = r
-    gives K dz = dr - dK z, solved with the same factorization. The value path is scalar
-    code (no array is allocated)."""
+    """Accelerations qdd[o : o + nq] (o < 0 and not `want`: not stored); returns the
+    (stance, nc = 2) contact force lam (zero in flight); with `want`, their derivatives
+    D[i, col] = d qdd_i / d col, Dl[r, col] = d lam_r / d col for the columns
+    [x | u | p | t]. Differentiating K z = r gives K dz = dr - dK z, solved with the same
+    factorization. The value path is scalar code (no array is allocated)."""
     nq = n_coordinates(data)
     ncol = 2 * nq + NU + NP + 1
     lg = _leg(x, data, nq)
@@ -496,11 +496,13 @@ def _dynamics(x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray, nc:
     fa = ts0 - hg
     fl = ts1 - hl
     if ma >= 0:
-        qdd[o + ma] = (u[0] - ts0) * ima
+        if o >= 0:
+            qdd[o + ma] = (u[0] - ts0) * ima
     else:
         fa += u[0]
     if ml >= 0:
-        qdd[o + ml] = (u[1] - ts1) * iml
+        if o >= 0:
+            qdd[o + ml] = (u[1] - ts1) * iml
     else:
         fl += u[1]
     e0 = 0.0
@@ -510,11 +512,12 @@ def _dynamics(x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray, nc:
         e0 = -a[6]
         e1 = -a[7]
     z0, z1, z2, z3, z4, l0, l1 = _kkt_core(R, nc, -h0, -h1, -hg, fa, fl, e0, e1)
-    qdd[o] = z0
-    qdd[o + 1] = z1
-    qdd[o + 2] = z2
-    qdd[o + 3] = z3
-    qdd[o + 4] = z4
+    if o >= 0:
+        qdd[o] = z0
+        qdd[o + 1] = z1
+        qdd[o + 2] = z2
+        qdd[o + 3] = z3
+        qdd[o + 4] = z4
     if not want:
         return l0, l1
     _sub_bias_derivatives(lg, data, nq, D)
@@ -570,34 +573,47 @@ def stance_rhs(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.n
     _phase_rhs(x, u, p, data, 2, out, jac, want_jac)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _stance_force(x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray,
-                  jac: np.ndarray, want: bool) -> tuple[float, float]:
-    """lam and with `want` its derivative into jac[:2]; qdd (and d qdd) in a scratch buffer.
-    One call of the inlined `_dynamics` for both paths (each call site is compiled)."""
+                  dummy: np.ndarray) -> tuple[float, float]:
+    """Stance contact force lam, value only: no buffer, no refcounts (see flight_rhs)."""
+    return _dynamics(x, u, p, data, 2, False, x, -1, dummy, dummy)
+
+
+@njit(cache=True, error_model="numpy")
+def _stance_force_jac(x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray,
+                      jac: np.ndarray, first: int) -> tuple[float, float]:
+    """lam, and rows first..1 of d lam into jac[0 : 2 - first]; qdd, d qdd and d lam in a
+    scratch buffer."""
     nq = n_coordinates(data)
-    rows = nq + 1 if want else 1
-    w = np.empty((rows, 2 * nq + NU + NP + 1))
-    return _dynamics(x, u, p, data, 2, want, w[rows - 1], 0, w, jac)
+    ncol = 2 * nq + NU + NP + 1
+    w = np.empty((nq + 3, ncol))
+    Dl = w[nq + 1 :]
+    lam = _dynamics(x, u, p, data, 2, True, w[nq], 0, w, Dl)
+    for r in range(first, 2):
+        for col in range(ncol):
+            jac[r - first, col] = Dl[r, col]
+    return lam
 
 
 @njit(cache=True, error_model="numpy")
 def contact_force(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray,
                   out: np.ndarray, jac: np.ndarray, want_jac: bool) -> None:
     """Stance contact force lam = [lambda_x, lambda_y] of the stance KKT system."""
-    out[0], out[1] = _stance_force(x, u, p, data, jac, want_jac)
+    if want_jac:
+        out[0], out[1] = _stance_force_jac(x, u, p, data, jac, 0)
+    else:
+        out[0], out[1] = _stance_force(x, u, p, data, jac)
 
 
 @njit(cache=True, error_model="numpy")
 def liftoff_guard(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray,
                   out: np.ndarray, jac: np.ndarray, want_jac: bool) -> None:
     """Liftoff: normal force lambda_y (direction -1)."""
-    ncol = n_columns(data)
-    w = np.empty((2, ncol)) if want_jac else jac
-    out[0] = _stance_force(x, u, p, data, w, want_jac)[1]
     if want_jac:
-        for col in range(ncol):
-            jac[0, col] = w[1, col]
+        out[0] = _stance_force_jac(x, u, p, data, jac, 1)[1]
+    else:
+        out[0] = _stance_force(x, u, p, data, jac)[1]
 
 
 @njit(cache=True, error_model="numpy")
