@@ -6,14 +6,16 @@ depends only on gamma = phi + alpha and l, and in the *reduced* velocities
 `vr = [xd, yd, gamma_d, ld]` (`vr = B qd`, `B` sums the phi and alpha columns) the kinetic
 energy has only five distinct non-constant entries. Each partial derivative below is one line of
 trigonometry; the linear solves (flight `M qdd = tau - h`, stance and impact KKT systems)
-are differentiated by re-solving with the factorization already at hand, so a Jacobian
-costs a handful of triangular solves and no code generator or dual-number type is needed
+use that structure too (one elimination of (x, y) and a 2 x 2 system, in scalars: section
+"linear algebra") and are differentiated by re-solving with the same factorization, all
+Jacobian columns in one loop, so no code generator or dual-number type is needed
 (sympy is not a dependency, and forward-mode duals in numba would need a second compiled
 copy of every kernel). Every block is checked against central finite differences and M, h
 against a second, independent Lagrangian derivation in `tests/test_model_*.py`.
 
 All kernels are `@njit(cache=True)` (with numpy's error model: a division by zero gives
-inf or nan and never raises), take flat contiguous float64 arrays and fully overwrite
+inf or nan and never raises; the dynamics kernels also without numba's refcounting
+runtime, see `flight_rhs`), take flat contiguous float64 arrays and fully overwrite
 outputs the caller preallocates (`jac` only when want_jac). One code path serves the four
 actuator configurations: the configuration is read from `data` (flags `D_SEA`), and
 nq = 5 + number of SEA joints.
