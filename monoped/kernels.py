@@ -450,7 +450,9 @@ def _kkt_core(R: tuple, nc: int, f0: float, f1: float, f2: float, f3: float, f4:
 def _kkt_solve_columns(R: tuple, mot: tuple, nc: int, D: np.ndarray, Dl: np.ndarray,
                        ncol: int) -> None:
     """`_kkt_core` in place on the ncol right-hand sides (D[:, c], Dl[:, c]) (Dl gets
-    zeros for nc = 0); the SEA motor rows are divided by their inertia."""
+    zeros for nc = 0); the SEA motor rows are divided by their inertia. LLVM vectorizes
+    this loop 16 columns at a time (4 x 4 wide); skipping the zero columns (x, y, t) by
+    shortening or splitting the range made it scalar and slower (measured)."""
     for c in range(ncol):
         z0, z1, z2, z3, z4, l0, l1 = _kkt_core(R, nc, D[0, c], D[1, c], D[2, c], D[3, c],
                                                D[4, c], Dl[0, c], Dl[1, c])
