@@ -52,10 +52,10 @@ def _drop_stale_cache(dispatcher) -> None:
         pass  # read-only install: the cache is then as fresh as the install itself
 
 
-def _core_jit(sig):
+def _core_jit(sig, **flags):
     """``@njit(sig, cache=True)`` (eager, one signature) after the stale-cache check."""
     def wrap(fn):
-        disp = njit(cache=True)(fn)
+        disp = njit(cache=True, **flags)(fn)
         _drop_stale_cache(disp)
         disp.compile(sig.args)
         disp.disable_compile()
@@ -74,8 +74,8 @@ _im = types.int64[:, ::1]
 _K = KERNEL_TYPE
 
 
-@_core_jit(_f(_K, _f, _f, _v, _v, _v, _v, _v, _v, _v, _v, _m, _f, _f, _f))
-def _initial_step(rhs, t0, h, x, f0, u0, u1, p, data, xs, f1, jac, rtol, atol, err_exp):
+@_core_jit(_f(_K, _f, _f, _v, _v, _v, _v, _v, _v, _v, _v, _v, _m, _f, _f, _f), _nrt=False)
+def _initial_step(rhs, t0, h, x, f0, u0, u1, p, data, xs, f1, u, jac, rtol, atol, err_exp):
     """First step in s by Hairer's rule (as scipy's ``select_initial_step``), at most 1."""
     nx = x.shape[0]
     d0 = 0.0
@@ -90,7 +90,6 @@ def _initial_step(rhs, t0, h, x, f0, u0, u1, p, data, xs, f1, jac, rtol, atol, e
     h0 = min(h0, 1.0)
     for k in range(nx):
         xs[k] = x[k] + h0 * h * f0[k]
-    u = np.empty(u0.shape[0])
     control(u0, u1, h0, u)
     rhs(t0 + h * h0, xs, u, p, data, f1, jac, False)
     d2 = 0.0
@@ -118,55 +117,26 @@ _CORE_SIG = types.void(
 )
 
 
-@_core_jit(_CORE_SIG)
-def integrate_core(kernels, A, B, C, E, P, adaptive, grid, rtol, atol, first_step,
-                   max_steps, err_exp, direction, terminal, t0, h, x0, u0, u1, p, data,
-                   want_sens, x_out, q_out, S_out, SQ_out, s_steps, x_steps, S_steps, ev, dte,
-                   stats):
-    """One interval; outputs are preallocated by the caller (shapes in :func:`_alloc`).
-
-    ``ev.shape[0] == 0`` switches the guard off; ``S_steps.shape[0] == 0`` skips storing
-    per-step sensitivities. stats = [status, n_steps, nfev, njev, n_rejected, n_events].
-    ``kernels`` holds the addresses (:func:`shooting.contract.kernel_address`) of the rhs,
-    quadrature and guard kernels.
-    """
-    rhs = as_kernel(kernels[0])
-    quad = as_kernel(kernels[1])
-    guard = as_kernel(kernels[2])
+@njit(cache=True, _nrt=False)
+def _march(rhs, quad, guard, A, B, C, E, P, adaptive, grid, rtol, atol, first_step, err_exp,
+           direction, terminal, t0, h, x0, u0, u1, p, data, want_sens, x_out, q_out, S_out,
+           SQ_out, s_steps, x_steps, S_steps, ev, dte, stats,
+           F, J, F2, J2, x, xn, xs, u, f, S, SQ, Q, dK, dX, fq, Jq, dKq, gout, gjac, dte_w):
+    """The stepping loop of :func:`integrate_core` on its work arrays (all zeroed except
+    J2 and the vectors x ... f, which are overwritten before they are read)."""
     ns = B.shape[0]
     nx = x0.shape[0]
     nu = u0.shape[0]
     npar = p.shape[0]
     nq = q_out.shape[0]
     nz = nx + 2 * nu + npar + 2
-    ncols = nz + 1
-    ncolk = nx + nu + npar + 1
     use_guard = ev.shape[0] > 0
     store_sens = S_steps.shape[0] > 0
     n_cap = s_steps.shape[0] - 1
 
-    F = np.zeros((ns + 1, nx))
-    J = np.zeros((ns + 1, nx, ncolk))
-    F2 = np.zeros((ns + 1, nx))
-    J2 = np.zeros((ns + 1, nx, ncolk))
-    x = x0.copy()
-    xn = np.empty(nx)
-    xs = np.empty(nx)
-    u = np.empty(nu)
-    f = np.empty(nx)
-    S = np.zeros((nx, ncols))
     for k in range(nx):
+        x[k] = x0[k]
         S[k, k] = 1.0
-    SQ = np.zeros((nq, ncols))
-    Q = np.zeros(nq)
-    dK = np.zeros((ns, nx, ncols))
-    dX = np.zeros((nx, ncols))
-    fq = np.zeros(nq)
-    Jq = np.zeros((nq, ncolk))
-    dKq = np.zeros((nq, ncols))
-    gout = np.zeros(1)
-    gjac = np.zeros((1, ncolk))
-    dte_w = np.zeros(nz)
 
     nfev = 1
     njev = 1 if want_sens else 0
@@ -175,7 +145,8 @@ def integrate_core(kernels, A, B, C, E, P, adaptive, grid, rtol, atol, first_ste
     status = 0
     control(u0, u1, 0.0, u)
     rhs(t0, x, u, p, data, f, J[0], want_sens)
-    F[0, :] = f
+    for k in range(nx):
+        F[0, k] = f[k]
     g_prev = 0.0
     if use_guard:
         guard(t0, x, u, p, data, gout, gjac, False)
@@ -184,15 +155,18 @@ def integrate_core(kernels, A, B, C, E, P, adaptive, grid, rtol, atol, first_ste
     s = 0.0
     n = 0
     s_steps[0] = 0.0
-    x_steps[0, :] = x
+    for k in range(nx):
+        x_steps[0, k] = x[k]
     if store_sens:
-        S_steps[0, :, :] = S[:, :nz]
+        for k in range(nx):
+            for c in range(nz):
+                S_steps[0, k, c] = S[k, c]
     ds = 0.0
     if adaptive:
         if first_step > 0.0:
             ds = min(first_step, 1.0)
         else:
-            ds = _initial_step(rhs, t0, h, x, f, u0, u1, p, data, xs, xn, J2[0], rtol, atol,
+            ds = _initial_step(rhs, t0, h, x, f, u0, u1, p, data, xs, xn, u, J2[0], rtol, atol,
                                err_exp)
             nfev += 1
     while True:
@@ -254,55 +228,112 @@ def integrate_core(kernels, A, B, C, E, P, adaptive, grid, rtol, atol, first_ste
                     # _g_at left the state of the truncated step in xs.
                     ev[nev, 0] = s + tau
                     ev[nev, 1] = t0 + h * (s + tau)
-                    ev[nev, 2:] = xs
+                    for k in range(nx):
+                        ev[nev, 2 + k] = xs[k]
                     nev += 1
             g_prev = g_new
 
         if want_sens:
-            S[:, nz] = 0.0
-            SQ[:, nz] = 0.0
+            for k in range(nx):
+                S[k, nz] = 0.0
+            for r in range(nq):
+                SQ[r, nz] = 0.0
             rk_sensitivity(quad, A, B, C, t0, h, s, ds, x, u0, u1, p, data, F, J, S, SQ, dK,
                            dX, xs, u, fq, Jq, dKq, Q, hit)
         elif nq > 0:
             rk_quadrature(quad, A, B, C, t0, h, s, ds, x, u0, u1, p, data, F, xs, u, fq, Jq, Q)
         s = s + ds
-        x[:] = xn
+        finite = True
+        for k in range(nx):
+            x[k] = xn[k]
+            finite = finite and np.isfinite(xn[k])
         n += 1
-        if not np.isfinite(x).all():
+        if not finite:
             status = -2
             break
         if hit:
             status = 1
             ev[0, 0] = s
             ev[0, 1] = t0 + h * s
-            ev[0, 2:] = x
+            for k in range(nx):
+                ev[0, 2 + k] = x[k]
             nev = 1
             if want_sens:
                 denom = event_correction(guard, t0, h, s, x, u0, u1, p, data, S, SQ, dte_w, u,
                                          gout, gjac)
                 if denom == 0.0:
                     status = -3
-        F[0, :] = F[ns]
-        J[0, :, :] = J[ns]
+        for k in range(nx):
+            F[0, k] = F[ns, k]
+        if want_sens:
+            for k in range(nx):
+                for c in range(J.shape[2]):
+                    J[0, k, c] = J[ns, k, c]
         s_steps[n] = s
-        x_steps[n, :] = x
+        for k in range(nx):
+            x_steps[n, k] = x[k]
         if store_sens:
-            S_steps[n, :, :] = S[:, :nz]
+            for k in range(nx):
+                for c in range(nz):
+                    S_steps[n, k, c] = S[k, c]
         if hit:
             break
         if adaptive:
             ds *= fac
-    x_out[:] = x
-    q_out[:] = Q
-    S_out[:, :] = S[:, :nz]
-    SQ_out[:, :] = SQ[:, :nz]
-    dte[:] = dte_w
+    for k in range(nx):
+        x_out[k] = x[k]
+        for c in range(nz):
+            S_out[k, c] = S[k, c]
+    for r in range(nq):
+        q_out[r] = Q[r]
+        for c in range(nz):
+            SQ_out[r, c] = SQ[r, c]
+    for c in range(nz):
+        dte[c] = dte_w[c]
     stats[0] = status
     stats[1] = n
     stats[2] = nfev
     stats[3] = njev
     stats[4] = nrej
     stats[5] = nev
+
+
+@_core_jit(_CORE_SIG)
+def integrate_core(kernels, A, B, C, E, P, adaptive, grid, rtol, atol, first_step,
+                   max_steps, err_exp, direction, terminal, t0, h, x0, u0, u1, p, data,
+                   want_sens, x_out, q_out, S_out, SQ_out, s_steps, x_steps, S_steps, ev, dte,
+                   stats):
+    """One interval; outputs are preallocated by the caller (shapes in :func:`_alloc`).
+
+    ``ev.shape[0] == 0`` switches the guard off; ``S_steps.shape[0] == 0`` skips storing
+    per-step sensitivities. stats = [status, n_steps, nfev, njev, n_rejected, n_events].
+    ``kernels`` holds the addresses (:func:`shooting.contract.kernel_address`) of the rhs,
+    quadrature and guard kernels.
+
+    This part only allocates the work arrays; the stepping loop (:func:`_march`) runs
+    without reference counting.
+    """
+    ns = B.shape[0]
+    nx = x0.shape[0]
+    nu = u0.shape[0]
+    npar = p.shape[0]
+    nq = q_out.shape[0]
+    nz = nx + 2 * nu + npar + 2
+    ncols = nz + 1
+    ncolk = nx + nu + npar + 1
+    # Stage Jacobians are written whole by the kernel before they are read (contract);
+    # without sensitivities they are never read.
+    J = np.zeros((ns + 1, nx, ncolk)) if want_sens else np.empty((ns + 1, nx, ncolk))
+    _march(as_kernel(kernels[0]), as_kernel(kernels[1]), as_kernel(kernels[2]), A, B, C, E, P,
+           adaptive, grid, rtol, atol, first_step, err_exp, direction, terminal, t0, h, x0,
+           u0, u1, p, data, want_sens, x_out, q_out, S_out, SQ_out, s_steps, x_steps, S_steps,
+           ev, dte, stats,
+           np.zeros((ns + 1, nx)), J, np.zeros((ns + 1, nx)), np.empty((ns + 1, nx, ncolk)),
+           np.empty(nx), np.empty(nx), np.empty(nx), np.empty(nu), np.empty(nx),
+           np.zeros((nx, ncols)), np.zeros((nq, ncols)), np.zeros(nq),
+           np.zeros((ns, nx, ncols)), np.zeros((nx, ncols)), np.zeros(nq),
+           np.zeros((nq, ncolk)), np.zeros((nq, ncols)), np.zeros(1), np.zeros((1, ncolk)),
+           np.zeros(nz))
 
 
 _BATCH_SIG = types.void(

@@ -13,6 +13,10 @@ with respect to the length of the current step, used only for the step that ends
 
 # ruff: noqa: ANN001, ANN201
 # (numba kernels: argument types come from the callers' eager signatures, not annotations)
+#
+# Everything here is compiled without numba's reference-counting runtime (``_nrt=False``):
+# nothing allocates, and the atomic incref/decref pairs numba otherwise puts around every
+# array view (``J[i]``) and kernel call took ~30 % of a plain step (measured with perf).
 
 from __future__ import annotations
 
@@ -20,14 +24,14 @@ import numpy as np
 from numba import njit
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def control(u0, u1, s, out):
     """u(s) = (1 - s) u0 + s u1, the interval's piece of the continuous piecewise-linear control."""
     for k in range(u0.shape[0]):
         out[k] = (1.0 - s) * u0[k] + s * u1[k]
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def rk_step(rhs, A, B, C, t0, h, s, ds, x, u0, u1, p, data, F, J, x_new, u, f,
             want_jac):
     """One step from (s, x) of length ds; ``F[0]``/``J[0]`` must already hold f at (s, x).
@@ -48,7 +52,8 @@ def rk_step(rhs, A, B, C, t0, h, s, ds, x, u0, u1, p, data, F, J, x_new, u, f,
         si = s + C[i] * ds
         control(u0, u1, si, u)
         rhs(t0 + h * si, x_new, u, p, data, f, J[i], want_jac)
-        F[i, :] = f
+        for k in range(nx):
+            F[i, k] = f[k]
     for k in range(nx):
         acc = 0.0
         for i in range(ns):
@@ -57,10 +62,11 @@ def rk_step(rhs, A, B, C, t0, h, s, ds, x, u0, u1, p, data, F, J, x_new, u, f,
     s1 = s + ds
     control(u0, u1, s1, u)
     rhs(t0 + h * s1, x_new, u, p, data, f, J[ns], want_jac)
-    F[ns, :] = f
+    for k in range(nx):
+        F[ns, k] = f[k]
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def stage_state(A, h, ds, x, F, i, out):
     """State at stage i of the step just taken (for quadratures and the sensitivity twin)."""
     for k in range(x.shape[0]):
@@ -70,7 +76,7 @@ def stage_state(A, h, ds, x, F, i, out):
         out[k] = x[k] + ds * h * acc
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def error_norm(E, F, h, ds, x, x_new, rtol, atol):
     """RMS of the embedded local error estimate, scaled as in scipy's solve_ivp."""
     nx = x.shape[0]
@@ -85,7 +91,7 @@ def error_norm(E, F, h, ds, x, x_new, rtol, atol):
     return np.sqrt(acc / max(nx, 1))
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def dense_eval(P, F, h, ds, x, theta, out):
     """Dense output of the step just taken at s + theta ds."""
     for k in range(x.shape[0]):
@@ -100,7 +106,7 @@ def dense_eval(P, F, h, ds, x, theta, out):
         out[k] = x[k] + ds * h * acc
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def linearized_stage(Jm, fm, dX, out, h, si, ci, u0, u1, nx, nu, npar, with_tau):
     """Derivative of the scaled stage value h*g(t_i, X_i, u(s_i), p) in every column.
 
@@ -145,7 +151,7 @@ def linearized_stage(Jm, fm, dX, out, h, si, ci, u0, u1, nx, nu, npar, with_tau)
             out[r, itau] += h * ci * (acc + h * gt)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def rk_sensitivity(quad, A, B, C, t0, h, s, ds, x, u0, u1, p, data, F, J, S, SQ, dK, dX,
                    xs, u, fq, Jq, dKq, Q, with_tau):
     """Sensitivity twin of :func:`rk_step`: the exact derivative of the step just taken.
@@ -163,7 +169,9 @@ def rk_sensitivity(quad, A, B, C, t0, h, s, ds, x, u0, u1, p, data, F, J, S, SQ,
     itau = ncols - 1
     for i in range(ns):
         si = s + C[i] * ds
-        dX[:, :] = S
+        for k in range(nx):
+            for c in range(ncols):
+                dX[k, c] = S[k, c]
         for j in range(i):
             a = ds * A[i, j]
             if a != 0.0:
@@ -202,7 +210,7 @@ def rk_sensitivity(quad, A, B, C, t0, h, s, ds, x, u0, u1, p, data, F, J, S, SQ,
             S[k, itau] += h * acc
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def rk_quadrature(quad, A, B, C, t0, h, s, ds, x, u0, u1, p, data, F, xs, u, fq, Jq, Q):
     """Quadratures alone on the stages of the step just taken (no sensitivities wanted)."""
     ns = B.shape[0]
