@@ -759,10 +759,24 @@ def impact_loss(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.
 
 
 # ---------------------------------------------------------------------------------------
-# motor power, electrical losses, costs (sections 2, 4)
+# motor power, electrical losses, costs (sections 2, 4); these quadratures allocate
+# nothing and run without refcounts like the dynamics (see flight_rhs)
 
 
 @njit(cache=True, error_model="numpy")
+def _motor_terms(x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray, nq: int,
+                 j: int) -> tuple:
+    """Joint j's motor: (force index fi, F, w, P = F w, e = ubar^2 / P_max F^2, de/dF,
+    de/dubar) (section 2)."""
+    fi = _force_index(data, j)
+    w = x[nq + fi]
+    F = u[j]
+    ub = p[P_UBAR + j]
+    cl = ub * ub / data[D_PMAX + j]
+    return fi, F, w, F * w, cl * F * F, 2.0 * cl * F, 2.0 * ub / data[D_PMAX + j] * F * F
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
 def motor_quad(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray,
                out: np.ndarray, jac: np.ndarray, want_jac: bool) -> None:
     """[P_alpha, P_l, e_alpha, e_l]: motor power P = F w (w: SEA motor velocity, PEA joint
@@ -774,18 +788,14 @@ def motor_quad(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.n
             for col in range(ncol):
                 jac[r, col] = 0.0
     for j in range(2):
-        fi = _force_index(data, j)
-        w = x[nq + fi]
-        F = u[j]
-        ub = p[P_UBAR + j]
-        cl = ub * ub / data[D_PMAX + j]
-        out[j] = F * w
-        out[2 + j] = cl * F * F
+        fi, F, w, P, e, de_dF, de_dub = _motor_terms(x, u, p, data, nq, j)
+        out[j] = P
+        out[2 + j] = e
         if want_jac:
             jac[j, nq + fi] = F
             jac[j, 2 * nq + j] = w
-            jac[2 + j, 2 * nq + j] = 2.0 * cl * F
-            jac[2 + j, 2 * nq + NU + P_UBAR + j] = 2.0 * ub / data[D_PMAX + j] * F * F
+            jac[2 + j, 2 * nq + j] = de_dF
+            jac[2 + j, 2 * nq + NU + P_UBAR + j] = de_dub
 
 
 @njit(cache=True, error_model="numpy")
@@ -801,58 +811,60 @@ def _positive_part(z: float, eps: float) -> tuple[float, float]:
 
 @njit(cache=True, error_model="numpy")
 def _costs(x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray, eps: float,
-           out: np.ndarray, jac: np.ndarray, want_jac: bool) -> None:
-    """The three cost integrands of section 4 from the motor powers and losses."""
+           k: int, out: np.ndarray, jac: np.ndarray, want_jac: bool) -> None:
+    """The three cost integrands of section 4 from the motor powers and losses into
+    out[0:3], jac[0:3] (k < 0), or only cost k into out[0], jac[0]. Scalar code, no buffer:
+    cost r's derivative is cP[r] dP_j + ce[r] de_j summed over the joints."""
     nq = n_coordinates(data)
     ncol = 2 * nq + NU + NP + 1
-    mv = np.empty(4)
-    mj = np.empty((4, ncol))
-    motor_quad(0.0, x, u, p, data, mv, mj, want_jac)
-    pa, da = _positive_part(mv[0], eps)
-    pl, dl = _positive_part(mv[1], eps)
-    pe, de = _positive_part(mv[0] + mv[1] + mv[2] + mv[3], eps)
-    out[0] = pa + pl
-    out[1] = mv[2] + mv[3]
-    out[2] = pe
-    if want_jac:
-        for col in range(ncol):
-            jac[0, col] = da * mj[0, col] + dl * mj[1, col]
-            jac[1, col] = mj[2, col] + mj[3, col]
-            jac[2, col] = de * (mj[0, col] + mj[1, col] + mj[2, col] + mj[3, col])
+    fa, Fa, wa, Pa, ea, eFa, eua = _motor_terms(x, u, p, data, nq, 0)
+    fl, Fl, wl, Pl, el, eFl, eul = _motor_terms(x, u, p, data, nq, 1)
+    pa, da = _positive_part(Pa, eps)
+    pl, dl = _positive_part(Pl, eps)
+    pe, de = _positive_part(Pa + Pl + ea + el, eps)
+    values = (pa + pl, ea + el, pe)
+    cpa = (da, 0.0, de)
+    cpl = (dl, 0.0, de)
+    ce = (0.0, 1.0, de)
+    for r in range(3):
+        if k >= 0 and r != k:
+            continue
+        row = 0 if k >= 0 else r
+        out[row] = values[r]
+        if want_jac:
+            for col in range(ncol):
+                jac[row, col] = 0.0
+            jac[row, nq + fa] = cpa[r] * Fa
+            jac[row, nq + fl] = cpl[r] * Fl
+            jac[row, 2 * nq] = cpa[r] * wa + ce[r] * eFa
+            jac[row, 2 * nq + 1] = cpl[r] * wl + ce[r] * eFl
+            jac[row, 2 * nq + NU + P_UBAR] = ce[r] * eua
+            jac[row, 2 * nq + NU + P_UBAR + 1] = ce[r] * eul
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def cost_quad(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray,
               out: np.ndarray, jac: np.ndarray, want_jac: bool) -> None:
     """[positive motor work, electrical losses, positive electrical work] rates, max(., 0)
     smoothed with width data[D_SMOOTH] (section 4)."""
-    _costs(x, u, p, data, data[D_SMOOTH], out, jac, want_jac)
+    _costs(x, u, p, data, data[D_SMOOTH], -1, out, jac, want_jac)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def cost_exact_quad(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray,
                     out: np.ndarray, jac: np.ndarray, want_jac: bool) -> None:
     """The three cost rates with the exact max(., 0): what a reported COT integrates."""
-    _costs(x, u, p, data, 0.0, out, jac, want_jac)
+    _costs(x, u, p, data, 0.0, -1, out, jac, want_jac)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def objective_quad(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray,
                    out: np.ndarray, jac: np.ndarray, want_jac: bool) -> None:
     """The selected cost rate data[D_COST] (0, 1, 2) of cost_quad."""
-    nq = n_coordinates(data)
-    ncol = 2 * nq + NU + NP + 1
-    cv = np.empty(3)
-    cj = np.empty((3, ncol))
-    _costs(x, u, p, data, data[D_SMOOTH], cv, cj, want_jac)
-    k = int(data[D_COST])
-    out[0] = cv[k]
-    if want_jac:
-        for col in range(ncol):
-            jac[0, col] = cj[k, col]
+    _costs(x, u, p, data, data[D_SMOOTH], int(data[D_COST]), out, jac, want_jac)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def loss_quad(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray,
               out: np.ndarray, jac: np.ndarray, want_jac: bool) -> None:
     """Loss breakdown rates (section 4): damping power b w_rel^2 of hip and leg, negative
