@@ -30,7 +30,8 @@ Numba approach (measured with numba 0.68 on this project's machine, 2 cores):
   boundary): measured at 1.01 vs 1.01 us per monoped stance evaluation, i.e. nothing.
 * Compile times, fresh process, empty cache: core ~19 s; core + the monoped kernels (all
   four configurations share them) + first integration 28 s. Warm cache: 0.6 s to the
-  first result. Per call, the Python layer costs ~75 us (validation, allocation, result);
+  first result. Per call, the Python layer costs ~20 us (validation, allocation, result;
+  everything that depends only on the configuration is memoized);
   :func:`integrate_phase` pays it once for all intervals of a phase.
 * numba's cache is keyed on each function's own file, while the core compiles in code
   from ``_rk.py``/``_locate.py``/``contract.py``; ``_core.py`` therefore stamps its cache
@@ -93,7 +94,11 @@ def column_slices(nx: int, nu: int, npar: int) -> dict[str, slice]:
 
 
 def _vec(a: Any, n: int | None, name: str) -> np.ndarray:
-    arr = np.ascontiguousarray(a, dtype=float).reshape(-1)
+    if type(a) is np.ndarray and a.dtype == np.float64 and a.ndim == 1 and \
+            a.flags.c_contiguous:
+        arr = a     # what ascontiguousarray(...).reshape(-1) gives back, without the calls
+    else:
+        arr = np.ascontiguousarray(a, dtype=float).reshape(-1)
     if n is not None and arr.shape[0] != n:
         raise ValueError(f"{name} has length {arr.shape[0]}, expected {n}")
     return arr
@@ -106,26 +111,53 @@ class _Scheme:
     err_exp: float
 
 
+# Per-call preparation that depends only on the configuration, memoized (the Python layer
+# costs more than a short interval's integration): schemes, uniform grids, kernel address
+# arrays, column layouts. Keys hold ids; values keep the keyed objects alive and are checked
+# against them, so an id is never served for a different object.
+_SCHEMES: dict[tuple, tuple[Any, _Scheme]] = {}
+_GRIDS: dict[int, np.ndarray] = {}
+_KERNELS: dict[tuple, tuple[tuple, np.ndarray]] = {}
+_LAYOUTS: dict[tuple, tuple] = {}
+
+
 def _scheme(method: str | Tableau, n_steps: int | None, grid: Any) -> _Scheme:
-    tab = get_tableau(method)
     fixed = n_steps is not None or grid is not None
-    if not fixed and not tab.adaptive:
+    key = (method.lower() if isinstance(method, str) else id(method), fixed)
+    hit = _SCHEMES.get(key)
+    if hit is not None and (hit[0] is method or isinstance(method, str)):
+        return hit[1]
+    tab = get_tableau(method)
+    adaptive = tab.adaptive
+    if not fixed and not adaptive:
         raise ValueError(f"{tab.name} has no error estimate: give n_steps or grid")
-    err_exp = -1.0 / (tab.error_order + 1) if tab.adaptive else -1.0
-    return _Scheme(tab, not fixed, err_exp)
+    err_exp = -1.0 / (tab.error_order + 1) if adaptive else -1.0
+    sch = _Scheme(tab, not fixed, err_exp)
+    _SCHEMES[key] = (method, sch)
+    return sch
 
 
 def _grid(n_steps: int | None, grid: Any) -> np.ndarray:
     if grid is not None:
         g = _vec(grid, None, "grid")
-        if g.shape[0] < 2 or g[0] != 0.0 or g[-1] != 1.0 or np.any(np.diff(g) <= 0.0):
+        if g.shape[0] < 2 or g[0] != 0.0 or g[-1] != 1.0 or bool((g[1:] <= g[:-1]).any()):
             raise ValueError("grid must increase strictly from 0 to 1")
         return g
     if n_steps is not None:
         if n_steps < 1:
             raise ValueError("n_steps must be at least 1")
-        return np.linspace(0.0, 1.0, int(n_steps) + 1)
-    return np.zeros(1)
+        n = int(n_steps)
+        g = _GRIDS.get(n)
+        if g is None:
+            # Only ever read by the core, never handed out.
+            g = np.linspace(0.0, 1.0, n + 1)
+            if len(_GRIDS) < 256:
+                _GRIDS[n] = g
+        return g
+    return _NO_GRID
+
+
+_NO_GRID = np.zeros(1)
 
 
 def _guard_args(event: Guard | None, max_events: int) -> tuple[Any, int, bool, int]:
@@ -136,15 +168,27 @@ def _guard_args(event: Guard | None, max_events: int) -> tuple[Any, int, bool, i
 
 
 def _kernels(system: OdeSystem, guard: Any) -> np.ndarray:
-    return np.array([kernel_address(system.rhs), kernel_address(system.quad or null_kernel),
-                     kernel_address(guard)], dtype=np.int64)
+    """The core's kernel argument: addresses of [rhs, quad, guard] (memoized)."""
+    objs = (system.rhs, system.quad or null_kernel, guard)
+    key = (id(objs[0]), id(objs[1]), id(objs[2]))
+    hit = _KERNELS.get(key)
+    if hit is not None and all(a is b for a, b in zip(hit[0], objs, strict=True)):
+        return hit[1]
+    arr = np.array([kernel_address(k) for k in objs], dtype=np.int64)
+    _KERNELS[key] = (objs, arr)
+    return arr
 
 
-def _blocks(prefix: str, jac: np.ndarray, cols: dict[str, slice]) -> dict[str, np.ndarray]:
-    out = {f"{prefix}_d{k}": jac[..., v] for k, v in cols.items() if k not in ("h", "t0")}
-    out[f"{prefix}_dh"] = jac[..., cols["h"].start]
-    out[f"{prefix}_dt0"] = jac[..., cols["t0"].start]
-    return out
+def _layout(nx: int, nu: int, npar: int) -> tuple:
+    """Column slices and the (name, index) of every derivative block, per problem size."""
+    key = (nx, nu, npar)
+    hit = _LAYOUTS.get(key)
+    if hit is None:
+        cols = column_slices(nx, nu, npar)
+        blocks = [(f"_d{k}", v) for k, v in cols.items() if k not in ("h", "t0")]
+        blocks += [("_dh", cols["h"].start), ("_dt0", cols["t0"].start)]
+        hit = _LAYOUTS[key] = (cols, tuple(blocks))
+    return hit
 
 
 def integrate_interval(system: OdeSystem, x0: Any, u0: Any, u1: Any, p: Any, h: float,
@@ -175,51 +219,56 @@ def integrate_interval(system: OdeSystem, x0: Any, u0: Any, u1: Any, p: Any, h: 
         raise ValueError("duration h must be non-negative")
     sch = _scheme(method, n_steps, grid)
     g = _grid(n_steps, grid)
-    cap = int(max_steps) if sch.adaptive else g.shape[0] - 1
+    adaptive = sch.adaptive
+    cap = int(max_steps) if adaptive else g.shape[0] - 1
     npar = p_.shape[0]
     nz = nx + 2 * nu + npar + 2
     nq = system.nquad
-    gk, direction, terminal, me = _guard_args(event, max_events)
-    out = {
-        "x": np.zeros(nx), "q": np.zeros(nq), "jac": np.zeros((nx, nz)),
-        # Step storage is sized for the worst case and sliced to n_steps afterwards, so it
-        # is left uninitialized (zeroing max_steps rows cost more than a short interval).
-        "jac_q": np.zeros((nq, nz)), "s_steps": np.empty(cap + 1),
-        "x_steps": np.empty((cap + 1, nx)),
-        "jac_steps": np.empty((cap + 1 if step_sensitivities else 0, nx, nz)),
-    }
+    if event is None:
+        gk, direction, terminal, me = null_kernel, 0, True, 0
+    else:
+        gk, direction, terminal, me = _guard_args(event, max_events)
+    x = np.zeros(nx)
+    q = np.zeros(nq)
+    jac = np.zeros((nx, nz))
+    jac_q = np.zeros((nq, nz))
+    # Step storage is sized for the worst case and sliced to n_steps afterwards, so it
+    # is left uninitialized (zeroing max_steps rows cost more than a short interval).
+    s_steps = np.empty(cap + 1)
+    x_steps = np.empty((cap + 1, nx))
+    jac_steps = np.empty((cap + 1 if step_sensitivities else 0, nx, nz))
     ev = np.zeros((me, 2 + nx))
     dte = np.zeros(nz)
     stats = np.zeros(6, dtype=np.int64)
     tab = sch.tab
-    integrate_core(_kernels(system, gk), tab.A,
-                   tab.B, tab.C, tab.E, tab.P, sch.adaptive, g, float(rtol), float(atol),
-                   float(first_step), cap,
-                   sch.err_exp, direction, terminal, float(t0), float(h), x0_, u0_, u1_, p_,
-                   system.data, bool(sensitivities), out["x"], out["q"], out["jac"],
-                   out["jac_q"], out["s_steps"], out["x_steps"], out["jac_steps"], ev, dte,
-                   stats)
-    return _interval_result(out, ev, dte, stats, float(t0), float(h), nx, nu, npar,
-                            terminal and event is not None, step_sensitivities)
-
-
-def _interval_result(out: dict, ev: np.ndarray, dte: np.ndarray, stats: np.ndarray, t0: float,
-                     h: float, nx: int, nu: int, npar: int, terminal: bool,
-                     step_sens: bool) -> Result:
-    status, n, nfev, njev, nrej, nev = (int(v) for v in stats)
-    cols = column_slices(nx, nu, npar)
-    s_steps = out["s_steps"][:n + 1]
-    res = Result(
-        status=status, message=STATUS_MESSAGES[status], success=status >= 0,
-        x=out["x"], q=out["q"], s=float(s_steps[-1]), t=t0 + h * float(s_steps[-1]),
-        jac=out["jac"], jac_q=out["jac_q"],
-        **_blocks("x", out["jac"], cols), **_blocks("q", out["jac_q"], cols),
-        s_steps=s_steps, t_steps=t0 + h * s_steps, x_steps=out["x_steps"][:n + 1],
-        jac_steps=out["jac_steps"][:n + 1] if step_sens else None,
-        t_events=ev[:nev, 1].copy(), x_events=ev[:nev, 2:].copy(),
-        t_dz=dte if (terminal and status == 1) else None,
-        columns=cols, n_steps=n, nfev=nfev, njev=njev, n_rejected=nrej,
-    )
+    t0 = float(t0)
+    h = float(h)
+    integrate_core(_kernels(system, gk), tab.A, tab.B, tab.C, tab.E, tab.P, adaptive, g,
+                   float(rtol), float(atol), float(first_step), cap, sch.err_exp, direction,
+                   terminal, t0, h, x0_, u0_, u1_, p_, system.data, bool(sensitivities), x, q,
+                   jac, jac_q, s_steps, x_steps, jac_steps, ev, dte, stats)
+    status, n, nfev, njev, nrej, nev = stats.tolist()
+    cols, blocks = _layout(nx, nu, npar)
+    s_steps = s_steps[:n + 1]
+    s_end = float(s_steps[-1])
+    res = Result(status=status, message=STATUS_MESSAGES[status], success=status >= 0, x=x, q=q,
+                 s=s_end, t=t0 + h * s_end, jac=jac, jac_q=jac_q)
+    for name, c in blocks:
+        res["x" + name] = jac[:, c]
+    for name, c in blocks:
+        res["q" + name] = jac_q[:, c]
+    res["s_steps"] = s_steps
+    res["t_steps"] = t0 + h * s_steps
+    res["x_steps"] = x_steps[:n + 1]
+    res["jac_steps"] = jac_steps[:n + 1] if step_sensitivities else None
+    res["t_events"] = ev[:nev, 1].copy()
+    res["x_events"] = ev[:nev, 2:].copy()
+    res["t_dz"] = dte if (terminal and event is not None and status == 1) else None
+    res["columns"] = dict(cols)
+    res["n_steps"] = n
+    res["nfev"] = nfev
+    res["njev"] = njev
+    res["n_rejected"] = nrej
     return res
 
 
