@@ -558,11 +558,12 @@ def _phase_rhs(x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray, nc
 
 
 # The two dynamics kernels are compiled without numba's reference-counting runtime
-# (`_nrt=False`; `_phase_rhs` and `_dynamics` are inlined at numba IR level, so they are
-# lowered under the same flag): they allocate nothing, and the atomic incref/decref pairs
-# numba otherwise puts around every array argument and view (its pruning pass left ~10
-# pairs in these functions) cost ~100 ns per call, as much as the model itself. An
-# allocation added to this call tree fails to compile ("NRT required but not enabled").
+# (`_nrt=False`, numba's flag; everything they call is compiled under it too): they
+# allocate nothing, and the atomic incref/decref pairs numba otherwise puts around every
+# array argument and view (its pruning pass left ~10 pairs in these functions) cost
+# ~100 ns per call, as much as the model itself. An allocation added to this call tree
+# fails to compile ("NRT required but not enabled"). `_phase_rhs`, `_dynamics` and the
+# Jacobian helpers are inlined at numba IR level (inline="always"): no call boundaries.
 @njit(cache=True, error_model="numpy", _nrt=False)
 def flight_rhs(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray,
                out: np.ndarray, jac: np.ndarray, want_jac: bool) -> None:
