@@ -193,7 +193,7 @@ def _march(rhs, quad, guard, A, B, C, E, P, adaptive, grid, rtol, atol, first_st
                 njev += ns
             if not adaptive:
                 break
-            err = error_norm(E, F, h, ds, x, xn, rtol, atol)
+            err = error_norm(E, F, h, ds, x, xn, rtol, atol, xs)
             if err < 1.0:
                 fac = 10.0 if err == 0.0 else min(10.0, 0.9 * err ** err_exp)
                 if rejected:

@@ -32,6 +32,65 @@ def control(u0, u1, s, out):
 
 
 @njit(cache=True, _nrt=False)
+def weighted_sum(w, F, n, out):
+    """``out[k] = 0.0 + w[0] F[0, k] + ... + w[n - 1] F[n - 1, k]``, summed left to right.
+
+    Exactly the rounding of the scalar loop ``acc += w[j] * F[j, k]``, but up to four rows
+    per pass over k: independent lanes the compiler vectorizes, instead of one short serial
+    chain per k (the stage combinations were a third of a plain DOPRI5 step, measured).
+    """
+    nx = out.shape[0]
+    j = 0
+    while j < n:
+        m = min(n - j, 4)
+        a0 = w[j]
+        f0 = F[j]
+        if m == 4:
+            a1 = w[j + 1]
+            a2 = w[j + 2]
+            a3 = w[j + 3]
+            f1 = F[j + 1]
+            f2 = F[j + 2]
+            f3 = F[j + 3]
+            if j == 0:
+                for k in range(nx):
+                    out[k] = 0.0 + a0 * f0[k] + a1 * f1[k] + a2 * f2[k] + a3 * f3[k]
+            else:
+                for k in range(nx):
+                    out[k] = out[k] + a0 * f0[k] + a1 * f1[k] + a2 * f2[k] + a3 * f3[k]
+        elif m == 3:
+            a1 = w[j + 1]
+            a2 = w[j + 2]
+            f1 = F[j + 1]
+            f2 = F[j + 2]
+            if j == 0:
+                for k in range(nx):
+                    out[k] = 0.0 + a0 * f0[k] + a1 * f1[k] + a2 * f2[k]
+            else:
+                for k in range(nx):
+                    out[k] = out[k] + a0 * f0[k] + a1 * f1[k] + a2 * f2[k]
+        elif m == 2:
+            a1 = w[j + 1]
+            f1 = F[j + 1]
+            if j == 0:
+                for k in range(nx):
+                    out[k] = 0.0 + a0 * f0[k] + a1 * f1[k]
+            else:
+                for k in range(nx):
+                    out[k] = out[k] + a0 * f0[k] + a1 * f1[k]
+        elif j == 0:
+            for k in range(nx):
+                out[k] = 0.0 + a0 * f0[k]
+        else:
+            for k in range(nx):
+                out[k] = out[k] + a0 * f0[k]
+        j += m
+    if n <= 0:
+        for k in range(nx):
+            out[k] = 0.0
+
+
+@njit(cache=True, _nrt=False)
 def rk_step(rhs, A, B, C, t0, h, s, ds, x, u0, u1, p, data, F, J, x_new, u, f,
             want_jac):
     """One step from (s, x) of length ds; ``F[0]``/``J[0]`` must already hold f at (s, x).
@@ -40,52 +99,44 @@ def rk_step(rhs, A, B, C, t0, h, s, ds, x, u0, u1, p, data, F, J, x_new, u, f,
     row ``F[ns]``/``J[ns]`` (error estimate, dense output, first stage of the next step).
     ``x_new`` doubles as scratch for the stage states, which are not kept: the quadrature
     pass recomputes them with :func:`stage_state` (cheaper than storing ns * nx per trial).
+    The kernel writes its value straight into ``F[i]``; ``f`` is not used.
     """
     ns = B.shape[0]
     nx = x.shape[0]
+    dsh = ds * h
     for i in range(1, ns):
+        weighted_sum(A[i], F, i, x_new)
         for k in range(nx):
-            acc = 0.0
-            for j in range(i):
-                acc += A[i, j] * F[j, k]
-            x_new[k] = x[k] + ds * h * acc
+            x_new[k] = x[k] + dsh * x_new[k]
         si = s + C[i] * ds
         control(u0, u1, si, u)
-        rhs(t0 + h * si, x_new, u, p, data, f, J[i], want_jac)
-        for k in range(nx):
-            F[i, k] = f[k]
+        rhs(t0 + h * si, x_new, u, p, data, F[i], J[i], want_jac)
+    weighted_sum(B, F, ns, x_new)
     for k in range(nx):
-        acc = 0.0
-        for i in range(ns):
-            acc += B[i] * F[i, k]
-        x_new[k] = x[k] + ds * h * acc
+        x_new[k] = x[k] + dsh * x_new[k]
     s1 = s + ds
     control(u0, u1, s1, u)
-    rhs(t0 + h * s1, x_new, u, p, data, f, J[ns], want_jac)
-    for k in range(nx):
-        F[ns, k] = f[k]
+    rhs(t0 + h * s1, x_new, u, p, data, F[ns], J[ns], want_jac)
 
 
 @njit(cache=True, _nrt=False)
 def stage_state(A, h, ds, x, F, i, out):
     """State at stage i of the step just taken (for quadratures and the sensitivity twin)."""
+    weighted_sum(A[i], F, i, out)
+    dsh = ds * h
     for k in range(x.shape[0]):
-        acc = 0.0
-        for j in range(i):
-            acc += A[i, j] * F[j, k]
-        out[k] = x[k] + ds * h * acc
+        out[k] = x[k] + dsh * out[k]
 
 
 @njit(cache=True, _nrt=False)
-def error_norm(E, F, h, ds, x, x_new, rtol, atol):
-    """RMS of the embedded local error estimate, scaled as in scipy's solve_ivp."""
+def error_norm(E, F, h, ds, x, x_new, rtol, atol, w):
+    """RMS of the embedded local error estimate, scaled as in scipy's solve_ivp (w: scratch)."""
     nx = x.shape[0]
+    weighted_sum(E, F, E.shape[0], w)
+    dsh = ds * h
     acc = 0.0
     for k in range(nx):
-        e = 0.0
-        for i in range(E.shape[0]):
-            e += E[i] * F[i, k]
-        e *= ds * h
+        e = w[k] * dsh
         sc = atol + rtol * max(abs(x[k]), abs(x_new[k]))
         acc += (e / sc) ** 2
     return np.sqrt(acc / max(nx, 1))
