@@ -203,6 +203,57 @@ def linearized_stage(Jm, fm, dX, out, h, si, ci, u0, u1, nx, nu, npar, with_tau)
 
 
 @njit(cache=True, _nrt=False)
+def accumulate_rows(scale, w, K, n, out):
+    """``out += (scale w[j]) K[j]`` (K[j] flattened) for j < n, skipping zero coefficients.
+
+    In order of j, so the rounding is that of one update per j, but up to four of them per
+    pass over the nx * ncols entries (one long contiguous loop instead of nx short ones).
+    """
+    ntot = out.shape[0]
+    j = 0
+    while j < n:
+        cnt = 0
+        a0 = a1 = a2 = a3 = 0.0
+        j0 = j1 = j2 = j3 = 0
+        while j < n and cnt < 4:
+            a = scale * w[j]
+            if a != 0.0:
+                if cnt == 0:
+                    a0 = a
+                    j0 = j
+                elif cnt == 1:
+                    a1 = a
+                    j1 = j
+                elif cnt == 2:
+                    a2 = a
+                    j2 = j
+                else:
+                    a3 = a
+                    j3 = j
+                cnt += 1
+            j += 1
+        k0 = K[j0].reshape(ntot)
+        if cnt == 4:
+            k1 = K[j1].reshape(ntot)
+            k2 = K[j2].reshape(ntot)
+            k3 = K[j3].reshape(ntot)
+            for e in range(ntot):
+                out[e] = out[e] + a0 * k0[e] + a1 * k1[e] + a2 * k2[e] + a3 * k3[e]
+        elif cnt == 3:
+            k1 = K[j1].reshape(ntot)
+            k2 = K[j2].reshape(ntot)
+            for e in range(ntot):
+                out[e] = out[e] + a0 * k0[e] + a1 * k1[e] + a2 * k2[e]
+        elif cnt == 2:
+            k1 = K[j1].reshape(ntot)
+            for e in range(ntot):
+                out[e] = out[e] + a0 * k0[e] + a1 * k1[e]
+        elif cnt == 1:
+            for e in range(ntot):
+                out[e] = out[e] + a0 * k0[e]
+
+
+@njit(cache=True, _nrt=False)
 def rk_sensitivity(quad, A, B, C, t0, h, s, ds, x, u0, u1, p, data, F, J, S, SQ, dK, dX,
                    xs, u, fq, Jq, dKq, Q, with_tau):
     """Sensitivity twin of :func:`rk_step`: the exact derivative of the step just taken.
@@ -218,17 +269,14 @@ def rk_sensitivity(quad, A, B, C, t0, h, s, ds, x, u0, u1, p, data, F, J, S, SQ,
     nq = Q.shape[0]
     ncols = S.shape[1]
     itau = ncols - 1
+    ntot = nx * ncols
+    Sf = S.reshape(ntot)
+    dXf = dX.reshape(ntot)
     for i in range(ns):
         si = s + C[i] * ds
-        for k in range(nx):
-            for c in range(ncols):
-                dX[k, c] = S[k, c]
-        for j in range(i):
-            a = ds * A[i, j]
-            if a != 0.0:
-                for k in range(nx):
-                    for c in range(ncols):
-                        dX[k, c] += a * dK[j, k, c]
+        for e in range(ntot):
+            dXf[e] = Sf[e]
+        accumulate_rows(ds, A[i], dK, i, dXf)
         if with_tau:
             for k in range(nx):
                 acc = 0.0
@@ -247,12 +295,7 @@ def rk_sensitivity(quad, A, B, C, t0, h, s, ds, x, u0, u1, p, data, F, J, S, SQ,
                     SQ[r, c] += ds * B[i] * dKq[r, c]
                 if with_tau:
                     SQ[r, itau] += B[i] * h * fq[r]
-    for i in range(ns):
-        b = ds * B[i]
-        if b != 0.0:
-            for k in range(nx):
-                for c in range(ncols):
-                    S[k, c] += b * dK[i, k, c]
+    accumulate_rows(ds, B, dK, ns, Sf)
     for k in range(nx):
         if with_tau:
             acc = 0.0
