@@ -24,14 +24,14 @@ import numpy as np
 from numba import njit
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline="always")
 def control(u0, u1, s, out):
     """u(s) = (1 - s) u0 + s u1, the interval's piece of the continuous piecewise-linear control."""
     for k in range(u0.shape[0]):
         out[k] = (1.0 - s) * u0[k] + s * u1[k]
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline="always")
 def weighted_sum(w, F, n, out):
     """``out[k] = 0.0 + w[0] F[0, k] + ... + w[n - 1] F[n - 1, k]``, summed left to right.
 

@@ -300,16 +300,7 @@ def integrate_phase(system: OdeSystem, X0: Any, U: Any, p: Any, H: Any, T0: Any,
     T0_ = _vec(T0, N, "T0")
     p_ = _vec(p, None, "p")
     sch = _scheme(method, n_steps, grids)
-    if grids is not None:
-        gl = [_grid(None, g) for g in grids]
-    else:
-        gl = [_grid(n_steps, None)] * N
-    if len(gl) != N:
-        raise ValueError("one grid per interval")
-    ptr = np.zeros(N + 1, dtype=np.int64)
-    ptr[1:] = np.cumsum([g.shape[0] for g in gl])
-    flat = np.ascontiguousarray(np.concatenate(gl))
-    cap = int(max_steps) if sch.adaptive else max(g.shape[0] for g in gl) - 1
+    flat, ptr, cap = _phase_grids(sch, n_steps, grids, N, max_steps)
     npar = p_.shape[0]
     nz = nx + 2 * nu + npar + 2
     nq = system.nquad
@@ -331,14 +322,46 @@ def integrate_phase(system: OdeSystem, X0: Any, U: Any, p: Any, H: Any, T0: Any,
                          U_, p_, system.data, bool(sensitivities), X, Q, S, SQ, s_steps,
                          x_steps, S_steps, ev, dte, stats)
     status = stats[:, 0].copy()
-    worst = int(status.min()) if status.min() < 0 else int(status.max())
+    codes = status.tolist()
+    lo, hi = min(codes, default=0), max(codes, default=0)
+    worst = lo if lo < 0 else hi
     n = stats[:, 1]
     s_end = s_steps[np.arange(N), n]
+    # t_dz: dte where the event fired, NaN elsewhere (np.where only when one did).
+    t_dz = np.where((status == 1)[:, None], dte, np.nan) if hi >= 1 else \
+        np.full((N, nz), np.nan)
     return Result(
-        status=status, message=STATUS_MESSAGES[worst], success=bool(np.all(status >= 0)),
-        x=X, q=Q, jac=S, jac_q=SQ, columns=column_slices(nx, nu, npar),
-        t=T0_ + H_ * s_end, s=s_end, t_dz=np.where((status == 1)[:, None], dte, np.nan),
+        status=status, message=STATUS_MESSAGES[worst], success=lo >= 0,
+        x=X, q=Q, jac=S, jac_q=SQ, columns=dict(_layout(nx, nu, npar)[0]),
+        t=T0_ + H_ * s_end, s=s_end, t_dz=t_dz,
         n_steps=stats[:, 1].copy(), s_steps=s_steps, t_steps=T0_[:, None] + H_[:, None] * s_steps,
         x_steps=x_steps, jac_steps=S_steps if step_sensitivities else None,
         nfev=stats[:, 2].copy(), njev=stats[:, 3].copy(),
     )
+
+
+_PHASE_GRIDS: dict[tuple, tuple[np.ndarray, np.ndarray, int]] = {}
+
+
+def _phase_grids(sch: _Scheme, n_steps: int | None, grids: list | None, N: int,
+                 max_steps: int) -> tuple[np.ndarray, np.ndarray, int]:
+    """Concatenated grids, their offsets and the step capacity (uniform ones memoized)."""
+    if grids is None:
+        key = (n_steps, N, sch.adaptive, int(max_steps) if sch.adaptive else 0)
+        hit = _PHASE_GRIDS.get(key)
+        if hit is not None:
+            return hit
+    if grids is not None:
+        gl = [_grid(None, g) for g in grids]
+    else:
+        gl = [_grid(n_steps, None)] * N
+    if len(gl) != N:
+        raise ValueError("one grid per interval")
+    ptr = np.zeros(N + 1, dtype=np.int64)
+    ptr[1:] = np.cumsum([g.shape[0] for g in gl])
+    flat = np.ascontiguousarray(np.concatenate(gl))
+    cap = int(max_steps) if sch.adaptive else max(g.shape[0] for g in gl) - 1
+    if grids is None and len(_PHASE_GRIDS) < 256:
+        # Only ever read by the core, never handed out.
+        _PHASE_GRIDS[key] = (flat, ptr, cap)
+    return flat, ptr, cap
