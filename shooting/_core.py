@@ -122,8 +122,11 @@ def _march(rhs, quad, guard, A, B, C, E, P, adaptive, grid, rtol, atol, first_st
            direction, terminal, t0, h, x0, u0, u1, p, data, want_sens, x_out, q_out, S_out,
            SQ_out, s_steps, x_steps, S_steps, ev, dte, stats,
            F, J, F2, J2, x, xn, xs, u, f, S, SQ, Q, dK, dX, fq, Jq, dKq, gout, gjac, dte_w):
-    """The stepping loop of :func:`integrate_core` on its work arrays (all zeroed except
-    J2 and the vectors x ... f, which are overwritten before they are read)."""
+    """The stepping loop of :func:`integrate_core` on its work arrays (:func:`_workspace`).
+
+    Sets S, SQ, Q and dte_w itself; everything else is written before it is read, so one
+    workspace serves all intervals of a batch.
+    """
     ns = B.shape[0]
     nx = x0.shape[0]
     nu = u0.shape[0]
@@ -136,7 +139,15 @@ def _march(rhs, quad, guard, A, B, C, E, P, adaptive, grid, rtol, atol, first_st
 
     for k in range(nx):
         x[k] = x0[k]
+        for c in range(S.shape[1]):
+            S[k, c] = 0.0
         S[k, k] = 1.0
+    for r in range(nq):
+        Q[r] = 0.0
+        for c in range(SQ.shape[1]):
+            SQ[r, c] = 0.0
+    for c in range(dte_w.shape[0]):
+        dte_w[c] = 0.0
 
     nfev = 1
     njev = 1 if want_sens else 0
@@ -298,6 +309,24 @@ def _march(rhs, quad, guard, A, B, C, E, P, adaptive, grid, rtol, atol, first_st
     stats[5] = nev
 
 
+@njit(cache=True)
+def _workspace(ns, nx, nu, npar, nq, want_sens):
+    """Work arrays of :func:`_march`: F, J, F2, J2, x, xn, xs, u, f, S, SQ, Q, dK, dX, fq,
+    Jq, dKq, gout, gjac, dte_w."""
+    nz = nx + 2 * nu + npar + 2
+    ncols = nz + 1
+    ncolk = nx + nu + npar + 1
+    # Stage Jacobians are written whole by the kernel before they are read (contract);
+    # without sensitivities they are never read.
+    J = np.zeros((ns + 1, nx, ncolk)) if want_sens else np.empty((ns + 1, nx, ncolk))
+    return (np.zeros((ns + 1, nx)), J, np.zeros((ns + 1, nx)), np.empty((ns + 1, nx, ncolk)),
+            np.empty(nx), np.empty(nx), np.empty(nx), np.empty(nu), np.empty(nx),
+            np.zeros((nx, ncols)), np.zeros((nq, ncols)), np.zeros(nq),
+            np.zeros((ns, nx, ncols)), np.zeros((nx, ncols)), np.zeros(nq),
+            np.zeros((nq, ncolk)), np.zeros((nq, ncols)), np.zeros(1), np.zeros((1, ncolk)),
+            np.zeros(nz))
+
+
 @_core_jit(_CORE_SIG)
 def integrate_core(kernels, A, B, C, E, P, adaptive, grid, rtol, atol, first_step,
                    max_steps, err_exp, direction, terminal, t0, h, x0, u0, u1, p, data,
@@ -318,22 +347,12 @@ def integrate_core(kernels, A, B, C, E, P, adaptive, grid, rtol, atol, first_ste
     nu = u0.shape[0]
     npar = p.shape[0]
     nq = q_out.shape[0]
-    nz = nx + 2 * nu + npar + 2
-    ncols = nz + 1
-    ncolk = nx + nu + npar + 1
-    # Stage Jacobians are written whole by the kernel before they are read (contract);
-    # without sensitivities they are never read.
-    J = np.zeros((ns + 1, nx, ncolk)) if want_sens else np.empty((ns + 1, nx, ncolk))
+    w = _workspace(ns, nx, nu, npar, nq, want_sens)
     _march(as_kernel(kernels[0]), as_kernel(kernels[1]), as_kernel(kernels[2]), A, B, C, E, P,
            adaptive, grid, rtol, atol, first_step, err_exp, direction, terminal, t0, h, x0,
            u0, u1, p, data, want_sens, x_out, q_out, S_out, SQ_out, s_steps, x_steps, S_steps,
-           ev, dte, stats,
-           np.zeros((ns + 1, nx)), J, np.zeros((ns + 1, nx)), np.empty((ns + 1, nx, ncolk)),
-           np.empty(nx), np.empty(nx), np.empty(nx), np.empty(nu), np.empty(nx),
-           np.zeros((nx, ncols)), np.zeros((nq, ncols)), np.zeros(nq),
-           np.zeros((ns, nx, ncols)), np.zeros((nx, ncols)), np.zeros(nq),
-           np.zeros((nq, ncolk)), np.zeros((nq, ncols)), np.zeros(1), np.zeros((1, ncolk)),
-           np.zeros(nz))
+           ev, dte, stats, w[0], w[1], w[2], w[3], w[4], w[5], w[6], w[7], w[8], w[9], w[10],
+           w[11], w[12], w[13], w[14], w[15], w[16], w[17], w[18], w[19])
 
 
 _BATCH_SIG = types.void(
@@ -353,10 +372,18 @@ def integrate_batch_core(kernels, A, B, C, E, P, adaptive, grid_flat, grid_ptr, 
                          atol, first_step, max_steps, err_exp, direction, terminal, t0s, hs, X0,
                          U, p, data, want_sens, X_out, Q_out, S_out, SQ_out, s_steps, x_steps,
                          S_steps, ev, dte, stats):
-    """All intervals of a phase in one call: interval i runs from X0[i] with U[i] -> U[i+1]."""
+    """All intervals of a phase in one call: interval i runs from X0[i] with U[i] -> U[i+1].
+
+    One workspace for all intervals (allocating it per interval cost ~1 us each).
+    """
+    rhs = as_kernel(kernels[0])
+    quad = as_kernel(kernels[1])
+    guard = as_kernel(kernels[2])
+    w = _workspace(B.shape[0], X0.shape[1], U.shape[1], p.shape[0], Q_out.shape[1], want_sens)
     for i in range(X0.shape[0]):
         grid = grid_flat[grid_ptr[i]:grid_ptr[i + 1]]
-        integrate_core(kernels, A, B, C, E, P, adaptive, grid, rtol, atol, first_step,
-                       max_steps, err_exp, direction, terminal, t0s[i], hs[i], X0[i], U[i],
-                       U[i + 1], p, data, want_sens, X_out[i], Q_out[i], S_out[i], SQ_out[i],
-                       s_steps[i], x_steps[i], S_steps[i], ev[i], dte[i], stats[i])
+        _march(rhs, quad, guard, A, B, C, E, P, adaptive, grid, rtol, atol, first_step, err_exp,
+               direction, terminal, t0s[i], hs[i], X0[i], U[i], U[i + 1], p, data, want_sens,
+               X_out[i], Q_out[i], S_out[i], SQ_out[i], s_steps[i], x_steps[i], S_steps[i],
+               ev[i], dte[i], stats[i], w[0], w[1], w[2], w[3], w[4], w[5], w[6], w[7], w[8],
+               w[9], w[10], w[11], w[12], w[13], w[14], w[15], w[16], w[17], w[18], w[19])
