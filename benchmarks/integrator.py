@@ -12,7 +12,11 @@ same rtol/atol), and reports, all measured in this run:
 * the largest deviation of the sensitivities from central FD of the same integrator,
   relative to the block's scale (``max_sensitivity_fd_error``);
 * compile time separately: a fresh process with an empty numba cache
-  (``compile_s``: core + kernels from scratch) and with the warm cache (``load_s``).
+  (``compile_s``: core + kernels from scratch) and with the warm cache (``load_s``);
+* the fixed cost of one ``integrate_interval`` call (one RK4 step of a scalar linear ODE,
+  ``call_overhead_us``: Python layer, dispatch and core setup), and the OCP's batch path,
+  ``integrate_phase`` over 10 stance intervals of 0.1 with 4 RK4 steps each
+  (``phase_plain_ms``, ``phase_sens_ms``).
 
 Without the monoped kernels it falls back to a generic stiff-ish mechanical chain
 (``shooting.examples.chain_rhs``, 7 masses, nx = 14).
@@ -143,6 +147,39 @@ def kernel_time(system, x0, u0, p, n=20000):
     return best_time(lambda: loop(n, x0, u0, p, system.data, out, jac), repeat=3) / n
 
 
+def call_overhead():
+    """Seconds per integrate_interval call that does (almost) nothing: x' = -x, nx = 1,
+    one RK4 step, no sensitivities."""
+    from shooting import OdeSystem, integrate_interval
+    from shooting.examples import linear_data, linear_rhs
+
+    z = np.zeros((1, 1))
+    system = OdeSystem(linear_rhs, 1, 1, data=linear_data(-np.eye(1), z, z, np.zeros(1)))
+    args = (system, np.ones(1), np.zeros(1), np.zeros(1), np.zeros(1), 0.1)
+    integrate_interval(*args, method="rk4", n_steps=1, sensitivities=False)
+    return best_time(lambda: integrate_interval(*args, method="rk4", n_steps=1,
+                                                sensitivities=False))
+
+
+def phase_times(system, x0, p, n_int=10):
+    """(plain, sensitivities) seconds of integrate_phase: n_int intervals of 0.1, RK4 x 4."""
+    from shooting import integrate_phase
+
+    rng = np.random.default_rng(0)
+    X0 = np.tile(x0, (n_int, 1))
+    U = rng.uniform(-0.5, 0.5, (n_int + 1, system.nu))
+    H = np.full(n_int, 0.1)
+    T0 = 0.1 * np.arange(n_int)
+    out = []
+    for sens in (False, True):
+        def run(sens=sens):
+            return integrate_phase(system, X0, U, p, H, T0, method="rk4", n_steps=4,
+                                   sensitivities=sens)
+        assert run().success
+        out.append(best_time(run))
+    return out
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", type=Path, default=None, help="write the summary here")
@@ -203,11 +240,16 @@ def main(argv=None):
     err = max(np.abs(sens.jac[:, c] - fd[:, c]).max() / max(1.0, np.abs(fd[:, c]).max())
               for c in sens.columns.values())
 
+    t_call = call_overhead()
+    t_phase, t_phase_sens = phase_times(system, x0, p)
     summary = {
         "speedup_vs_scipy": t_scipy / t_plain,
         "sensitivity_cost_vs_fd": t_sens / t_fd,
         "max_sensitivity_fd_error": float(err),
         "compile_s": ctimes["compile_s"],
+        "call_overhead_us": t_call * 1e6,
+        "phase_plain_ms": t_phase * 1e3,
+        "phase_sens_ms": t_phase_sens * 1e3,
     }
     print(f"problem: {system.name}, nx = {nx}, {h} time unit(s), rtol {args.rtol:g}, "
           f"atol {args.atol:g}")
@@ -225,6 +267,9 @@ def main(argv=None):
     t_kernel = kernel_time(system, x0, u0, p)
     print(f"  model kernel alone: {t_kernel * 1e6:.2f} us per evaluation, "
           f"{plain.nfev} evaluations = {plain.nfev * t_kernel * 1e3:.3f} ms of the plain run")
+    print(f"  integrate_interval call overhead (1 RK4 step, nx = 1): {t_call * 1e6:.1f} us")
+    print(f"  integrate_phase, 10 intervals x 4 RK4 steps: {t_phase * 1e3:.3f} ms plain, "
+          f"{t_phase_sens * 1e3:.3f} ms with sensitivities")
     print(f"  compile (empty cache, fresh process): {ctimes['compile_s']:.1f} s; "
           f"load from cache: {ctimes['load_s']:.2f} s")
     if args.json is not None:
