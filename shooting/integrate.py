@@ -261,8 +261,12 @@ def integrate_interval(system: OdeSystem, x0: Any, u0: Any, u1: Any, p: Any, h: 
     res["t_steps"] = t0 + h * s_steps
     res["x_steps"] = x_steps[:n + 1]
     res["jac_steps"] = jac_steps[:n + 1] if step_sensitivities else None
-    res["t_events"] = ev[:nev, 1].copy()
-    res["x_events"] = ev[:nev, 2:].copy()
+    if nev:
+        res["t_events"] = ev[:nev, 1].copy()
+        res["x_events"] = ev[:nev, 2:].copy()
+    else:
+        res["t_events"] = np.empty(0)
+        res["x_events"] = np.empty((0, nx))
     res["t_dz"] = dte if (terminal and event is not None and status == 1) else None
     res["columns"] = dict(cols)
     res["n_steps"] = n
