@@ -31,7 +31,7 @@ def control(u0, u1, s, out):
         out[k] = (1.0 - s) * u0[k] + s * u1[k]
 
 
-@njit(cache=True, _nrt=False, inline="always")
+@njit(cache=True, _nrt=False)
 def weighted_sum(w, F, n, out):
     """``out[k] = 0.0 + w[0] F[0, k] + ... + w[n - 1] F[n - 1, k]``, summed left to right.
 
