@@ -27,12 +27,18 @@ Numba approach (measured with numba 0.68 on this project's machine, 2 cores):
   of address lookup per kernel per call, a ``KERNEL_TYPE`` argument still ~5 us per kernel
   (numba unboxes it through two Python calls that unpickle the signature).
 * The price is an indirect call per kernel evaluation (no inlining across the model/core
-  boundary): measured at 1.01 vs 1.01 us per monoped stance evaluation, i.e. nothing.
-* Compile times, fresh process, empty cache: core ~19 s; core + the monoped kernels (all
-  four configurations share them) + first integration 28 s. Warm cache: 0.6 s to the
-  first result. Per call, the Python layer costs ~20 us (validation, allocation, result;
-  everything that depends only on the configuration is memoized);
-  :func:`integrate_phase` pays it once for all intervals of a phase.
+  boundary): ~15 ns per call through the C wrapper (a 0.07 us monoped stance evaluation
+  costs 0.07 us from the core), i.e. little.
+* The stepping loop and its helpers are compiled without numba's reference counting
+  (``_nrt=False``; only :func:`shooting._core.integrate_core` allocates the workspace):
+  the atomic incref/decref pairs around every array view and kernel call took ~30 % of a
+  plain step. Per DOPRI5 step (nx = 12) the core adds ~0.3 us to the kernel's own time.
+* Compile times, fresh process, empty cache: core ~18 s; core + the monoped kernels (all
+  four configurations share them) + first integration ~25-30 s. Warm cache: 0.6 s to the
+  first result. Per call, the Python layer costs ~15 us and the core's dispatch and set-up
+  ~4 us (validation, allocation, result; everything that depends only on the
+  configuration is memoized); :func:`integrate_phase` pays it once for all intervals of a
+  phase, and allocates one workspace for all of them.
 * numba's cache is keyed on each function's own file, while the core compiles in code
   from ``_rk.py``/``_locate.py``/``contract.py``; ``_core.py`` therefore stamps its cache
   with a digest of all four and drops stale entries (an edit of ``_rk.py`` once left a
