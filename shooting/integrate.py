@@ -127,6 +127,14 @@ _KERNELS: dict[tuple, tuple[tuple, np.ndarray]] = {}
 _LAYOUTS: dict[tuple, tuple] = {}
 
 
+def _remember(cache: dict, key: Any, value: Any) -> None:
+    """Memoize, but never let a cache grow without bound (e.g. Tableau objects built per
+    call): past 256 entries it starts over."""
+    if len(cache) >= 256:
+        cache.clear()
+    cache[key] = value
+
+
 def _scheme(method: str | Tableau, n_steps: int | None, grid: Any) -> _Scheme:
     fixed = n_steps is not None or grid is not None
     key = (method.lower() if isinstance(method, str) else id(method), fixed)
@@ -139,7 +147,7 @@ def _scheme(method: str | Tableau, n_steps: int | None, grid: Any) -> _Scheme:
         raise ValueError(f"{tab.name} has no error estimate: give n_steps or grid")
     err_exp = -1.0 / (tab.error_order + 1) if adaptive else -1.0
     sch = _Scheme(tab, not fixed, err_exp)
-    _SCHEMES[key] = (method, sch)
+    _remember(_SCHEMES, key, (method, sch))
     return sch
 
 
@@ -181,7 +189,7 @@ def _kernels(system: OdeSystem, guard: Any) -> np.ndarray:
     if hit is not None and all(a is b for a, b in zip(hit[0], objs, strict=True)):
         return hit[1]
     arr = np.array([kernel_address(k) for k in objs], dtype=np.int64)
-    _KERNELS[key] = (objs, arr)
+    _remember(_KERNELS, key, (objs, arr))
     return arr
 
 
@@ -193,7 +201,8 @@ def _layout(nx: int, nu: int, npar: int) -> tuple:
         cols = column_slices(nx, nu, npar)
         blocks = [(f"_d{k}", v) for k, v in cols.items() if k not in ("h", "t0")]
         blocks += [("_dh", cols["h"].start), ("_dt0", cols["t0"].start)]
-        hit = _LAYOUTS[key] = (cols, tuple(blocks))
+        hit = (cols, tuple(blocks))
+        _remember(_LAYOUTS, key, hit)
     return hit
 
 

@@ -163,3 +163,19 @@ def test_phase_repeats_intervals_after_interval_calls():
                                    n_steps=4)
             np.testing.assert_array_equal(ph.x[i], r.x)
             np.testing.assert_array_equal(ph.jac[i], r.jac)
+
+
+def test_memo_caches_stay_bounded():
+    """Tableau objects made per call do not pile up in the memoized schemes."""
+    from shooting import integrate as integ
+
+    sys_, x0, u0, u1, p = _linear()
+    for _ in range(300):
+        tab = Tableau("RK4", RK4.A.copy(), RK4.B.copy(), RK4.C.copy(), RK4.E.copy(),
+                      RK4.P.copy(), 4, 0)
+        r = integrate_interval(sys_, x0, u0, u1, p, 0.8, method=tab, n_steps=2,
+                               sensitivities=False)
+    ref = integrate_interval(sys_, x0, u0, u1, p, 0.8, method="rk4", n_steps=2,
+                             sensitivities=False)
+    np.testing.assert_array_equal(r.x, ref.x)
+    assert len(integ._SCHEMES) <= 256
