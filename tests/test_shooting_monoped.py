@@ -15,18 +15,13 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from finite_differences import central_fd
+from scipy.integrate import solve_ivp
 
-kernels = pytest.importorskip("monoped.kernels", reason="monoped kernels not available yet")
-if not all(hasattr(kernels, k) for k in ("flight_rhs", "stance_rhs", "touchdown_guard",
-                                         "liftoff_guard", "impact_jump")):
-    pytest.skip("monoped.kernels lacks the contract kernels", allow_module_level=True)
-
-from finite_differences import central_fd  # noqa: E402
-from scipy.integrate import solve_ivp  # noqa: E402
-
-from monoped import Monoped  # noqa: E402
-from shooting import Guard, Jump, OdeSystem, integrate_interval  # noqa: E402
-from shooting.hybrid import ControlGrid, Phase, simulate  # noqa: E402
+from monoped import Monoped, kernels
+from monoped.stride import PHASE_NAMES, stride_phases
+from shooting import OdeSystem, integrate_interval
+from shooting.hybrid import ControlGrid, simulate
 
 CONFIGS = list(itertools.product(("PEA", "SEA"), ("PEA", "SEA")))
 U0, U1 = np.array([0.3, -0.4]), np.array([-0.2, 0.6])
@@ -129,15 +124,9 @@ def test_every_sensitivity_block_matches_fd(hip, leg, phase, method):
 def test_touchdown_saltation_matches_fd_of_hybrid_map(hip, leg):
     model = Monoped(hip, leg)
     p = model.parameter_vector()
-    nx, nq = model.nx, model.nq
-    flight, stance = systems(model, 0.0)
-
-    def contact_constant(t, x):
-        return model.stance_data(model.contact_constraints(x[:nq], 0.0)[0])
-
-    phases = [Phase(flight, Guard(kernels.touchdown_guard, -1), Jump(kernels.impact_jump),
-                    "flight"),
-              Phase(stance, None, None, "stance", entry_data=contact_constant)]
+    nx = model.nx
+    descent, stance, _ = stride_phases(model)
+    phases = [descent, replace(stance, guard=None)]  # stance runs on to t_final
     controls = [ControlGrid([0.0, 0.2, 0.4], [U0, U1, U0]), None]
     x0 = touchdown_state(model, height=0.05)
     kw = {"method": "rk4", "n_steps": 10, "max_step": 0.02, "t_final": 0.45,
@@ -165,16 +154,8 @@ def test_touchdown_stance_liftoff_run(hip, leg):
     model = Monoped(hip, leg)
     p = model.parameter_vector()
     nx, nq = model.nx, model.nq
-    flight, stance = systems(model, 0.0)
-
-    def contact_constant(t, x):
-        return model.stance_data(model.contact_constraints(x[:nq], 0.0)[0])
-
-    phases = [Phase(flight, Guard(kernels.touchdown_guard, -1), Jump(kernels.impact_jump),
-                    "flight"),
-              Phase(stance, Guard(kernels.liftoff_guard, -1), None, "stance",
-                    entry_data=contact_constant),
-              Phase(flight, None, None, "flight2")]
+    descent, stance, ascent = stride_phases(model)
+    phases = [descent, stance, replace(ascent, guard=None)]  # ascent runs to its grid's end
     # the leg motor pushes off, so every configuration lifts off
     controls = [None, ControlGrid([0, 0.2, 0.4], [[0.0, 0.0], [0.0, 1.0], [0.0, 1.0]]),
                 ControlGrid.constant([0.0, 0.0], 0.1)]
@@ -187,10 +168,10 @@ def test_touchdown_stance_liftoff_run(hip, leg):
         return np.concatenate([rr.x1, [rr.t1]])
 
     r = simulate(phases, x0, p, controls=controls, **kw)
-    assert r.success and [ph.name for ph in r.phases] == ["flight", "stance", "flight2"]
-    lam = np.zeros(2)
-    kernels.contact_force(r.t_events[1], r.phases[1].x1, controls[1].values[-1], p,
-                          contact_constant(0.0, r.phases[1].x0), lam, np.zeros((2, 1)), False)
+    assert r.success and [ph.name for ph in r.phases] == list(PHASE_NAMES)
+    stance_end = r.phases[1].x1
+    _, lam = model.stance_acceleration(stance_end[:nq], stance_end[nq:],
+                                       controls[1].values[-1], p)
     assert abs(lam[1]) < 1e-10
     J = np.vstack([np.hstack([r.x1_dx0, r.x1_dp]), np.concatenate([r.t1_dx0, r.t1_dp])])
     fd = central_fd(run_map, np.concatenate([x0, p]))
