@@ -11,17 +11,22 @@ Knows nothing of any model; models hand in numba kernels of ``docs/kernel-contra
 * :func:`simulate` -- hybrid runs over :class:`Phase` sequences (guards, :class:`Jump`
   maps, :class:`ControlGrid` controls), with derivatives through every event.
 
-Example (kernels are plain ``@njit(cache=True)`` functions of the contract)::
+Example (kernels are plain ``@njit(cache=True)`` functions of the contract; here a point
+mass thrown over flat ground, from :mod:`shooting.examples`)::
 
-    from monoped import Monoped
-    from monoped import kernels as kn
-    from shooting import Guard, OdeSystem, integrate_interval
+    import numpy as np
+    from shooting import Guard, Jump, OdeSystem, Phase, integrate_interval, simulate
+    from shooting.examples import ball_bounce_jump, ball_ground_guard, ball_rhs
 
-    m = Monoped("PEA", "SEA")
-    flight = OdeSystem(kn.flight_rhs, m.nx, 2, data=m.data)
-    r = integrate_interval(flight, x0, u0, u1, m.parameter_vector(), h=0.3,
-                           event=Guard(kn.touchdown_guard, direction=-1))
-    r.x, r.x_dx0, r.x_du0, r.x_du1, r.x_dp, r.x_dh, r.x_dt0, r.t, r.t_dz
+    ball = OdeSystem(ball_rhs, nx=4, nu=2)
+    p = np.array([1.0, 0.0, 0.8])                   # gravity, drag, restitution
+    x0 = np.array([0.0, 1.0, 0.5, 0.0])
+    r = integrate_interval(ball, x0, np.zeros(2), np.zeros(2), p, h=2.0,
+                           event=Guard(ball_ground_guard, direction=-1))
+    r.t, r.x, r.x_dx0, r.x_du0, r.x_du1, r.x_dp, r.x_dh, r.x_dt0, r.t_dz
+    bounce = Phase(ball, Guard(ball_ground_guard, -1), Jump(ball_bounce_jump))
+    run = simulate([bounce], x0, p, cycle=True, t_final=5.0)
+    run.t_events, run.sol(2.5), run.x1_dx0
 """
 
 from shooting.contract import KERNEL_SIGNATURE, KERNEL_TYPE, kernel_ref, null_kernel
