@@ -720,6 +720,20 @@ def _dot_dmass(x: np.ndarray, data: np.ndarray, nq: int, v: np.ndarray) -> tuple
 
 
 @njit(cache=True, error_model="numpy")
+def _add_kinetic_gradient(x: np.ndarray, p: np.ndarray, data: np.ndarray, nq: int,
+                          v: np.ndarray, sign: float, row: np.ndarray) -> None:
+    """row += sign * d(v^T M v / 2) / d(q, p) at fixed velocity v: M depends on gamma and
+    l (the phi and alpha columns alike) and, through the motor inertias, on ubar."""
+    dg, dl = _dot_dmass(x, data, nq, v)
+    row[Q_PHI] += 0.5 * sign * dg
+    row[Q_ALPHA] += 0.5 * sign * dg
+    row[Q_L] += 0.5 * sign * dl
+    for j in range(2):
+        fi = _force_index(data, j)
+        row[2 * nq + NU + P_UBAR + j] += 0.5 * sign * _motor_inertia(p, data, j)[1] * v[fi] ** 2
+
+
+@njit(cache=True, error_model="numpy")
 def impact_loss(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray,
                 out: np.ndarray, jac: np.ndarray, want_jac: bool) -> None:
     """Collision loss qd-^T M qd- / 2 - qd+^T M qd+ / 2 = (qd- - qd+)^T M (qd- - qd+) / 2."""
@@ -746,17 +760,10 @@ def impact_loss(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.
         mi = Mqp[i]
         for col in range(ncol):
             jac[0, col] -= mi * D[i, col]
-    gm, lm = _dot_dmass(x, data, nq, x[nq:])
-    gp, lp = _dot_dmass(x, data, nq, qdp)
-    jac[0, Q_PHI] += 0.5 * (gm - gp)
-    jac[0, Q_ALPHA] += 0.5 * (gm - gp)
-    jac[0, Q_L] += 0.5 * (lm - lp)
+    _add_kinetic_gradient(x, p, data, nq, x[nq:], 1.0, jac[0])
+    _add_kinetic_gradient(x, p, data, nq, qdp, -1.0, jac[0])
     for i in range(nq):
         jac[0, nq + i] += Mqm[i]
-    for j in range(2):
-        fi = _force_index(data, j)
-        djm = _motor_inertia(p, data, j)[1]
-        jac[0, 2 * nq + NU + P_UBAR + j] += 0.5 * djm * (x[nq + fi] ** 2 - qdp[fi] ** 2)
 
 
 # ---------------------------------------------------------------------------------------
@@ -916,14 +923,9 @@ def energy_quad(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.
     for r in range(3):
         for col in range(ncol):
             jac[r, col] = 0.0
-    dg, dl = _dot_dmass(x, data, nq, qd)
-    jac[0, Q_PHI] = jac[0, Q_ALPHA] = 0.5 * dg
-    jac[0, Q_L] = 0.5 * dl
+    _add_kinetic_gradient(x, p, data, nq, qd, 1.0, jac[0])
     for i in range(nq):
         jac[0, nq + i] = Mqd[i]
-    for j in range(2):
-        fi = _force_index(data, j)
-        jac[0, 2 * nq + NU + P_UBAR + j] = 0.5 * _motor_inertia(p, data, j)[1] * qd[fi] ** 2
     jac[1, Q_Y] = g * mt
     jac[1, Q_PHI] = jac[1, Q_ALPHA] = g * s * sg
     jac[1, Q_L] = -g * data[D_M3] * c
