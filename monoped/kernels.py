@@ -102,10 +102,16 @@ def n_coordinates(data: np.ndarray) -> int:
     return 5 + int(data[D_SEA]) + int(data[D_SEA + 1])
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _jac_columns(nq: int) -> int:
+    """Jacobian columns nx + nu + np + 1 of the contract, for nq coordinates."""
+    return 2 * nq + NU + NP + 1
+
+
 @njit(cache=True, error_model="numpy")
 def n_columns(data: np.ndarray) -> int:
     """Jacobian columns nx + nu + np + 1."""
-    return 2 * n_coordinates(data) + NU + NP + 1
+    return _jac_columns(n_coordinates(data))
 
 
 @njit(cache=True, error_model="numpy")
@@ -483,7 +489,7 @@ def _dynamics(x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray, nc:
     [x | u | p | t]. Differentiating K z = r gives K dz = dr - dK z, solved with the same
     factorization. The value path is scalar code (no array is allocated)."""
     nq = n_coordinates(data)
-    ncol = 2 * nq + NU + NP + 1
+    ncol = _jac_columns(nq)
     lg = _leg(x, data, nq)
     R, mot = _factor(lg, p, data, nc)
     ma, ml, ima, iml = mot
@@ -543,7 +549,7 @@ def _dynamics(x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray, nc:
 def _phase_rhs(x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray, nc: int,
                out: np.ndarray, jac: np.ndarray, want_jac: bool) -> None:
     nq = n_coordinates(data)
-    ncol = 2 * nq + NU + NP + 1
+    ncol = _jac_columns(nq)
     # qdd straight into out; with want_jac, d qdd in place in its rows of jac and d lam
     # (not needed) in rows 0, 1 of jac, overwritten below
     _dynamics(x, u, p, data, nc, want_jac, out, nq, jac[nq : 2 * nq], jac)
@@ -591,7 +597,7 @@ def _stance_force_jac(x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndar
     """lam, and rows first..1 of d lam into jac[0 : 2 - first]; qdd, d qdd and d lam in a
     scratch buffer."""
     nq = n_coordinates(data)
-    ncol = 2 * nq + NU + NP + 1
+    ncol = _jac_columns(nq)
     w = np.empty((nq + 3, ncol))
     Dl = w[nq + 1 :]
     lam = _dynamics(x, u, p, data, 2, True, w[nq], 0, w, Dl)
@@ -626,7 +632,7 @@ def touchdown_guard(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data:
                     out: np.ndarray, jac: np.ndarray, want_jac: bool) -> None:
     """Touchdown: foot height y_f - r_foot (direction -1)."""
     nq = n_coordinates(data)
-    ncol = 2 * nq + NU + NP + 1
+    ncol = _jac_columns(nq)
     c = math.cos(x[Q_PHI] + x[Q_ALPHA])
     out[0] = x[Q_Y] - x[Q_L] * c - data[D_RFOOT]
     if want_jac:
@@ -648,7 +654,7 @@ def _impact(x: np.ndarray, p: np.ndarray, data: np.ndarray, want: bool, qdp: np.
     """qd+ (and D[i, col] = d qd+_i / d col with `want`); returns the collision loss and
     leaves M in M, M qd- in Mqm."""
     nq = n_coordinates(data)
-    ncol = 2 * nq + NU + NP + 1
+    ncol = _jac_columns(nq)
     lg = _leg(x, data, nq)
     R, mot = _factor(lg, p, data, 2)
     _mass_matrix(x, p, data, nq, M)
@@ -696,7 +702,7 @@ def impact_jump(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.
                 out: np.ndarray, jac: np.ndarray, want_jac: bool) -> None:
     """Touchdown impact map x- -> x+ = [q, qd+] (fully plastic, positions unchanged)."""
     nq = n_coordinates(data)
-    ncol = 2 * nq + NU + NP + 1
+    ncol = _jac_columns(nq)
     w = np.empty((nq + 2, nq))
     _impact(x, p, data, want_jac, w[nq], jac[nq : 2 * nq], w[:nq], w[nq + 1])
     for i in range(nq):
@@ -738,7 +744,7 @@ def impact_loss(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.
                 out: np.ndarray, jac: np.ndarray, want_jac: bool) -> None:
     """Collision loss qd-^T M qd- / 2 - qd+^T M qd+ / 2 = (qd- - qd+)^T M (qd- - qd+) / 2."""
     nq = n_coordinates(data)
-    ncol = 2 * nq + NU + NP + 1
+    ncol = _jac_columns(nq)
     D = np.empty((nq, ncol))
     w = np.empty((nq + 3, nq))
     M = w[:nq]
@@ -790,7 +796,7 @@ def motor_quad(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.n
     """[P_alpha, P_l, e_alpha, e_l]: motor power P = F w (w: SEA motor velocity, PEA joint
     velocity) and electrical loss rate e = ubar^2 / P_max F^2 (section 2)."""
     nq = n_coordinates(data)
-    ncol = 2 * nq + NU + NP + 1
+    ncol = _jac_columns(nq)
     if want_jac:
         for r in range(4):
             for col in range(ncol):
@@ -824,7 +830,7 @@ def _costs(x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray, eps: f
     out[0:3], jac[0:3] (k < 0), or only cost k into out[0], jac[0]. Scalar code, no buffer:
     cost r's derivative is cP[r] dP_j + ce[r] de_j summed over the joints."""
     nq = n_coordinates(data)
-    ncol = 2 * nq + NU + NP + 1
+    ncol = _jac_columns(nq)
     fa, Fa, wa, Pa, ea, eFa, eua = _motor_terms(x, u, p, data, nq, 0)
     fl, Fl, wl, Pl, el, eFl, eul = _motor_terms(x, u, p, data, nq, 1)
     pa, da = _positive_part(Pa, eps)
@@ -878,7 +884,7 @@ def loss_quad(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.nd
     """Loss breakdown rates (section 4): damping power b w_rel^2 of hip and leg, negative
     motor work max(-P, 0) of hip and leg."""
     nq = n_coordinates(data)
-    ncol = 2 * nq + NU + NP + 1
+    ncol = _jac_columns(nq)
     if want_jac:
         for r in range(4):
             for col in range(ncol):
@@ -904,7 +910,7 @@ def energy_quad(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.
                 out: np.ndarray, jac: np.ndarray, want_jac: bool) -> None:
     """[kinetic qd^T M qd / 2, gravitational g sum m_i y_i, spring sum k d^2 / 2] energy."""
     nq = n_coordinates(data)
-    ncol = 2 * nq + NU + NP + 1
+    ncol = _jac_columns(nq)
     M = np.empty((nq, nq))
     _mass_matrix(x, p, data, nq, M)
     qd = x[nq:]
@@ -961,7 +967,7 @@ def _common_path(x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray,
     F_lim - F, F_lim + F, w_lim - w, w_lim + w with F_lim = c_lim P_max / ubar,
     w_lim = ubar (1 - c_lim)."""
     nq = n_coordinates(data)
-    ncol = 2 * nq + NU + NP + 1
+    ncol = _jac_columns(nq)
     nrow = path_constraint_count(data, False) - 1
     if want_jac:
         for r in range(nrow):
@@ -1022,7 +1028,7 @@ def stance_path(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.
     """Stance path constraints >= 0: the common rows, lambda_y, and if mu > 0 the friction
     cone mu lambda_y - lambda_x, mu lambda_y + lambda_x."""
     nq = n_coordinates(data)
-    ncol = 2 * nq + NU + NP + 1
+    ncol = _jac_columns(nq)
     r = _common_path(x, u, p, data, out, jac, want_jac)
     lam = np.empty(2)
     lj = np.empty((2, ncol))
