@@ -172,3 +172,50 @@ def chain_rhs(t, x, u, p, data, out, jac, want_jac):  # noqa: ANN001, ANN201
     if want_jac:
         jac[n, 2 * n] += 1.0
         jac[2 * n - 1, 2 * n + 1] += 1.0
+
+
+# --------------------------------------------------------------------------------------
+# Lagrange integrands, guards and jumps of the known-optimum OCPs (tests/test_ocp_*.py)
+
+
+@njit(cache=True)
+def effort_quad(t, x, u, p, data, out, jac, want_jac):  # noqa: ANN001, ANN201
+    """Control effort sum_j u_j^2."""
+    nx = x.shape[0]
+    acc = 0.0
+    for j in range(u.shape[0]):
+        acc += u[j] * u[j]
+    out[0] = acc
+    if want_jac:
+        jac[:, :] = 0.0
+        for j in range(u.shape[0]):
+            jac[0, nx + j] = 2.0 * u[j]
+
+
+@njit(cache=True)
+def time_effort_quad(t, x, u, p, data, out, jac, want_jac):  # noqa: ANN001, ANN201
+    """1 + sum_j u_j^2: its integral is the duration plus the control effort."""
+    effort_quad(t, x, u, p, data, out, jac, want_jac)
+    out[0] += 1.0
+
+
+@njit(cache=True)
+def position_guard(t, x, u, p, data, out, jac, want_jac):  # noqa: ANN001, ANN201
+    """x[0] - p[0]: the first state reaches the position p[0]."""
+    out[0] = x[0] - p[0]
+    if want_jac:
+        jac[:, :] = 0.0
+        jac[0, 0] = 1.0
+        jac[0, x.shape[0] + u.shape[0]] = -1.0
+
+
+@njit(cache=True)
+def velocity_scaling_jump(t, x, u, p, data, out, jac, want_jac):  # noqa: ANN001, ANN201
+    """x = [s, v] -> [s, p[1] v]: a collision keeping the fraction p[1] of the velocity."""
+    out[0] = x[0]
+    out[1] = p[1] * x[1]
+    if want_jac:
+        jac[:, :] = 0.0
+        jac[0, 0] = 1.0
+        jac[1, 1] = p[1]
+        jac[1, x.shape[0] + u.shape[0] + 1] = x[1]

@@ -1,0 +1,30 @@
+"""One contract kernel evaluated at many points in one jitted call (path and point
+constraints of the transcription, constraint checks of the certificate).
+
+Calling a numba kernel from Python costs a few microseconds of dispatch per call; a phase
+has tens of nodes and steps, so the transcription calls this once per kernel and phase.
+Compiled eagerly against the contract's first-class function type, like the core.
+"""
+
+# ruff: noqa: ANN001, ANN201
+# (numba kernels: argument types come from the eager signature, not annotations)
+
+from __future__ import annotations
+
+from numba import njit, types
+
+from shooting.contract import as_kernel
+
+_v = types.float64[::1]
+_m = types.float64[:, ::1]
+_t3 = types.float64[:, :, ::1]
+
+_SIG = types.void(types.int64, _v, _m, _m, _v, _v, _m, _t3, types.boolean)
+
+
+@njit(_SIG, cache=True)
+def evaluate_points(address, t, X, U, p, data, out, jac, want_jac):
+    """``kernel(t[i], X[i], U[i], p, data, out[i], jac[i], want_jac)`` for every i."""
+    kernel = as_kernel(address)
+    for i in range(t.shape[0]):
+        kernel(t[i], X[i], U[i], p, data, out[i], jac[i], want_jac)

@@ -1,0 +1,277 @@
+"""A multi-phase optimal-control problem as plain data (after acados' ``AcadosOcp`` and Dymos'
+phases and linkages).
+
+An :class:`Ocp` is a fixed sequence of :class:`OcpPhase` s. Each phase has its dynamics (an
+:class:`~shooting.integrate.OdeSystem`), a number of shooting intervals, bounds on its
+free duration and its states, path constraints, and a Lagrange integrand; the guard that
+ends it and the jump map applied on leaving it describe the hybrid system for the
+re-simulation (:mod:`shooting.certificate`), and, with ``switching=True``, the guard's
+value is constrained to zero at the phase's last node. Phase ``i`` is linked to phase
+``i + 1`` by its jump map (identity when there is none). Free parameters are global. The
+objective is the sum of the Lagrange integrals, optionally divided by the total duration.
+
+Nothing here integrates or solves: :mod:`shooting.transcription` turns an ``Ocp`` into an
+NLP and :mod:`shooting.solve` hands that NLP to Ipopt.
+
+Every kernel follows ``docs/kernel-contract.md``: ``k(t, x, u, p, data, out, jac,
+want_jac)`` with Jacobian columns ``[x | u | p | t]``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from shooting.events import Guard, Jump
+from shooting.hybrid import Phase
+from shooting.integrate import OdeSystem
+
+Bound = float | Sequence[float] | np.ndarray
+"""A bound: a number (every row), or one value per row."""
+BoundProfile = Bound | Callable[[float], np.ndarray]
+"""A bound that may vary along a phase: a :data:`Bound`, or a function of the normalized
+phase time tau in [0, 1] returning one value per row."""
+
+INF = np.inf
+
+
+def _row_bound(value: Bound, m: int, what: str) -> np.ndarray:
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim == 0:
+        return np.full(m, float(arr))
+    arr = arr.reshape(-1)
+    if arr.shape[0] != m:
+        raise ValueError(f"{what} has {arr.shape[0]} entries, expected {m}")
+    return arr.copy()
+
+
+def bound_at(bound: BoundProfile, tau: float, m: int, what: str = "bound") -> np.ndarray:
+    """The value of a bound (profile) at normalized phase time ``tau``: (m,)."""
+    if callable(bound):
+        return _row_bound(bound(float(tau)), m, what)
+    return _row_bound(bound, m, what)
+
+
+@dataclass(frozen=True)
+class PathConstraint:
+    """``lower(tau) <= g(t, x, u, p)[rows] <= upper(tau)`` along a phase.
+
+    ``kernel`` writes ``n_out`` values; ``rows`` selects the constrained ones (None: all).
+    Imposed at the shooting nodes listed in ``nodes`` (None: every node 0..N; negative
+    indices count from the end) and, with ``steps=True``, also at the integrator's interior
+    steps (fixed-step schemes only: the NLP needs a fixed number of constraints).
+    ``lower``/``upper`` may depend on the normalized phase time tau (a taper, say); a
+    bound of -inf/+inf leaves that side free. ``scale`` is the rows' typical magnitude
+    (the NLP sees g / scale).
+    """
+
+    kernel: Any
+    n_out: int
+    lower: BoundProfile = 0.0
+    upper: BoundProfile = INF
+    rows: Sequence[int] | None = None
+    nodes: Sequence[int] | None = None
+    steps: bool = False
+    scale: Bound = 1.0
+    name: str = ""
+    row_names: Sequence[str] | None = None
+
+    def __post_init__(self) -> None:
+        if self.n_out < 1:
+            raise ValueError("a path constraint needs n_out >= 1")
+        rows = tuple(range(self.n_out)) if self.rows is None else tuple(int(r) for r in
+                                                                       self.rows)
+        if not rows or min(rows) < 0 or max(rows) >= self.n_out:
+            raise ValueError(f"rows {rows} must lie in 0..{self.n_out - 1}")
+        object.__setattr__(self, "rows", rows)
+        if self.row_names is not None and len(self.row_names) != self.n_out:
+            raise ValueError("row_names names every kernel output (n_out of them)")
+
+    @property
+    def m(self) -> int:
+        """Number of constrained rows."""
+        return len(self.rows)
+
+    def names(self) -> list[str]:
+        """Names of the constrained rows."""
+        base = self.name or "path"
+        if self.row_names is None:
+            return [f"{base}[{r}]" for r in self.rows]
+        return [self.row_names[r] for r in self.rows]
+
+
+@dataclass(frozen=True)
+class PointConstraint:
+    """``lower <= g(t, x, u, p)[rows] <= upper`` at one node of one phase (boundary,
+    switching or event conditions: a touchdown impulse, a start condition, ...).
+
+    ``node`` counts from the phase start (negative: from its end, -1 the last node); x and
+    u are the node's state and control, t its time.
+    """
+
+    phase: str
+    kernel: Any
+    n_out: int
+    node: int = -1
+    lower: Bound = 0.0
+    upper: Bound = 0.0
+    rows: Sequence[int] | None = None
+    scale: Bound = 1.0
+    name: str = ""
+
+    def __post_init__(self) -> None:
+        rows = tuple(range(self.n_out)) if self.rows is None else tuple(int(r) for r in
+                                                                       self.rows)
+        if not rows or min(rows) < 0 or max(rows) >= self.n_out:
+            raise ValueError(f"rows {rows} must lie in 0..{self.n_out - 1}")
+        object.__setattr__(self, "rows", rows)
+
+    @property
+    def m(self) -> int:
+        return len(self.rows)
+
+
+@dataclass(frozen=True)
+class OcpPhase:
+    """One phase: dynamics, shooting grid, duration and state bounds, constraints, cost.
+
+    * ``system``: the dynamics (its own ``quad`` is ignored; the integrand is ``lagrange``).
+    * ``intervals``: number of shooting intervals N (uniform in normalized time).
+    * ``duration``: (lower, upper) bounds of the free duration; equal values fix it.
+    * ``state_lower``/``state_upper``: bounds on every node state; ``initial_*`` and
+      ``final_*`` tighten them at the first and last node (None: no extra bound).
+    * ``path``: :class:`PathConstraint` s.
+    * ``lagrange``: kernel of the Lagrange integrand (one output), or None.
+    * ``guard``: the event ending the phase (re-simulation); with ``switching`` its value
+      is constrained to 0 at the last node (MUSCOD's switching condition). Set
+      ``switching=False`` where another constraint implies it (it would be degenerate).
+    * ``jump``: map applied on leaving the phase (linkage to the next one; None: identity).
+    * ``entry_data``: the phase's ``data`` from its entry time and state, for the
+      re-simulation (as :class:`shooting.hybrid.Phase`); the NLP uses ``system.data``.
+    * ``state_scale``: typical magnitude of each state (scaling of nodes and of the
+      matching conditions).
+    """
+
+    name: str
+    system: OdeSystem
+    intervals: int
+    duration: tuple[float, float]
+    state_lower: Bound = -INF
+    state_upper: Bound = INF
+    initial_lower: Bound | None = None
+    initial_upper: Bound | None = None
+    final_lower: Bound | None = None
+    final_upper: Bound | None = None
+    path: Sequence[PathConstraint] = ()
+    lagrange: Any = None
+    guard: Guard | None = None
+    switching: bool = True
+    jump: Jump | None = None
+    entry_data: Callable[[float, np.ndarray], np.ndarray] | None = None
+    state_scale: Bound = 1.0
+
+    def __post_init__(self) -> None:
+        if self.intervals < 1:
+            raise ValueError(f"phase {self.name!r}: intervals must be >= 1")
+        lo, hi = (float(v) for v in self.duration)
+        if not 0.0 <= lo <= hi:
+            raise ValueError(f"phase {self.name!r}: duration bounds need 0 <= lower <= upper,"
+                             f" got ({lo}, {hi})")
+        object.__setattr__(self, "duration", (lo, hi))
+        object.__setattr__(self, "path", tuple(self.path))
+        if self.switching and self.guard is None:
+            object.__setattr__(self, "switching", False)
+
+    @property
+    def nx(self) -> int:
+        return self.system.nx
+
+    def as_hybrid(self) -> Phase:
+        """The phase as the hybrid simulator sees it (guard-ended, jump on exit)."""
+        return Phase(self.system, self.guard, self.jump, self.name, self.entry_data)
+
+
+@dataclass(frozen=True)
+class Ocp:
+    """A multi-phase optimal-control problem.
+
+    * ``phases``: run in this order; phase i's end is linked to phase i + 1's start by
+      phase i's jump map. All phases share ``nu`` controls and the parameters.
+    * controls are continuous piecewise linear on each phase's grid (MUSCOD style); with
+      ``continuous_controls`` the last node value of a phase is the first of the next;
+      with ``periodic_controls`` the last of the last phase is the first of the first.
+    * ``parameter_lower``/``parameter_upper`` (np,): bounds of the free parameters (equal
+      values fix one).
+    * ``periodic``: with ``periodic_shift`` (nx,) d: ``x_end = x_start + d T`` (T the total
+      duration) on ``periodic_states`` (None: all); requires equal nx at both ends.
+    * ``point``: :class:`PointConstraint` s.
+    * ``per_duration``: the objective is (sum of Lagrange integrals) / T, times
+      ``objective_weight`` (e.g. 1 / v for a cost of transport per unit weight).
+    * scaling: ``control_scale`` (nu,), ``parameter_scale`` (np,), ``duration_scale``, and
+      ``objective_scale`` (typical objective magnitude).
+    """
+
+    phases: Sequence[OcpPhase]
+    nu: int
+    np: int
+    parameter_lower: Bound = -INF
+    parameter_upper: Bound = INF
+    parameter_names: Sequence[str] | None = None
+    control_names: Sequence[str] | None = None
+    control_lower: Bound = -INF
+    control_upper: Bound = INF
+    continuous_controls: bool = True
+    periodic_controls: bool = False
+    periodic: bool = False
+    periodic_shift: Bound = 0.0
+    periodic_states: Sequence[int] | None = None
+    point: Sequence[PointConstraint] = ()
+    per_duration: bool = False
+    objective_weight: float = 1.0
+    control_scale: Bound = 1.0
+    parameter_scale: Bound = 1.0
+    duration_scale: float = 1.0
+    objective_scale: float = 1.0
+    name: str = ""
+    metadata: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        phases = tuple(self.phases)
+        if not phases:
+            raise ValueError("an Ocp needs at least one phase")
+        names = [ph.name for ph in phases]
+        if len(set(names)) != len(names):
+            raise ValueError(f"phase names must be distinct, got {names}")
+        for ph in phases:
+            if ph.system.nu != self.nu:
+                raise ValueError(f"phase {ph.name!r} has nu={ph.system.nu}, the Ocp {self.nu}")
+        for a, b in zip(phases[:-1], phases[1:], strict=True):
+            out = a.nx if a.jump is None or a.jump.nx_plus is None else a.jump.nx_plus
+            if out != b.nx:
+                raise ValueError(f"phase {a.name!r} ends with nx={out}, {b.name!r} starts with"
+                                 f" nx={b.nx}")
+        if self.periodic and phases[0].nx != phases[-1].nx:
+            raise ValueError("periodicity needs equal nx in the first and the last phase")
+        for pc in self.point:
+            if pc.phase not in names:
+                raise ValueError(f"point constraint {pc.name!r}: no phase {pc.phase!r}")
+        if self.parameter_names is not None and len(self.parameter_names) != self.np:
+            raise ValueError("parameter_names must name all np parameters")
+        object.__setattr__(self, "phases", phases)
+        object.__setattr__(self, "point", tuple(self.point))
+
+    def phase(self, name: str) -> OcpPhase:
+        for ph in self.phases:
+            if ph.name == name:
+                return ph
+        raise KeyError(name)
+
+    def phase_index(self, name: str) -> int:
+        return [ph.name for ph in self.phases].index(name)
+
+
+__all__ = ["INF", "Bound", "BoundProfile", "Ocp", "OcpPhase", "PathConstraint",
+           "PointConstraint", "bound_at"]

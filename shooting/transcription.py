@@ -1,0 +1,675 @@
+"""Direct multiple shooting: an :class:`~shooting.ocp.Ocp` as a block-sparse NLP.
+
+NLP variables, in this order: the node states of every phase (N_i + 1 nodes each), the
+control node values (continuous piecewise-linear controls, shared across phase boundaries
+and optionally periodic: see :class:`~shooting.ocp.Ocp`), the free parameters, the phase
+durations. Constraints, in this order:
+
+* matching: the end state of each shooting interval (integrated from its start node with
+  the interval's linear control piece, :func:`~shooting.integrate.integrate_phase`)
+  equals the next node;
+* linkage: phase i + 1 starts where phase i's jump map sends its last node;
+* switching: the guard of a phase is zero at its last node (MUSCOD's switching
+  condition; the event is imposed, not detected, inside the NLP);
+* path constraints at the selected nodes and, optionally, at the integrator's interior
+  steps (their exact sensitivities come from the same integration);
+* point constraints at single nodes; periodicity ``x_end = x_start + d T``.
+
+The Jacobian has one fixed COO pattern of dense blocks: per interval, its rows against
+its start node, its two control nodes, the parameters and the durations that set its
+time grid (phases 0..i); per node constraint likewise with one control node. Values are
+written in place into that pattern; nothing dense of the NLP's size is ever built.
+
+All intervals of a phase are integrated by one :func:`integrate_phase` call per point,
+*with* sensitivities (``eager_derivatives``): Ipopt asks for the derivatives at nearly
+every point whose values it asks for, so one integration per point serves the objective,
+the constraints and both derivatives; a point is evaluated once and cached.
+
+An integration that fails at a trial point (step limit, non-finite state) raises
+:class:`EvaluationError`; the Ipopt adapter turns it into a failed evaluation, so Ipopt
+cuts its step instead of receiving NaN.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from shooting._points import evaluate_points
+from shooting.contract import kernel_address
+from shooting.guess import Guess
+from shooting.integrate import OdeSystem, integrate_phase
+from shooting.ocp import INF, Ocp, OcpPhase, PathConstraint, _row_bound, bound_at
+
+
+class EvaluationError(ArithmeticError):
+    """The NLP functions cannot be evaluated at this point (an integration failed)."""
+
+
+@dataclass(frozen=True)
+class ShootingOptions:
+    """How the shooting intervals are integrated.
+
+    ``n_steps`` fixed steps of ``method`` per interval (the default, and required for
+    path constraints on the integrator's steps), or ``n_steps=None`` for the scheme's
+    error control (``rtol``, ``atol``; derivatives then freeze the step sequence).
+    """
+
+    method: str = "rk4"
+    n_steps: int | None = 4
+    rtol: float = 1e-8
+    atol: float = 1e-10
+    max_steps: int = 2000
+    eager_derivatives: bool = True
+
+
+@dataclass
+class _Block:
+    """A family of constraint rows whose Jacobian is a stack of dense blocks."""
+
+    name: str
+    rows: slice
+    jac: slice                      # its entries in the COO value array
+    shape: tuple[int, ...] = ()     # (items, rows per item, columns per item)
+
+
+@dataclass
+class _PhaseLayout:
+    index: int
+    phase: OcpPhase
+    system: OdeSystem               # with the Lagrange integrand as its quadrature
+    N: int
+    nx: int
+    xcols: np.ndarray               # (N + 1, nx) NLP index of every node state
+    gidx: np.ndarray                # (N + 1,) global control node of every node
+    ucols: np.ndarray               # (N + 1, nu)
+    node_cols: np.ndarray           # (N + 1, nx + nu + np + i + 1) local columns of a node
+    interval_cols: np.ndarray       # (N, nx + 2 nu + np + i + 1) local columns of an interval
+    node_tcoef: np.ndarray          # (N + 1, i + 1) d t_k / d T_j
+    interval_tcoef: np.ndarray      # (N, 2, i + 1) d (h, t0_k) / d T_j
+    path_nodes: list[np.ndarray] = field(default_factory=list)
+    # filled by the constraint layout
+    matching: _Block | None = None
+    matching_dense: int = 0
+    linkage: _Block | None = None
+    switching: _Block | None = None
+    path_blocks: list[tuple] = field(default_factory=list)
+
+
+@dataclass
+class Evaluation:
+    """Everything the NLP callbacks need at one point (computed once, cached)."""
+
+    w: np.ndarray
+    f: float
+    g: np.ndarray
+    grad: np.ndarray | None
+    jac: np.ndarray | None
+    phases: list[Any]
+    lagrange: float
+
+
+class MultipleShooting:
+    """The NLP of an :class:`Ocp` by direct multiple shooting (see the module docstring).
+
+    Sizes ``n`` (variables), ``m`` (constraints), ``nnz`` (Jacobian entries); bounds
+    ``lower``/``upper`` (variables) and ``cl``/``cu`` (constraints); scaling
+    ``x_scaling``, ``g_scaling``, ``obj_scaling`` (Ipopt's user scaling: the NLP it solves
+    is in these multiples). Callbacks: :meth:`objective`, :meth:`gradient`,
+    :meth:`constraints`, :meth:`jacobian`, :meth:`jacobian_structure`.
+    """
+
+    def __init__(self, ocp: Ocp, options: ShootingOptions | None = None) -> None:
+        self.ocp = ocp
+        self.options = options or ShootingOptions()
+        if self.options.n_steps is None and any(c.steps for ph in ocp.phases for c in ph.path):
+            raise ValueError("path constraints on the integrator's steps need a fixed-step "
+                             "scheme (ShootingOptions.n_steps)")
+        self.nph = len(ocp.phases)
+        self.nu = ocp.nu
+        self.np = ocp.np
+        self._layout_variables()
+        self._layout_constraints()
+        self._cache: Evaluation | None = None
+        self.stats = {"evaluations": 0, "integrations": 0, "failures": 0,
+                      "evaluation_time": 0.0}
+
+    # -- variables -----------------------------------------------------------------------
+    def _layout_variables(self) -> None:
+        ocp, nu, npar = self.ocp, self.nu, self.np
+        off = 0
+        x_blocks = []
+        for ph in ocp.phases:
+            x_blocks.append(off + np.arange((ph.intervals + 1) * ph.nx).reshape(
+                ph.intervals + 1, ph.nx))
+            off += (ph.intervals + 1) * ph.nx
+        self.n_states = off
+        # control node numbering (module docstring of shooting.ocp)
+        gidx, g = [], 0
+        for ph in ocp.phases:
+            if ocp.continuous_controls:
+                gidx.append(g + np.arange(ph.intervals + 1))
+                g += ph.intervals
+            else:
+                gidx.append(g + np.arange(ph.intervals + 1))
+                g += ph.intervals + 1
+        n_ctrl = g + 1 if ocp.continuous_controls else g
+        if ocp.periodic_controls:
+            gidx[-1] = gidx[-1].copy()
+            gidx[-1][-1] = 0
+            n_ctrl -= 1
+        if n_ctrl < 2:
+            raise ValueError("the control parametrization needs at least two nodes")
+        self.n_controls = n_ctrl
+        self.uoff = off
+        off += n_ctrl * nu
+        self.pcols = off + np.arange(npar)
+        off += npar
+        self.tcols = off + np.arange(self.nph)
+        off += self.nph
+        self.n = off
+        self.layouts: list[_PhaseLayout] = []
+        for i, ph in enumerate(ocp.phases):
+            N = ph.intervals
+            ucols = self.uoff + gidx[i][:, None] * nu + np.arange(nu)[None, :]
+            k = np.arange(N + 1)
+            ones = np.ones((N + 1, i))
+            node_tcoef = np.hstack([ones, (k / N)[:, None]])
+            node_cols = np.hstack([x_blocks[i], ucols, np.tile(self.pcols, (N + 1, 1)),
+                                   np.tile(self.tcols[:i + 1], (N + 1, 1))])
+            itc = np.zeros((N, 2, i + 1))
+            itc[:, 0, i] = 1.0 / N
+            itc[:, 1, :i] = 1.0
+            itc[:, 1, i] = k[:N] / N
+            interval_cols = np.hstack([x_blocks[i][:N], ucols[:N], ucols[1:],
+                                       np.tile(self.pcols, (N, 1)),
+                                       np.tile(self.tcols[:i + 1], (N, 1))])
+            system = OdeSystem(ph.system.rhs, ph.nx, nu, data=ph.system.data,
+                               quad=ph.lagrange, nquad=0 if ph.lagrange is None else 1,
+                               name=ph.name)
+            lay = _PhaseLayout(i, ph, system, N, ph.nx, x_blocks[i], gidx[i], ucols,
+                               node_cols, interval_cols, node_tcoef, itc)
+            for c in ph.path:
+                nodes = range(N + 1) if c.nodes is None else c.nodes
+                sel = sorted({int(k_) % (N + 1) if -(N + 1) <= int(k_) <= N else
+                              _bad_node(ph, c, k_) for k_ in nodes})
+                lay.path_nodes.append(np.asarray(sel, dtype=np.int64))
+            self.layouts.append(lay)
+        self.lower, self.upper = self._variable_bounds()
+        self.x_scaling = 1.0 / self._variable_scale()
+
+    def _variable_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        ocp = self.ocp
+        lo = np.full(self.n, -INF)
+        hi = np.full(self.n, INF)
+        for lay in self.layouts:
+            ph = lay.phase
+            lo[lay.xcols] = _row_bound(ph.state_lower, lay.nx, f"{ph.name}.state_lower")
+            hi[lay.xcols] = _row_bound(ph.state_upper, lay.nx, f"{ph.name}.state_upper")
+            for node, blo, bhi in ((0, ph.initial_lower, ph.initial_upper),
+                                   (lay.N, ph.final_lower, ph.final_upper)):
+                cols = lay.xcols[node]
+                if blo is not None:
+                    lo[cols] = np.maximum(lo[cols], _row_bound(blo, lay.nx, ph.name))
+                if bhi is not None:
+                    hi[cols] = np.minimum(hi[cols], _row_bound(bhi, lay.nx, ph.name))
+        uc = self.uoff + np.arange(self.n_controls * self.nu).reshape(-1, self.nu)
+        lo[uc] = _row_bound(ocp.control_lower, self.nu, "control_lower")
+        hi[uc] = _row_bound(ocp.control_upper, self.nu, "control_upper")
+        lo[self.pcols] = _row_bound(ocp.parameter_lower, self.np, "parameter_lower")
+        hi[self.pcols] = _row_bound(ocp.parameter_upper, self.np, "parameter_upper")
+        for lay in self.layouts:
+            lo[self.tcols[lay.index]], hi[self.tcols[lay.index]] = lay.phase.duration
+        bad = np.flatnonzero(lo > hi)
+        if bad.size:
+            raise ValueError(f"empty bounds for variable(s) {[self.variable_name(j) for j in bad]}")
+        return lo, hi
+
+    def _variable_scale(self) -> np.ndarray:
+        sc = np.ones(self.n)
+        for lay in self.layouts:
+            sc[lay.xcols] = _row_bound(lay.phase.state_scale, lay.nx, "state_scale")
+        uc = self.uoff + np.arange(self.n_controls * self.nu).reshape(-1, self.nu)
+        sc[uc] = _row_bound(self.ocp.control_scale, self.nu, "control_scale")
+        sc[self.pcols] = _row_bound(self.ocp.parameter_scale, self.np, "parameter_scale")
+        sc[self.tcols] = self.ocp.duration_scale
+        if not np.all(sc > 0.0):
+            raise ValueError("scales must be positive")
+        return sc
+
+    def variable_name(self, j: int) -> str:
+        """A readable name of NLP variable j (for messages and reports)."""
+        for lay in self.layouts:
+            if lay.xcols[0, 0] <= j <= lay.xcols[-1, -1]:
+                k, c = divmod(j - int(lay.xcols[0, 0]), lay.nx)
+                return f"{lay.phase.name}.x[{k}][{c}]"
+        if j < (self.pcols[0] if self.np else self.tcols[0]):
+            g, c = divmod(j - self.uoff, self.nu)
+            names = self.ocp.control_names
+            return f"u[{g}].{names[c]}" if names else f"u[{g}][{c}]"
+        if self.np and j <= self.pcols[-1]:
+            c = j - int(self.pcols[0])
+            names = self.ocp.parameter_names
+            return f"p.{names[c]}" if names else f"p[{c}]"
+        return f"T.{self.ocp.phases[j - int(self.tcols[0])].name}"
+
+    @property
+    def layout_key(self) -> tuple:
+        """Identifies the NLP's layout (multipliers can be reused between equal keys)."""
+        return (self.n, self.m, self.nnz, tuple(b.name for b in self.blocks))
+
+    # -- constraints ---------------------------------------------------------------------
+    def _layout_constraints(self) -> None:
+        rows: list[np.ndarray] = []
+        cols: list[np.ndarray] = []
+        cl: list[np.ndarray] = []
+        cu: list[np.ndarray] = []
+        gscale: list[np.ndarray] = []
+        self.blocks: list[_Block] = []
+        self.row_names: list[str] = []
+        state = {"m": 0, "nnz": 0}
+
+        def add(name: str, n_rows: int, r: np.ndarray, c: np.ndarray, lo: np.ndarray,
+                hi: np.ndarray, scale: np.ndarray, names: list[str],
+                shape: tuple[int, ...] = ()) -> _Block:
+            blk = _Block(name, slice(state["m"], state["m"] + n_rows),
+                         slice(state["nnz"], state["nnz"] + r.size), shape)
+            rows.append(state["m"] + r.ravel())
+            cols.append(c.ravel())
+            cl.append(lo)
+            cu.append(hi)
+            gscale.append(scale)
+            self.row_names.extend(names)
+            state["m"] += n_rows
+            state["nnz"] += r.size
+            self.blocks.append(blk)
+            return blk
+
+        def dense(n_items: int, m: int, item_cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            """Rows/cols of a stack of n_items dense (m x L) blocks, item_cols (n_items, L)."""
+            L = item_cols.shape[1]
+            r = np.broadcast_to(np.arange(n_items * m).reshape(n_items, m, 1), (n_items, m, L))
+            c = np.broadcast_to(item_cols[:, None, :], (n_items, m, L))
+            return r, c
+
+        self._const: list[tuple[slice, np.ndarray]] = []
+        for lay in self.layouts:
+            ph, N, nx = lay.phase, lay.N, lay.nx
+            sscale = _row_bound(ph.state_scale, nx, "state_scale")
+            # matching: x_end(node k) - node k+1 = 0
+            r, c = dense(N, nx, lay.interval_cols)
+            ri = np.arange(N * nx)
+            r_all = np.concatenate([r.ravel(), ri])
+            c_all = np.concatenate([c.ravel(), lay.xcols[1:].ravel()])
+            names = [f"{ph.name}.matching[{k}][{j}]" for k in range(N) for j in range(nx)]
+            blk = add(f"{ph.name}.matching", N * nx, r_all, c_all, np.zeros(N * nx),
+                      np.zeros(N * nx), np.tile(sscale, N), names, (N, nx,
+                                                                     lay.interval_cols.shape[1]))
+            ndense = r.size
+            self._const.append((slice(blk.jac.start + ndense, blk.jac.stop),
+                                -np.ones(N * nx)))
+            lay.matching = blk
+            lay.matching_dense = ndense
+        for lay in self.layouts[:-1]:
+            nxt = self.layouts[lay.index + 1]
+            nx1 = nxt.nx
+            sscale = _row_bound(nxt.phase.state_scale, nx1, "state_scale")
+            names = [f"{lay.phase.name}->{nxt.phase.name}.linkage[{j}]" for j in range(nx1)]
+            eye = np.arange(nx1)
+            if lay.phase.jump is None:
+                r_all = np.concatenate([eye, eye])
+                c_all = np.concatenate([nxt.xcols[0], lay.xcols[-1]])
+                blk = add(f"{lay.phase.name}.linkage", nx1, r_all, c_all, np.zeros(nx1),
+                          np.zeros(nx1), sscale, names)
+                self._const.append((blk.jac, np.concatenate([np.ones(nx1), -np.ones(nx1)])))
+            else:
+                r, c = dense(1, nx1, lay.node_cols[-1:])
+                r_all = np.concatenate([r.ravel(), eye])
+                c_all = np.concatenate([c.ravel(), nxt.xcols[0]])
+                blk = add(f"{lay.phase.name}.linkage", nx1, r_all, c_all, np.zeros(nx1),
+                          np.zeros(nx1), sscale, names, (1, nx1, lay.node_cols.shape[1]))
+                self._const.append((slice(blk.jac.start + r.size, blk.jac.stop),
+                                    np.ones(nx1)))
+            lay.linkage = blk
+        for lay in self.layouts:
+            ph = lay.phase
+            lay.switching = None
+            if ph.switching:
+                r, c = dense(1, 1, lay.node_cols[-1:])
+                lay.switching = add(f"{ph.name}.switching", 1, r, c, np.zeros(1), np.zeros(1),
+                                    np.ones(1), [f"{ph.name}.switching({ph.guard.name})"],
+                                    (1, 1, lay.node_cols.shape[1]))
+        for lay in self.layouts:
+            ph, N = lay.phase, lay.N
+            lay.path_blocks = []
+            for c, nodes in zip(ph.path, lay.path_nodes, strict=True):
+                m = c.m
+                rn = c.names()
+                scale = _row_bound(c.scale, m, f"{c.name}.scale")
+                if nodes.size:
+                    r, cc = dense(nodes.size, m, lay.node_cols[nodes])
+                    lo = np.concatenate([bound_at(c.lower, k / N, m, c.name) for k in nodes])
+                    hi = np.concatenate([bound_at(c.upper, k / N, m, c.name) for k in nodes])
+                    names = [f"{ph.name}.{n}@node{k}" for k in nodes for n in rn]
+                    blk_n = add(f"{ph.name}.{c.name}@nodes", nodes.size * m, r, cc, lo, hi,
+                                np.tile(scale, nodes.size), names,
+                                (nodes.size, m, lay.node_cols.shape[1]))
+                else:
+                    blk_n = None
+                blk_s = None
+                if c.steps and self.options.n_steps > 1:
+                    ns = self.options.n_steps
+                    nin = ns - 1
+                    items = np.repeat(lay.interval_cols, nin, axis=0)
+                    r, cc = dense(N * nin, m, items)
+                    taus = [(k + j / ns) / N for k in range(N) for j in range(1, ns)]
+                    lo = np.concatenate([bound_at(c.lower, t, m, c.name) for t in taus])
+                    hi = np.concatenate([bound_at(c.upper, t, m, c.name) for t in taus])
+                    names = [f"{ph.name}.{n}@step{k}.{j}" for k in range(N)
+                             for j in range(1, ns) for n in rn]
+                    blk_s = add(f"{ph.name}.{c.name}@steps", N * nin * m, r, cc, lo, hi,
+                                np.tile(scale, N * nin), names, (N * nin, m, items.shape[1]))
+                lay.path_blocks.append((c, nodes, blk_n, blk_s))
+        self.point_blocks = []
+        for pc in self.ocp.point:
+            lay = self.layouts[self.ocp.phase_index(pc.phase)]
+            node = pc.node % (lay.N + 1)
+            r, c = dense(1, pc.m, lay.node_cols[node:node + 1])
+            blk = add(f"point.{pc.name}", pc.m, r, c, _row_bound(pc.lower, pc.m, pc.name),
+                      _row_bound(pc.upper, pc.m, pc.name), _row_bound(pc.scale, pc.m,
+                                                                       pc.name),
+                      [f"{pc.name}[{j}]" for j in pc.rows], (1, pc.m, lay.node_cols.shape[1]))
+            self.point_blocks.append((pc, lay, node, blk))
+        self.periodic_block = None
+        if self.ocp.periodic:
+            first, last = self.layouts[0], self.layouts[-1]
+            idx = np.arange(first.nx) if self.ocp.periodic_states is None else \
+                np.asarray(self.ocp.periodic_states, dtype=np.int64)
+            d = _row_bound(self.ocp.periodic_shift, first.nx, "periodic_shift")[idx]
+            k = idx.size
+            rr = np.arange(k)
+            r_all = np.concatenate([rr, rr, np.repeat(rr, self.nph)])
+            c_all = np.concatenate([last.xcols[-1][idx], first.xcols[0][idx],
+                                    np.tile(self.tcols, k)])
+            vals = np.concatenate([np.ones(k), -np.ones(k), np.repeat(-d, self.nph)])
+            sscale = _row_bound(first.phase.state_scale, first.nx, "state_scale")[idx]
+            blk = add("periodicity", k, r_all, c_all, np.zeros(k), np.zeros(k), sscale,
+                      [f"periodicity[{j}]" for j in idx])
+            self._const.append((blk.jac, vals))
+            self.periodic_block = (blk, idx, d)
+        self.m = state["m"]
+        self.nnz = state["nnz"]
+        self._rows = np.concatenate(rows).astype(np.int64) if rows else np.zeros(0, np.int64)
+        self._cols = np.concatenate(cols).astype(np.int64) if cols else np.zeros(0, np.int64)
+        self.cl = np.concatenate(cl) if cl else np.zeros(0)
+        self.cu = np.concatenate(cu) if cu else np.zeros(0)
+        self.g_scaling = 1.0 / np.concatenate(gscale) if gscale else np.zeros(0)
+        self.obj_scaling = 1.0 / self.ocp.objective_scale
+        self._jac_template = np.zeros(self.nnz)
+        for sl, vals in self._const:
+            self._jac_template[sl] = vals
+        self._addresses: dict[int, int] = {}
+
+    # -- guesses ---------------------------------------------------------------------------
+    def pack(self, guess: Guess) -> np.ndarray:
+        """NLP point from a guess on this transcription's grids (:func:`resample` first
+        if the grids differ); at a shared control node the earliest phase's value wins."""
+        if guess.intervals != tuple(lay.N for lay in self.layouts):
+            raise ValueError(f"guess has intervals {guess.intervals}, the NLP "
+                             f"{tuple(lay.N for lay in self.layouts)}: resample it first")
+        w = np.zeros(self.n)
+        for lay, s in zip(self.layouts, guess.states, strict=True):
+            if s.shape != lay.xcols.shape:
+                raise ValueError(f"phase {lay.phase.name}: states {s.shape}, expected "
+                                 f"{lay.xcols.shape}")
+            w[lay.xcols] = s
+        for lay, c in reversed(list(zip(self.layouts, guess.controls, strict=True))):
+            w[lay.ucols[::-1]] = c[::-1]
+        w[self.pcols] = guess.parameters
+        w[self.tcols] = guess.durations
+        return w
+
+    def unpack(self, w: np.ndarray) -> Guess:
+        """The guess (solution) a point stands for."""
+        return Guess([w[lay.xcols].copy() for lay in self.layouts],
+                     [w[lay.ucols].copy() for lay in self.layouts], w[self.pcols].copy(),
+                     w[self.tcols].copy())
+
+    def clip_to_bounds(self, w: np.ndarray) -> np.ndarray:
+        return np.minimum(np.maximum(w, self.lower), self.upper)
+
+    # -- evaluation ------------------------------------------------------------------------
+    def _address(self, kernel: Any) -> int:
+        a = self._addresses.get(id(kernel))
+        if a is None:
+            a = kernel_address(kernel)
+            self._addresses[id(kernel)] = a
+        return a
+
+    def _points(self, kernel: Any, n_out: int, t: np.ndarray, X: np.ndarray, U: np.ndarray,
+                p: np.ndarray, data: np.ndarray, want: bool) -> tuple[np.ndarray, np.ndarray]:
+        n = t.shape[0]
+        ncol = X.shape[1] + U.shape[1] + p.shape[0] + 1
+        out = np.empty((n, n_out))
+        jac = np.empty((n, n_out, ncol) if want else (n, 1, 1))
+        evaluate_points(self._address(kernel), np.ascontiguousarray(t),
+                        np.ascontiguousarray(X), np.ascontiguousarray(U), p, data, out, jac,
+                        want)
+        return out, jac
+
+    def evaluate(self, w: np.ndarray, derivatives: bool = True) -> Evaluation:
+        """All NLP functions at w (cached: the same point is never integrated twice)."""
+        c = self._cache
+        if c is not None and (c.jac is not None or not derivatives) and \
+                np.array_equal(c.w, w):
+            return c
+        want = derivatives or self.options.eager_derivatives
+        t0 = time.perf_counter()
+        try:
+            ev = self._evaluate(np.array(w, dtype=float), want)
+        except EvaluationError:
+            self.stats["failures"] += 1
+            raise
+        finally:
+            self.stats["evaluation_time"] += time.perf_counter() - t0
+        self.stats["evaluations"] += 1
+        self._cache = ev
+        return ev
+
+    def _evaluate(self, w: np.ndarray, want: bool) -> Evaluation:
+        opt = self.options
+        p = w[self.pcols]
+        T = w[self.tcols]
+        t_start = np.concatenate([[0.0], np.cumsum(T)[:-1]])
+        Ug = w[self.uoff:self.uoff + self.n_controls * self.nu].reshape(-1, self.nu)
+        g = np.zeros(self.m)
+        jac = self._jac_template.copy() if want else None
+        grad = np.zeros(self.n) if want else None
+        lagrange = 0.0
+        grad_l = np.zeros(self.n) if want else None
+        results = []
+        step_sens = want and any(c.steps for ph in self.ocp.phases for c in ph.path)
+        for lay in self.layouts:
+            N = lay.N
+            S = w[lay.xcols]
+            U = Ug[lay.gidx]
+            h = T[lay.index] / N
+            H = np.full(N, h)
+            T0 = t_start[lay.index] + h * np.arange(N)
+            r = integrate_phase(lay.system, S[:-1], U, p, H, T0, method=opt.method,
+                                n_steps=opt.n_steps, rtol=opt.rtol, atol=opt.atol,
+                                max_steps=opt.max_steps, sensitivities=want,
+                                step_sensitivities=step_sens)
+            self.stats["integrations"] += 1
+            if not r.success or not np.all(np.isfinite(r.x)):
+                raise EvaluationError(f"phase {lay.phase.name}: {r.message}")
+            results.append(r)
+            blk = lay.matching
+            g[blk.rows] = (r.x - S[1:]).ravel()
+            if want:
+                jac[blk.jac.start:blk.jac.start + lay.matching_dense] = \
+                    self._interval_local(lay, r.jac).ravel()
+            if lay.system.nquad:
+                lagrange += float(r.q.sum())
+                if want:
+                    gl = self._interval_local(lay, r.jac_q)
+                    grad_l += np.bincount(np.broadcast_to(lay.interval_cols[:, None, :],
+                                                          gl.shape).ravel(),
+                                          weights=gl.ravel(), minlength=self.n)
+            for c, nodes, blk_n, blk_s in lay.path_blocks:
+                if blk_n is not None:
+                    tk = t_start[lay.index] + T[lay.index] * nodes / N
+                    out, J = self._points(c.kernel, c.n_out, tk, S[nodes], U[nodes], p,
+                                          lay.system.data, want)
+                    g[blk_n.rows] = out[:, c.rows].ravel()
+                    if want:
+                        jac[blk_n.jac] = self._node_local(lay, J[:, c.rows, :],
+                                                          nodes).ravel()
+                if blk_s is not None:
+                    self._step_constraint(lay, c, r, U, p, want, g, jac, blk_s)
+        for lay in self.layouts:
+            ph, N = lay.phase, lay.N
+            tN = t_start[lay.index] + T[lay.index]
+            xN = w[lay.xcols[-1]]
+            uN = Ug[lay.gidx[-1]]
+            if lay.index + 1 < self.nph:
+                nxt = self.layouts[lay.index + 1]
+                blk = lay.linkage
+                x1 = w[nxt.xcols[0]]
+                if ph.jump is None:
+                    g[blk.rows] = x1 - xN
+                else:
+                    out, J = self._points(ph.jump.kernel, nxt.nx, np.array([tN]), xN[None],
+                                          uN[None], p, lay.system.data, want)
+                    g[blk.rows] = x1 - out[0]
+                    if want:
+                        nd = blk.shape[1] * blk.shape[2]
+                        jac[blk.jac.start:blk.jac.start + nd] = \
+                            -self._node_local(lay, J, np.array([N])).ravel()
+            if lay.switching is not None:
+                out, J = self._points(ph.guard.kernel, 1, np.array([tN]), xN[None], uN[None],
+                                      p, lay.system.data, want)
+                g[lay.switching.rows] = out[0]
+                if want:
+                    jac[lay.switching.jac] = self._node_local(lay, J, np.array([N])).ravel()
+        for pc, lay, node, blk in self.point_blocks:
+            tk = t_start[lay.index] + T[lay.index] * node / lay.N
+            out, J = self._points(pc.kernel, pc.n_out, np.array([tk]), w[lay.xcols[node]][None],
+                                  Ug[lay.gidx[node]][None], p, lay.system.data, want)
+            g[blk.rows] = out[0, pc.rows]
+            if want:
+                jac[blk.jac] = self._node_local(lay, J[:, pc.rows, :], np.array([node])).ravel()
+        if self.periodic_block is not None:
+            blk, idx, d = self.periodic_block
+            g[blk.rows] = w[self.layouts[-1].xcols[-1][idx]] - w[self.layouts[0].xcols[0][idx]] \
+                - d * T.sum()
+        if not np.all(np.isfinite(g)):
+            raise EvaluationError("non-finite constraint values")
+        f, grad = self._objective(lagrange, grad_l, T, want)
+        if want and not (np.all(np.isfinite(jac)) and np.all(np.isfinite(grad))):
+            raise EvaluationError("non-finite derivatives")
+        return Evaluation(w, f, g, grad, jac, results, lagrange)
+
+    def _objective(self, lagrange: float, grad_l: np.ndarray | None, T: np.ndarray,
+                   want: bool) -> tuple[float, np.ndarray | None]:
+        wgt = self.ocp.objective_weight
+        if not self.ocp.per_duration:
+            return wgt * lagrange, (wgt * grad_l if want else None)
+        total = float(T.sum())
+        f = wgt * lagrange / total
+        if not want:
+            return f, None
+        grad = wgt * grad_l / total
+        grad[self.tcols] -= f / total
+        return f, grad
+
+    def _interval_local(self, lay: _PhaseLayout, R: np.ndarray) -> np.ndarray:
+        """d/dz blocks (n, m, nz), z = [x0 | u0 | u1 | p | h | t0], on an interval's NLP
+        columns (n, m, nx + 2 nu + np + i + 1): h and t0 through the phase durations."""
+        n = R.shape[0]
+        k = R.shape[2] - 2
+        tc = lay.interval_tcoef if n == lay.N else np.repeat(lay.interval_tcoef,
+                                                              n // lay.N, axis=0)
+        return np.concatenate([R[:, :, :k], np.einsum("nmc,ncj->nmj", R[:, :, k:], tc)],
+                              axis=2)
+
+    def _node_local(self, lay: _PhaseLayout, J: np.ndarray, nodes: np.ndarray) -> np.ndarray:
+        """Kernel Jacobians (n, m, nx + nu + np + 1) at nodes on the NLP columns of a node."""
+        return np.concatenate([J[:, :, :-1], J[:, :, -1:] * lay.node_tcoef[nodes][:, None, :]],
+                              axis=2)
+
+    def _step_constraint(self, lay: _PhaseLayout, c: PathConstraint, r: Any, U: np.ndarray,
+                         p: np.ndarray, want: bool, g: np.ndarray, jac: np.ndarray | None,
+                         blk: Any) -> None:
+        """A path constraint at the interior steps s_j = j / n_steps of every interval."""
+        ns = self.options.n_steps
+        N, nx, nu = lay.N, lay.nx, self.nu
+        s = np.arange(1, ns) / ns
+        X = r.x_steps[:, 1:ns, :].reshape(-1, nx)
+        t = r.t_steps[:, 1:ns].reshape(-1)
+        Uk = ((1.0 - s)[None, :, None] * U[:-1, None, :] + s[None, :, None] * U[1:, None, :])
+        out, J = self._points(c.kernel, c.n_out, t, X, Uk.reshape(-1, nu), p, lay.system.data,
+                              want)
+        g[blk.rows] = out[:, c.rows].ravel()
+        if not want:
+            return
+        J = J[:, c.rows, :]                                   # (N * (ns - 1), m, ncolk)
+        Sx = r.jac_steps[:, 1:ns].reshape(N * (ns - 1), nx, -1)  # (.., nx, nz)
+        R = np.einsum("nmx,nxz->nmz", J[:, :, :nx], Sx)
+        npar = p.shape[0]
+        ss = np.tile(s, N)[:, None]
+        Ju = J[:, :, nx:nx + nu]
+        R[:, :, nx:nx + nu] += (1.0 - ss)[:, :, None] * Ju
+        R[:, :, nx + nu:nx + 2 * nu] += ss[:, :, None] * Ju
+        R[:, :, nx + 2 * nu:nx + 2 * nu + npar] += J[:, :, nx + nu:nx + nu + npar]
+        gt = J[:, :, -1]
+        R[:, :, -2] += ss * gt
+        R[:, :, -1] += gt
+        jac[blk.jac] = self._interval_local(lay, R).ravel()
+
+    # -- the five callbacks of cyipopt -----------------------------------------------------
+    def objective(self, w: np.ndarray) -> float:
+        return self.evaluate(w, derivatives=False).f
+
+    def gradient(self, w: np.ndarray) -> np.ndarray:
+        return self.evaluate(w, derivatives=True).grad
+
+    def constraints(self, w: np.ndarray) -> np.ndarray:
+        return self.evaluate(w, derivatives=False).g
+
+    def jacobian(self, w: np.ndarray) -> np.ndarray:
+        return self.evaluate(w, derivatives=True).jac
+
+    def jacobian_structure(self) -> tuple[np.ndarray, np.ndarray]:
+        return self._rows, self._cols
+
+    # -- reporting -------------------------------------------------------------------------
+    def violations(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Bound violations of the constraints (m,) and of the variables (n,), >= 0."""
+        g = self.evaluate(w, derivatives=False).g
+        vg = np.maximum(np.maximum(self.cl - g, g - self.cu), 0.0)
+        vx = np.maximum(np.maximum(self.lower - w, w - self.upper), 0.0)
+        return vg, vx
+
+    def binding(self, w: np.ndarray, multipliers: np.ndarray | None = None,
+                tol: float = 1e-6) -> list[str]:
+        """Names of the inequality constraints active at w (largest multiplier first)."""
+        g = self.evaluate(w, derivatives=False).g
+        ineq = self.cl < self.cu
+        act = ineq & ((np.abs(g - self.cl) <= tol * np.maximum(1.0, np.abs(self.cl))) |
+                      (np.abs(g - self.cu) <= tol * np.maximum(1.0, np.abs(self.cu))))
+        idx = np.flatnonzero(act)
+        if multipliers is not None:
+            idx = idx[np.argsort(-np.abs(multipliers[idx]))]
+        return [self.row_names[j] for j in idx]
+
+
+def _bad_node(ph: OcpPhase, c: PathConstraint, k: Any) -> int:
+    raise ValueError(f"phase {ph.name!r}, path constraint {c.name!r}: node {k} outside "
+                     f"0..{ph.intervals}")
+
+
+__all__ = ["EvaluationError", "Evaluation", "MultipleShooting", "ShootingOptions"]
