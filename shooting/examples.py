@@ -219,3 +219,13 @@ def velocity_scaling_jump(t, x, u, p, data, out, jac, want_jac):  # noqa: ANN001
         jac[0, 0] = 1.0
         jac[1, 1] = p[1]
         jac[1, x.shape[0] + u.shape[0] + 1] = x[1]
+
+
+@njit(cache=True)
+def riccati_rhs(t, x, u, p, data, out, jac, want_jac):  # noqa: ANN001, ANN201
+    """x' = x^2 + u[0]: escapes to infinity in finite time (failed evaluations)."""
+    out[0] = x[0] * x[0] + u[0]
+    if want_jac:
+        jac[:, :] = 0.0
+        jac[0, 0] = 2.0 * x[0]
+        jac[0, 1] = 1.0

@@ -1,0 +1,143 @@
+"""The multiple-shooting NLP itself (shooting.transcription): exact derivatives, a fixed
+sparsity pattern, robust evaluation, and a certificate that catches what nodes miss.
+
+* The Jacobian of all constraint families (matching through a non-autonomous, parameter-
+  dependent ODE; a parameter- and time-dependent jump; switching; path constraints at
+  nodes and on the integrator's steps with a tau-dependent bound; a point constraint;
+  periodicity with a shift d T) and the gradient of a per-duration objective equal central
+  finite differences of the constraint and objective values.
+* The COO pattern has no duplicate entry and never changes; every row has an entry.
+* An integration that fails (finite escape time) raises EvaluationError, which the Ipopt
+  adapter hands on as a failed evaluation (cyipopt.CyIpoptEvaluationError), never NaN.
+* A trajectory that meets a constraint at every node but violates it between nodes fails
+  its certificate, with the reason.
+"""
+
+import cyipopt
+import numpy as np
+import pytest
+from finite_differences import central_fd
+from numba import njit
+
+from shooting import OdeSystem
+from shooting.certificate import certify
+from shooting.events import Guard, Jump
+from shooting.examples import (
+    effort_quad,
+    pendulum_quad,
+    pendulum_rhs,
+    position_guard,
+    riccati_rhs,
+    time_effort_quad,
+    velocity_scaling_jump,
+)
+from shooting.guess import Guess
+from shooting.ocp import Ocp, OcpPhase, PathConstraint, PointConstraint
+from shooting.solve import IpoptProblem, solve
+from shooting.transcription import EvaluationError, MultipleShooting, ShootingOptions
+
+
+@njit(cache=True)
+def position_guard_free(t, x, u, p, data, out, jac, want_jac):
+    out[0] = x[0]
+    if want_jac:
+        jac[:, :] = 0.0
+        jac[0, 0] = 1.0
+
+
+def rich_nlp(method="rk4", n_steps=3):
+    pend = OdeSystem(pendulum_rhs, 2, 1, data=np.array([0.4]))
+    taper = PathConstraint(pendulum_quad, 2, lower=lambda tau: np.array([-1.0 + tau, -2.0]),
+                           upper=5.0, nodes=[0, 2, -1], steps=True, name="quad")
+    a = OcpPhase("a", pend, 4, (0.1, 3.0), path=[taper], lagrange=time_effort_quad,
+                 guard=Guard(position_guard, -1, name="g"), jump=Jump(velocity_scaling_jump))
+    b = OcpPhase("b", pend, 3, (0.1, 3.0), path=[PathConstraint(pendulum_quad, 2, rows=[1],
+                                                                steps=True, name="q1")],
+                 lagrange=effort_quad)
+    ocp = Ocp([a, b], nu=1, np=3, periodic=True, periodic_shift=[0.3, -0.2],
+              periodic_controls=True, per_duration=True, objective_weight=1.7,
+              point=[PointConstraint("b", pendulum_quad, 2, node=1, lower=-1, upper=1)])
+    return MultipleShooting(ocp, ShootingOptions(method, n_steps))
+
+
+@pytest.mark.parametrize("method,n_steps", [("rk4", 3), ("dopri5", 2)])
+def test_jacobian_and_gradient_match_finite_differences(method, n_steps):
+    nlp = rich_nlp(method, n_steps)
+    rng = np.random.default_rng(3)
+    w = rng.uniform(-0.5, 0.5, nlp.n)
+    w[nlp.pcols] = [1.2, 0.3, 0.8]
+    w[nlp.tcols] = [0.7, 0.5]
+    ev = nlp.evaluate(w)
+    rows, cols = nlp.jacobian_structure()
+    J = np.zeros((nlp.m, nlp.n))
+    J[rows, cols] = ev.jac
+    fd = central_fd(lambda z: nlp.evaluate(z, derivatives=False).g, w)
+    assert np.abs(J - fd).max() <= 1e-7 * max(1.0, np.abs(fd).max())
+    fd_f = central_fd(lambda z: np.array([nlp.evaluate(z, derivatives=False).f]), w)[0]
+    np.testing.assert_allclose(ev.grad, fd_f, rtol=1e-7, atol=1e-8)
+
+
+def test_pattern_is_fixed_and_complete():
+    nlp = rich_nlp()
+    rows, cols = nlp.jacobian_structure()
+    assert rows.shape == cols.shape == (nlp.nnz,)
+    assert len(set(zip(rows.tolist(), cols.tolist(), strict=True))) == nlp.nnz
+    assert set(rows.tolist()) == set(range(nlp.m))
+    assert rows.max() < nlp.m and cols.max() < nlp.n
+    rows2, cols2 = nlp.jacobian_structure()
+    np.testing.assert_array_equal(rows, rows2)
+    assert len(nlp.row_names) == nlp.m
+
+
+def riccati_nlp():
+    sys_ = OdeSystem(riccati_rhs, 1, 1)
+    ph = OcpPhase("escape", sys_, 4, (1.0, 1.0), initial_lower=[0.0], initial_upper=[2.0],
+                  final_lower=[5.0], lagrange=effort_quad)
+    return MultipleShooting(Ocp([ph], nu=1, np=0))
+
+
+def test_failed_integration_is_a_failed_evaluation():
+    nlp = riccati_nlp()
+    # x' = x^2 from 1e160 overflows within the first step
+    w = nlp.pack(Guess([np.full((5, 1), 1e160)], [np.zeros((5, 1))], [], [1.0]))
+    with pytest.raises(EvaluationError):
+        nlp.evaluate(w)
+    adapter = IpoptProblem(nlp)
+    with pytest.raises(cyipopt.CyIpoptEvaluationError):
+        adapter.objective(w)
+    with pytest.raises(cyipopt.CyIpoptEvaluationError):
+        adapter.constraints(w)
+    # an unevaluable initial guess is reported, not crashed on
+    bad = Guess([np.array([[1.0], [1e160], [1.0], [1.0], [5.0]])], [np.zeros((5, 1))], [], [1.0])
+    r = solve(nlp, bad)
+    assert not r.success and "cannot be evaluated" in r.message
+    # from an evaluable guess Ipopt reaches the optimum: zero effort, x(0) in [5/6, 1)
+    # (x = x0 / (1 - x0 t) reaches 5 at t = 1 for x0 = 5/6)
+    g = Guess([np.linspace(0.5, 5.0, 5)[:, None]], [np.zeros((5, 1))], [], [1.0])
+    r = solve(nlp, g)
+    assert r.success, r.message
+    assert r.objective == pytest.approx(0.0, abs=1e-8)
+    assert 5 / 6 - 1e-6 <= r.solution.states[0][0, 0] < 1.0
+
+
+def test_certificate_catches_a_violation_between_nodes():
+    """s'' = u from s(0) = 0 moving down (v(0) = -1) back to s(1) = 0, min int u^2, with
+    s >= 0 imposed only at the three nodes: the optimum keeps the nodes on the floor and
+    dips below it in between, which only the re-simulation sees."""
+    from shooting.examples import linear_data, linear_rhs
+
+    data = linear_data(np.array([[0.0, 1.0], [0.0, 0.0]]), np.array([[0.0], [1.0]]),
+                       np.zeros((2, 0)), np.zeros(2))
+    sys_ = OdeSystem(linear_rhs, 2, 1, data=data)
+    floor = PathConstraint(position_guard_free, 1, lower=0.0, name="floor")
+    ph = OcpPhase("dip", sys_, 2, (1.0, 1.0), initial_lower=[0, -1.0], initial_upper=[0, -1.0],
+                  final_lower=[0, -np.inf], final_upper=[0, np.inf], path=[floor],
+                  lagrange=effort_quad)
+    nlp = MultipleShooting(Ocp([ph], nu=1, np=0))
+    r = solve(nlp, Guess([np.zeros((3, 2))], [np.zeros((3, 1))], [], [1.0]))
+    assert r.success
+    assert np.all(r.solution.states[0][:, 0] >= -1e-7)          # fine at the nodes
+    cert = certify(nlp, r.solution)
+    assert not cert.success
+    assert not cert.checks["path_constraints"]["passed"]
+    assert any("floor" in s for s in cert.reasons)
