@@ -27,6 +27,7 @@ Kernel signature of the contract (docs/kernel-contract.md):
 
 Contract kernels:      flight_rhs, stance_rhs, touchdown_guard, liftoff_guard, impact_jump.
 Further kernels (same signature), out sizes:
+    impact_impulse   (2,)  touchdown impulse [Lambda_x, Lambda_y] of the impact map
     impact_loss      (1,)  collision loss qd-^T M qd- / 2 - qd+^T M qd+ / 2 (touchdown)
     contact_force    (2,)  stance [lambda_x, lambda_y]
     motor_quad       (4,)  [P_alpha, P_l, e_alpha, e_l]: motor power F w, electrical loss
@@ -38,6 +39,8 @@ Further kernels (same signature), out sizes:
     objective_quad   (1,)  row data[D_COST] of cost_quad (the optimizer's objective)
     loss_quad        (4,)  loss breakdown: damping power hip, leg (b w_rel^2), negative
                            motor work rate hip, leg (max(-P, 0))
+    effort_quad      (1,)  F_alpha^2 + F_l^2 (homotopy stages)
+    accounting_quad  (12,) the rates a result reports (ACCOUNTING_NAMES)
     energy_quad      (3,)  [kinetic, gravitational, spring] energy
     flight_path      (m,)  path constraints, all as g >= 0 (see `path_constraint_count`)
     stance_path      (m,)  idem in stance
@@ -650,9 +653,11 @@ def touchdown_guard(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data:
 
 @njit(cache=True, error_model="numpy")
 def _impact(x: np.ndarray, p: np.ndarray, data: np.ndarray, want: bool, qdp: np.ndarray,
-            D: np.ndarray, M: np.ndarray, Mqm: np.ndarray) -> float:
-    """qd+ (and D[i, col] = d qd+_i / d col with `want`); returns the collision loss and
-    leaves M in M, M qd- in Mqm."""
+            D: np.ndarray, M: np.ndarray, Mqm: np.ndarray, Dl: np.ndarray,
+            lam: np.ndarray) -> float:
+    """qd+ and the impulse Lambda into lam (2,) (and D[i, col] = d qd+_i / d col,
+    Dl[r, col] = d Lambda_r / d col with `want`); returns the collision loss and leaves M
+    in M, M qd- in Mqm."""
     nq = n_coordinates(data)
     ncol = _jac_columns(nq)
     lg = _leg(x, data, nq)
@@ -666,6 +671,8 @@ def _impact(x: np.ndarray, p: np.ndarray, data: np.ndarray, want: bool, qdp: np.
     z0, z1, z2, z3, z4, l0, l1 = _kkt_core(R, 2, Mqm[0], Mqm[1], Mqm[2], Mqm[3], Mqm[4], 0.0,
                                            0.0)
     qdp[0], qdp[1], qdp[2], qdp[3], qdp[4] = z0, z1, z2, z3, z4
+    lam[0] = l0
+    lam[1] = l1
     for i in range(5, nq):
         qdp[i] = x[nq + i]  # a SEA motor is decoupled from the contact: M qd-/j_mot
     loss = 0.0
@@ -676,10 +683,12 @@ def _impact(x: np.ndarray, p: np.ndarray, data: np.ndarray, want: bool, qdp: np.
         loss += 0.5 * (x[nq + i] - qdp[i]) * dMv
     if not want:
         return loss
-    Dl = np.zeros((2, ncol))
     for i in range(nq):
         for col in range(ncol):
             D[i, col] = 0.0
+    for r in range(2):
+        for col in range(ncol):
+            Dl[r, col] = 0.0
     v = x[nq:]
     wg0, wg1, wgg, wgl, wl0, wl1, wlg = _dmass_times(lg, data, v[0] - z0, v[1] - z1,
                                                      v[2] + v[3] - z2 - z3, v[4] - z4)
@@ -704,7 +713,9 @@ def impact_jump(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.
     nq = n_coordinates(data)
     ncol = _jac_columns(nq)
     w = np.empty((nq + 2, nq))
-    _impact(x, p, data, want_jac, w[nq], jac[nq : 2 * nq], w[:nq], w[nq + 1])
+    Dl = np.empty((2, ncol))
+    lam = np.empty(2)
+    _impact(x, p, data, want_jac, w[nq], jac[nq : 2 * nq], w[:nq], w[nq + 1], Dl, lam)
     for i in range(nq):
         out[i] = x[i]
         out[nq + i] = w[nq, i]
@@ -713,6 +724,19 @@ def impact_jump(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.
             for col in range(ncol):
                 jac[i, col] = 0.0
             jac[i, i] = 1.0
+
+
+@njit(cache=True, error_model="numpy")
+def impact_impulse(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray,
+                   out: np.ndarray, jac: np.ndarray, want_jac: bool) -> None:
+    """Touchdown impulse Lambda = [Lambda_x, Lambda_y] of the plastic impact's KKT system
+    (section 3); a rolling foot that lands with tangential velocity can get Lambda_y < 0
+    (the ground would pull), which section 4 forbids."""
+    nq = n_coordinates(data)
+    ncol = _jac_columns(nq)
+    w = np.empty((nq + 2, nq))
+    D = np.empty((nq, ncol))
+    _impact(x, p, data, want_jac, w[nq], D, w[:nq], w[nq + 1], jac, out)
 
 
 @njit(cache=True, error_model="numpy")
@@ -750,7 +774,9 @@ def impact_loss(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.
     M = w[:nq]
     qdp = w[nq]
     Mqm = w[nq + 1]
-    out[0] = _impact(x, p, data, want_jac, qdp, D, M, Mqm)
+    Dl = np.empty((2, ncol))
+    lam = np.empty(2)
+    out[0] = _impact(x, p, data, want_jac, qdp, D, M, Mqm, Dl, lam)
     if not want_jac:
         return
     # T- - T+ with T = qd^T M qd / 2: differentiate both terms, qd+ through D
@@ -903,6 +929,56 @@ def loss_quad(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.nd
             jac[j, 2 * nq + NU + P_K + j] = dbdk * wrel * wrel
             jac[2 + j, nq + fi] = -dneg * u[j]
             jac[2 + j, 2 * nq + j] = -dneg * w
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def effort_quad(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray,
+                out: np.ndarray, jac: np.ndarray, want_jac: bool) -> None:
+    """Motor effort F_alpha^2 + F_l^2: the smooth stand-in cost of a homotopy's first
+    stages (the true costs have kinks and flat directions far from an optimum)."""
+    nq = n_coordinates(data)
+    out[0] = u[0] * u[0] + u[1] * u[1]
+    if want_jac:
+        for col in range(_jac_columns(nq)):
+            jac[0, col] = 0.0
+        jac[0, 2 * nq] = 2.0 * u[0]
+        jac[0, 2 * nq + 1] = 2.0 * u[1]
+
+
+ACCOUNTING_NAMES = (
+    "positive_motor_work", "electrical_losses", "positive_electrical_work",
+    "damping_hip", "damping_leg", "negative_work_hip", "negative_work_leg",
+    "positive_work_hip", "positive_work_leg", "electrical_losses_hip",
+    "electrical_losses_leg", "motor_power",
+)
+N_ACCOUNTING = len(ACCOUNTING_NAMES)
+
+
+@njit(cache=True, error_model="numpy")
+def accounting_quad(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray,
+                    out: np.ndarray, jac: np.ndarray, want_jac: bool) -> None:
+    """Everything a result reports, as rates (ACCOUNTING_NAMES): the three exact cost
+    rates, the loss breakdown (loss_quad), positive motor work and electrical losses per
+    joint, and the signed total motor power (the energy balance of section 4)."""
+    nq = n_coordinates(data)
+    ncol = _jac_columns(nq)
+    cost_exact_quad(t, x, u, p, data, out[0:3], jac[0:3], want_jac)
+    loss_quad(t, x, u, p, data, out[3:7], jac[3:7], want_jac)
+    motor = np.empty(4)
+    mj = np.empty((4, ncol))
+    motor_quad(t, x, u, p, data, motor, mj, want_jac)
+    for j in range(2):
+        pos, dpos = _positive_part(motor[j], 0.0)
+        out[7 + j] = pos
+        out[9 + j] = motor[2 + j]
+        if want_jac:
+            for col in range(ncol):
+                jac[7 + j, col] = dpos * mj[j, col]
+                jac[9 + j, col] = mj[2 + j, col]
+    out[11] = motor[0] + motor[1]
+    if want_jac:
+        for col in range(ncol):
+            jac[11, col] = mj[0, col] + mj[1, col]
 
 
 @njit(cache=True, error_model="numpy")

@@ -36,8 +36,8 @@ def parameters(model, rng):
 @pytest.mark.parametrize(("hip", "leg"), CONFIGS)
 def test_impact_stops_the_contact_point_and_loses_kinetic_energy(hip, leg):
     """J qd+ = 0; the loss is >= 0 and equals the kinetic-energy drop; positions are
-    unchanged; M (qd+ - qd-) = J^T Lambda lies in the range of J^T with a pushing
-    (positive) normal impulse."""
+    unchanged; M (qd+ - qd-) = J^T Lambda lies in the range of J^T, Lambda is what
+    `impact_impulse` reports, with a pushing (positive) normal impulse."""
     model = Monoped(hip, leg)
     rng = np.random.default_rng(zlib.crc32(f"impact{hip}{leg}".encode()))
     nq = model.nq
@@ -55,6 +55,9 @@ def test_impact_stops_the_contact_point_and_loses_kinetic_energy(hip, leg):
         M = model.mass_matrix(q, p)
         impulse = np.linalg.lstsq(J.T, M @ (qdp - qd), rcond=None)[0]
         np.testing.assert_allclose(J.T @ impulse, M @ (qdp - qd), atol=1e-12)
+        Lam = np.empty(2)
+        kn.impact_impulse(0.0, x, np.zeros(2), p, model.data, Lam, np.empty((1, 1)), False)
+        np.testing.assert_allclose(Lam, impulse, rtol=1e-10, atol=1e-12)
         # without tangential contact velocity the normal impulse pushes; with it, the
         # bilateral no-slip constraint may also pull (no friction limit, MODEL.md sec. 4)
         qd_normal = qd - np.linalg.pinv(J[:1]) @ (J[:1] @ qd)
