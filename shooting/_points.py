@@ -19,12 +19,12 @@ _v = types.float64[::1]
 _m = types.float64[:, ::1]
 _t3 = types.float64[:, :, ::1]
 
-_SIG = types.void(types.int64, _v, _m, _m, _v, _v, _m, _t3, types.boolean)
+_SIG = types.void(types.int64, _v, _m, _m, _m, _v, _m, _t3, types.boolean)
 
 
 @njit(_SIG, cache=True)
-def evaluate_points(address, t, X, U, p, data, out, jac, want_jac):
-    """``kernel(t[i], X[i], U[i], p, data, out[i], jac[i], want_jac)`` for every i."""
+def evaluate_points(address, t, X, U, P, data, out, jac, want_jac):
+    """``kernel(t[i], X[i], U[i], P[i], data, out[i], jac[i], want_jac)`` for every i."""
     kernel = as_kernel(address)
     for i in range(t.shape[0]):
-        kernel(t[i], X[i], U[i], p, data, out[i], jac[i], want_jac)
+        kernel(t[i], X[i], U[i], P[i], data, out[i], jac[i], want_jac)

@@ -53,6 +53,7 @@ from typing import Any
 import numpy as np
 
 from shooting._core import integrate_batch_core, integrate_core
+from shooting._independent import integrate_independent_core
 from shooting.contract import kernel_address, null_kernel
 from shooting.events import Guard
 from shooting.result import Result
@@ -315,12 +316,55 @@ def integrate_phase(system: OdeSystem, X0: Any, U: Any, p: Any, H: Any, T0: Any,
     if X0_.shape != (N, nx) or U_.shape != (N + 1, nu):
         raise ValueError(f"expected X0 ({N}, {nx}) and U ({N + 1}, {nu}), got "
                          f"{X0_.shape} and {U_.shape}")
+    p_ = _vec(p, None, "p")
+
+    def core(*args: Any) -> None:
+        integrate_batch_core(*args[:19], U_, p_, *args[19:])
+
+    return _batch(core, system, X0_, nu, p_.shape[0], H, T0, method, n_steps, grids, rtol, atol,
+                  first_step, max_steps, sensitivities, event, step_sensitivities)
+
+
+def integrate_intervals(system: OdeSystem, X0: Any, U0: Any, U1: Any, P: Any, H: Any, T0: Any,
+                        *, method: str | Tableau = "dopri5", n_steps: int | None = None,
+                        grids: list | None = None, rtol: float = 1e-8, atol: float = 1e-10,
+                        first_step: float = 0.0, max_steps: int = 2000,
+                        sensitivities: bool = True, event: Guard | None = None,
+                        step_sensitivities: bool = False) -> Result:
+    """M independent intervals in one jitted call: interval i from ``X0[i]`` with the
+    control going from ``U0[i]`` to ``U1[i]`` and parameters ``P[i]`` (M, np); results as
+    :func:`integrate_phase`. For directional perturbations of many intervals at once."""
+    nx, nu = system.nx, system.nu
+    X0_ = np.ascontiguousarray(X0, dtype=float)
+    M = X0_.shape[0]
+    U0_ = np.ascontiguousarray(U0, dtype=float)
+    U1_ = np.ascontiguousarray(U1, dtype=float)
+    P_ = np.ascontiguousarray(P, dtype=float)
+    if X0_.shape != (M, nx) or U0_.shape != (M, nu) or U1_.shape != (M, nu) or \
+            P_.ndim != 2 or P_.shape[0] != M:
+        raise ValueError(f"expected X0 ({M}, {nx}), U0/U1 ({M}, {nu}), P ({M}, np), got "
+                         f"{X0_.shape}, {U0_.shape}, {U1_.shape}, {P_.shape}")
+
+    def core(*args: Any) -> None:
+        integrate_independent_core(*args[:19], U0_, U1_, P_, *args[19:])
+
+    return _batch(core, system, X0_, nu, P_.shape[1], H, T0, method, n_steps, grids, rtol,
+                  atol, first_step, max_steps, sensitivities, event, step_sensitivities)
+
+
+def _batch(core: Any, system: OdeSystem, X0_: np.ndarray, nu: int, npar: int, H: Any, T0: Any,
+           method: str | Tableau, n_steps: int | None, grids: list | None, rtol: float,
+           atol: float, first_step: float, max_steps: int, sensitivities: bool,
+           event: Guard | None, step_sensitivities: bool) -> Result:
+    """The Python layer shared by :func:`integrate_phase` and :func:`integrate_intervals`:
+    schemes, grids, output buffers, the result; ``core`` gets the core's arguments with
+    the controls and parameters left out (the caller puts its own in)."""
+    nx = system.nx
+    N = X0_.shape[0]
     H_ = _vec(H, N, "H")
     T0_ = _vec(T0, N, "T0")
-    p_ = _vec(p, None, "p")
     sch = _scheme(method, n_steps, grids)
     flat, ptr, cap = _phase_grids(sch, n_steps, grids, N, max_steps)
-    npar = p_.shape[0]
     nz = nx + 2 * nu + npar + 2
     nq = system.nquad
     gk, direction, terminal, me = _guard_args(event, 16)
@@ -335,11 +379,10 @@ def integrate_phase(system: OdeSystem, X0: Any, U: Any, p: Any, H: Any, T0: Any,
     dte = np.zeros((N, nz))
     stats = np.zeros((N, 6), dtype=np.int64)
     tab = sch.tab
-    integrate_batch_core(_kernels(system, gk), tab.A, tab.B, tab.C, tab.E, tab.P, sch.adaptive,
-                         flat, ptr, float(rtol), float(atol),
-                         float(first_step), cap, sch.err_exp, direction, terminal, T0_, H_, X0_,
-                         U_, p_, system.data, bool(sensitivities), X, Q, S, SQ, s_steps,
-                         x_steps, S_steps, ev, dte, stats)
+    core(_kernels(system, gk), tab.A, tab.B, tab.C, tab.E, tab.P, sch.adaptive,
+         flat, ptr, float(rtol), float(atol), float(first_step), cap, sch.err_exp, direction,
+         terminal, T0_, H_, X0_, system.data, bool(sensitivities), X, Q, S, SQ, s_steps,
+         x_steps, S_steps, ev, dte, stats)
     status = stats[:, 0].copy()
     codes = status.tolist()
     lo, hi = min(codes, default=0), max(codes, default=0)

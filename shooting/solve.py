@@ -97,11 +97,39 @@ class IpoptProblem:
         return True
 
 
+class ExactHessianProblem(IpoptProblem):
+    """The adapter with the block-wise exact Hessian of the Lagrangian
+    (:class:`shooting.hessian.BlockHessian`)."""
+
+    def __init__(self, nlp: MultipleShooting,
+                 on_iteration: Callable[[dict[str, float]], bool | None] | None = None) -> None:
+        from shooting.hessian import BlockHessian
+
+        super().__init__(nlp, on_iteration)
+        self.block_hessian = BlockHessian(nlp)
+        self.hessian_time = 0.0
+
+    def hessianstructure(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.block_hessian.structure()
+
+    def hessian(self, w: np.ndarray, lagrange: np.ndarray, obj_factor: float) -> np.ndarray:
+        import cyipopt
+
+        t0 = time.perf_counter()
+        try:
+            return self.block_hessian.values(w, lagrange, obj_factor)
+        except EvaluationError as err:
+            raise cyipopt.CyIpoptEvaluationError(str(err)) from None
+        finally:
+            self.hessian_time += time.perf_counter() - t0
+
+
 class OcpResult(Result):
     """Ipopt's outcome on an OCP: ``status`` (Ipopt's code), ``status_name``, ``message``,
     ``success``, ``objective``, ``solution`` (a :class:`Guess` carrying the multipliers),
     ``w`` (the NLP point), ``iterations``, ``constraint_violation``,
-    ``bound_violation``, ``timing`` {first_evaluation, evaluation, ipopt, total},
+    ``bound_violation``, ``timing`` {first_evaluation, evaluation (functions, derivatives
+    and Hessians), hessian, ipopt, total},
     ``evaluations``, ``failed_evaluations``, ``history`` (per iteration), ``binding``."""
 
 
@@ -133,7 +161,9 @@ def solve(nlp: MultipleShooting, guess: Guess, options: SolverOptions | None = N
                                                       "evaluation": 0.0, "ipopt": 0.0,
                                                       "total": time.perf_counter() - t_start},
                          evaluations=1, failed_evaluations=1, history=[], binding=[])
-    adapter = IpoptProblem(nlp, on_iteration)
+    exact = opt.hessian_approximation == "exact"
+    adapter = ExactHessianProblem(nlp, on_iteration) if exact else IpoptProblem(nlp,
+                                                                                on_iteration)
     problem = cyipopt.Problem(n=nlp.n, m=nlp.m, problem_obj=adapter, lb=nlp.lower,
                               ub=nlp.upper, cl=nlp.cl, cu=nlp.cu)
     problem.set_problem_scaling(nlp.obj_scaling, nlp.x_scaling, nlp.g_scaling)
@@ -170,7 +200,8 @@ def solve(nlp: MultipleShooting, guess: Guess, options: SolverOptions | None = N
     wall = time.perf_counter() - t_ipopt
     problem.close()
     status = int(info["status"])
-    t_eval = nlp.stats["evaluation_time"]
+    t_hess = adapter.hessian_time if exact else 0.0
+    t_eval = nlp.stats["evaluation_time"] + t_hess
     history = adapter.history
     mu_end = history[-1]["mu"] if history else None
     solution = nlp.unpack(w_opt)
@@ -193,10 +224,11 @@ def solve(nlp: MultipleShooting, guess: Guess, options: SolverOptions | None = N
         solution=solution, w=np.asarray(w_opt, float).copy(),
         iterations=int(history[-1]["iteration"]) if history else 0,
         constraint_violation=cviol, bound_violation=bviol, warm_start=warm,
-        timing={"first_evaluation": t_first, "evaluation": t_eval,
+        timing={"first_evaluation": t_first, "evaluation": t_eval, "hessian": t_hess,
                 "ipopt": max(wall - t_eval, 0.0), "total": time.perf_counter() - t_start},
         evaluations=nlp.stats["evaluations"] - ev0,
         failed_evaluations=nlp.stats["failures"] - fail0, history=history, binding=binding)
 
 
-__all__ = ["IPOPT_STATUS", "IpoptProblem", "OcpResult", "SolverOptions", "solve"]
+__all__ = ["IPOPT_STATUS", "ExactHessianProblem", "IpoptProblem", "OcpResult", "SolverOptions",
+           "solve"]

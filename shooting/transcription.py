@@ -110,6 +110,7 @@ class Evaluation:
     jac: np.ndarray | None
     phases: list[Any]
     lagrange: float
+    grad_lagrange: np.ndarray | None = None
 
 
 class MultipleShooting:
@@ -134,6 +135,7 @@ class MultipleShooting:
         self._layout_variables()
         self._layout_constraints()
         self._cache: Evaluation | None = None
+        self._proximal: tuple[np.ndarray, np.ndarray] | None = None
         self.stats = {"evaluations": 0, "integrations": 0, "failures": 0,
                       "evaluation_time": 0.0}
 
@@ -438,6 +440,23 @@ class MultipleShooting:
                      [w[lay.ucols].copy() for lay in self.layouts], w[self.pcols].copy(),
                      w[self.tcols].copy())
 
+    def set_proximal(self, reference: Guess | None, states: float = 0.0, controls: float = 0.0,
+                     parameters: float = 0.0, durations: float = 0.0) -> None:
+        """Add ``sum_j rho_j / 2 ((w_j - ref_j) / scale_j)^2`` to the objective (None
+        removes it): a proximal term that keeps a homotopy stage near where it starts,
+        with one weight rho per variable group, in units of the variables' scales."""
+        self._cache = None
+        if reference is None:
+            self._proximal = None
+            return
+        rho = np.zeros(self.n)
+        for lay in self.layouts:
+            rho[lay.xcols] = states
+        rho[self.uoff:self.pcols[0] if self.np else self.tcols[0]] = controls
+        rho[self.pcols] = parameters
+        rho[self.tcols] = durations
+        self._proximal = (self.pack(reference), rho * self.x_scaling**2)
+
     def clip_to_bounds(self, w: np.ndarray) -> np.ndarray:
         return np.minimum(np.maximum(w, self.lower), self.upper)
 
@@ -451,13 +470,16 @@ class MultipleShooting:
 
     def _points(self, kernel: Any, n_out: int, t: np.ndarray, X: np.ndarray, U: np.ndarray,
                 p: np.ndarray, data: np.ndarray, want: bool) -> tuple[np.ndarray, np.ndarray]:
+        """A kernel at n points: out (n, n_out) and jac (n, n_out, ncol); ``p`` is one
+        parameter vector for all points, or one per point (n, np)."""
         n = t.shape[0]
-        ncol = X.shape[1] + U.shape[1] + p.shape[0] + 1
+        P = np.repeat(p[None, :], n, axis=0) if p.ndim == 1 else p
+        ncol = X.shape[1] + U.shape[1] + P.shape[1] + 1
         out = np.empty((n, n_out))
         jac = np.empty((n, n_out, ncol) if want else (n, 1, 1))
         evaluate_points(self._address(kernel), np.ascontiguousarray(t),
-                        np.ascontiguousarray(X), np.ascontiguousarray(U), p, data, out, jac,
-                        want)
+                        np.ascontiguousarray(X), np.ascontiguousarray(U),
+                        np.ascontiguousarray(P), data, out, jac, want)
         return out, jac
 
     def evaluate(self, w: np.ndarray, derivatives: bool = True) -> Evaluation:
@@ -569,9 +591,15 @@ class MultipleShooting:
         if not np.all(np.isfinite(g)):
             raise EvaluationError("non-finite constraint values")
         f, grad = self._objective(lagrange, grad_l, T, want)
+        if self._proximal is not None:
+            ref, rho = self._proximal
+            d = w - ref
+            f += 0.5 * float(np.dot(rho * d, d))
+            if want:
+                grad = grad + rho * d
         if want and not (np.all(np.isfinite(jac)) and np.all(np.isfinite(grad))):
             raise EvaluationError("non-finite derivatives")
-        return Evaluation(w, f, g, grad, jac, results, lagrange)
+        return Evaluation(w, f, g, grad, jac, results, lagrange, grad_l)
 
     def _objective(self, lagrange: float, grad_l: np.ndarray | None, T: np.ndarray,
                    want: bool) -> tuple[float, np.ndarray | None]:
@@ -605,22 +633,35 @@ class MultipleShooting:
                          p: np.ndarray, want: bool, g: np.ndarray, jac: np.ndarray | None,
                          blk: Any) -> None:
         """A path constraint at the interior steps s_j = j / n_steps of every interval."""
+        out, R = self.step_values(lay, c, r, U[:-1], U[1:], p, want)
+        g[blk.rows] = out.ravel()
+        if want:
+            jac[blk.jac] = self._interval_local(lay, R).ravel()
+
+    def step_values(self, lay: _PhaseLayout, c: PathConstraint, r: Any, U0: np.ndarray,
+                    U1: np.ndarray, p: np.ndarray,
+                    want: bool) -> tuple[np.ndarray, np.ndarray | None]:
+        """Path constraint c at the interior steps of n intervals (an integration result
+        ``r`` with step sensitivities when ``want``), each with its control going U0 -> U1
+        and parameters p (np,) or (n, np): values (n * (n_steps - 1), m) and their
+        derivatives w.r.t. the intervals' z = [x0 | u0 | u1 | p | h | t0]."""
         ns = self.options.n_steps
-        N, nx, nu = lay.N, lay.nx, self.nu
+        nx, nu = lay.nx, self.nu
+        n = U0.shape[0]
         s = np.arange(1, ns) / ns
         X = r.x_steps[:, 1:ns, :].reshape(-1, nx)
         t = r.t_steps[:, 1:ns].reshape(-1)
-        Uk = ((1.0 - s)[None, :, None] * U[:-1, None, :] + s[None, :, None] * U[1:, None, :])
-        out, J = self._points(c.kernel, c.n_out, t, X, Uk.reshape(-1, nu), p, lay.system.data,
+        Uk = (1.0 - s)[None, :, None] * U0[:, None, :] + s[None, :, None] * U1[:, None, :]
+        P = np.repeat(p, ns - 1, axis=0) if p.ndim == 2 else p
+        out, J = self._points(c.kernel, c.n_out, t, X, Uk.reshape(-1, nu), P, lay.system.data,
                               want)
-        g[blk.rows] = out[:, c.rows].ravel()
         if not want:
-            return
-        J = J[:, c.rows, :]                                   # (N * (ns - 1), m, ncolk)
-        Sx = r.jac_steps[:, 1:ns].reshape(N * (ns - 1), nx, -1)  # (.., nx, nz)
+            return out[:, c.rows], None
+        J = J[:, c.rows, :]                                      # (n * (ns - 1), m, ncolk)
+        Sx = r.jac_steps[:, 1:ns].reshape(n * (ns - 1), nx, -1)  # (.., nx, nz)
         R = np.einsum("nmx,nxz->nmz", J[:, :, :nx], Sx)
-        npar = p.shape[0]
-        ss = np.tile(s, N)[:, None]
+        npar = P.shape[-1]
+        ss = np.tile(s, n)[:, None]
         Ju = J[:, :, nx:nx + nu]
         R[:, :, nx:nx + nu] += (1.0 - ss)[:, :, None] * Ju
         R[:, :, nx + nu:nx + 2 * nu] += ss[:, :, None] * Ju
@@ -628,7 +669,7 @@ class MultipleShooting:
         gt = J[:, :, -1]
         R[:, :, -2] += ss * gt
         R[:, :, -1] += gt
-        jac[blk.jac] = self._interval_local(lay, R).ravel()
+        return out[:, c.rows], R
 
     # -- the five callbacks of cyipopt -----------------------------------------------------
     def objective(self, w: np.ndarray) -> float:

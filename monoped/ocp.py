@@ -1,0 +1,240 @@
+"""The one-stride optimal-control problem of MODEL.md section 4 as a `shooting.Ocp`.
+
+descent flight (apex -> touchdown) --impact--> stance --liftoff--> ascent flight (-> apex),
+each phase with a free duration and its own uniform shooting grid:
+
+* start at apex: x(0) = 0, ydot(0) = 0 (apex height y(0) free);
+* switching: touchdown (foot height = 0) at the end of descent, liftoff (lambda_y = 0) at
+  the end of stance; the apex at the end of ascent (ydot = 0) is implied by periodicity
+  and the start condition, so it is not imposed a second time (it would be degenerate);
+* linkage: descent -> stance through the plastic impact map, stance -> ascent identity;
+  touchdown impulse Lambda_y >= 0 at the last descent node;
+* periodicity of every coordinate and velocity, x(T) = x(0) + v T; controls continuous
+  and periodic (MUSCOD-style piecewise linear);
+* bounds on every node state: l_min <= l <= l_max, SEA |u_l| <= 0.15, |u_alpha| <= pi/4;
+* path constraints at the nodes: motor force |F| <= c_lim P_max / ubar and speed
+  |w| <= ubar (1 - c_lim); on the nodes and the integrator's steps: stance lambda_y >= 0,
+  flight swing clearance y_f - r_foot >= c s(tau) (`clearance_taper`), optional friction
+  cone |lambda_x| <= mu lambda_y;
+* objective: the cost of transport, (integral of the cost rate) / (m g v T), with max(., 0)
+  smoothed for the solver; or the motor effort integral(F^2) / T of a homotopy stage.
+
+Nodes where a constraint is implied by another (the switching node of a guard row, the
+ascent's first node, a copy of the stance's last, and its last, a copy of the descent's
+first through periodicity) do not carry that constraint again: duplicates would make the
+constraint Jacobian rank deficient wherever they are active.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from monoped import kernels as kn
+from monoped.model import COST_NAMES, Monoped
+from monoped.parameters import FREE_PARAMETERS
+from monoped.stride import PHASE_NAMES, apex_guard
+from shooting import Guard, Jump, OdeSystem
+from shooting.ocp import INF, Ocp, OcpPhase, PathConstraint, PointConstraint
+
+EFFORT = "effort"
+OBJECTIVES = (*COST_NAMES, EFFORT)
+
+
+@dataclass(frozen=True)
+class StrideSpec:
+    """Everything that defines one stride OCP (one homotopy stage of it).
+
+    ``parameter_lower``/``parameter_upper`` are the free parameters' bounds
+    (FREE_PARAMETER_NAMES order; equal values fix one), ``durations`` the (lower, upper)
+    bounds of the descent, stance and ascent durations. ``motor_limits=False`` drops the
+    motor force and speed rows, ``limit_slack`` > 0 loosens them by that much (relaxed
+    homotopy stages); ``clearance`` is c of the swing
+    clearance (0: plain y_f >= r_foot), tapered over ``taper`` of a phase at the
+    touchdown and liftoff ends; ``friction`` is mu (0: no friction cone).
+    """
+
+    objective: str = "positive_motor_work"
+    velocity: float = 1.025
+    intervals: tuple[int, int, int] = (10, 10, 10)
+    smoothing: float = 1e-3
+    leg_length: bool = True
+    motor_position: bool = True
+    motor_force: bool = True
+    motor_velocity: bool = True
+    motor_limits: bool = True
+    limit_slack: float = 0.0
+    clearance: float = 0.01
+    taper: float = 0.25
+    friction: float = 0.0
+    parameter_lower: tuple[float, ...] = ()
+    parameter_upper: tuple[float, ...] = ()
+    durations: tuple[tuple[float, float], ...] = ((0.02, 2.0), (0.05, 2.0), (0.02, 2.0))
+    parameter_scale: tuple[float, ...] = (10.0, 10.0, 1.0, 1.0, 0.1, 0.1)
+    objective_scale: float = 0.3
+    extra: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.objective not in OBJECTIVES:
+            raise ValueError(f"objective must be one of {OBJECTIVES}, got {self.objective!r}")
+        if len(self.intervals) != 3 or min(self.intervals) < 1:
+            raise ValueError(f"intervals: three positive counts, got {self.intervals}")
+
+
+def clearance_taper(tau: float, phase: str, width: float = 0.25) -> float:
+    """s(tau) of the swing clearance: 1 away from the contact end of a flight phase,
+    falling linearly to 0 at touchdown (descent, tau = 1) or liftoff (ascent, tau = 0)
+    over the fraction ``width`` of the phase."""
+    d = 1.0 - tau if phase == PHASE_NAMES[0] else tau
+    return min(1.0, max(d, 0.0) / width) if width > 0.0 else 1.0
+
+
+def _rows(model: Monoped, phase: str, names: Sequence[str], mu: float) -> list[int]:
+    all_names = model.path_constraint_names(phase, mu)
+    return [all_names.index(n) for n in names]
+
+
+def _limit_names(spec: StrideSpec) -> list[str]:
+    names: list[str] = []
+    if not spec.motor_limits:
+        return names
+    for joint in ("alpha", "l"):
+        if spec.motor_force:
+            names += [f"F_{joint}_upper", f"F_{joint}_lower"]
+        if spec.motor_velocity:
+            names += [f"w_{joint}_upper", f"w_{joint}_lower"]
+    return names
+
+
+def state_bounds(model: Monoped, spec: StrideSpec) -> tuple[np.ndarray, np.ndarray]:
+    """Bounds on every node state: leg length and SEA motor positions (MODEL.md sec. 4)."""
+    lo = np.full(model.nx, -INF)
+    hi = np.full(model.nx, INF)
+    f = model.fixed
+    names = model.coordinates
+    if spec.leg_length:
+        lo[kn.Q_L], hi[kn.Q_L] = f.l_min, f.l_max
+    if spec.motor_position:
+        for coord, bound in (("u_alpha", f.u_max_alpha), ("u_l", f.u_max_l)):
+            if coord in names:
+                i = names.index(coord)
+                lo[i], hi[i] = -bound, bound
+    return lo, hi
+
+
+def state_scale(model: Monoped) -> np.ndarray:
+    """Typical state magnitudes: positions ~ l_o, angles ~ 0.3 rad, motors ~ 0.1."""
+    q = np.ones(model.nq)
+    q[kn.Q_PHI] = q[kn.Q_ALPHA] = 0.3
+    q[5:] = 0.1
+    return np.concatenate([q, np.ones(model.nq)])
+
+
+def stride_ocp(model: Monoped, spec: StrideSpec) -> Ocp:
+    """The stride OCP (module docstring) of ``model`` for ``spec``."""
+    nq, nx = model.nq, model.nx
+    mu = spec.friction
+    if spec.objective == EFFORT:
+        lagrange, cost = kn.effort_quad, None
+    else:
+        lagrange, cost = kn.objective_quad, spec.objective
+    flight_data = model.kernel_data(smoothing=spec.smoothing, cost=cost)
+    stance_data = model.kernel_data(contact=0.0, smoothing=spec.smoothing, cost=cost, mu=mu)
+    flight = OdeSystem(kn.flight_rhs, nx, model.nu, data=flight_data, name="flight")
+    stance = OdeSystem(kn.stance_rhs, nx, model.nu, data=stance_data, name="stance")
+    lo, hi = state_bounds(model, spec)
+    scale = state_scale(model)
+    limits = _limit_names(spec)
+    Nd, Ns, Na = spec.intervals
+
+    def limit_rows(phase: str, nodes: Sequence[int] | None) -> list[PathConstraint]:
+        if not limits:
+            return []
+        kernel = kn.flight_path if phase == "flight" else kn.stance_path
+        n_out = len(model.path_constraint_names(phase, mu))
+        return [PathConstraint(kernel, n_out, rows=_rows(model, phase, limits, mu), nodes=nodes,
+                               lower=-spec.limit_slack, name="motor_limits",
+                               row_names=model.path_constraint_names(phase, mu))]
+
+    def clearance(phase: str, nodes: Sequence[int]) -> PathConstraint:
+        c, width = spec.clearance, spec.taper
+        return PathConstraint(kn.touchdown_guard, 1,
+                              lower=lambda tau: np.array([c * clearance_taper(tau, phase,
+                                                                              width)]),
+                              nodes=nodes, steps=True, scale=0.1, name="swing_clearance",
+                              row_names=("foot_height",))
+
+    stance_path = limit_rows("stance", None) + [
+        PathConstraint(kn.liftoff_guard, 1, lower=0.0, nodes=range(Ns), steps=True,
+                       name="normal_force", row_names=("lambda_y",))]
+    if mu > 0.0:
+        n_out = len(model.path_constraint_names("stance", mu))
+        stance_path.append(PathConstraint(
+            kn.stance_path, n_out, rows=_rows(model, "stance", ["friction_upper",
+                                                                 "friction_lower"], mu),
+            nodes=range(Ns), steps=True, name="friction_cone",
+            row_names=model.path_constraint_names("stance", mu)))
+
+    def contact_at_entry(t: float, x: np.ndarray) -> np.ndarray:
+        return model.kernel_data(contact=model.contact_constraints(x[:nq], 0.0)[0],
+                                 smoothing=spec.smoothing, cost=cost, mu=mu)
+
+    start_lo = np.full(nx, -INF)
+    start_hi = np.full(nx, INF)
+    start_lo[kn.Q_X] = start_hi[kn.Q_X] = 0.0
+    start_lo[nq + kn.Q_Y] = start_hi[nq + kn.Q_Y] = 0.0
+    durations = spec.durations
+    phases = [
+        OcpPhase(PHASE_NAMES[0], flight, Nd, durations[0], lo, hi, start_lo, start_hi,
+                 path=limit_rows("flight", None) + [clearance(PHASE_NAMES[0], range(Nd))],
+                 lagrange=lagrange, guard=Guard(kn.touchdown_guard, -1, name="touchdown"),
+                 jump=Jump(kn.impact_jump, name="impact"), state_scale=scale),
+        OcpPhase(PHASE_NAMES[1], stance, Ns, durations[1], lo, hi, path=stance_path,
+                 lagrange=lagrange, guard=Guard(kn.liftoff_guard, -1, name="liftoff"),
+                 entry_data=contact_at_entry, state_scale=scale),
+        OcpPhase(PHASE_NAMES[2], flight, Na, durations[2], lo, hi,
+                 path=limit_rows("flight", range(1, Na))
+                 + [clearance(PHASE_NAMES[2], range(1, Na))],
+                 lagrange=lagrange, guard=Guard(apex_guard, -1, name="apex"), switching=False,
+                 state_scale=scale),
+    ]
+    shift = np.zeros(nx)
+    shift[kn.Q_X] = spec.velocity
+    dlo, dhi = default_parameter_bounds(model)
+    plo = np.array(spec.parameter_lower, float) if spec.parameter_lower else dlo
+    phi = np.array(spec.parameter_upper, float) if spec.parameter_upper else dhi
+    weight = 1.0 if spec.objective == EFFORT else 1.0 / spec.velocity
+    return Ocp(
+        phases, nu=model.nu, np=model.np, parameter_lower=plo, parameter_upper=phi,
+        parameter_names=model.parameter_names, control_names=("F_alpha", "F_l"),
+        periodic=True, periodic_shift=shift, periodic_controls=True,
+        point=[PointConstraint(PHASE_NAMES[0], kn.impact_impulse, 2, node=-1, rows=[1],
+                               lower=0.0, upper=INF, name="touchdown_impulse")],
+        per_duration=True, objective_weight=weight, control_scale=np.ones(model.nu),
+        parameter_scale=np.asarray(spec.parameter_scale, float), duration_scale=0.3,
+        objective_scale=spec.objective_scale, name=f"{model.hip}/{model.leg} stride",
+    )
+
+
+def default_parameter_bounds(model: Monoped) -> tuple[np.ndarray, np.ndarray]:
+    """MODEL.md's parameter bounds, with the offsets that cannot matter fixed at 0: a SEA
+    joint's (it has none), and a PEA hip's. The body pitch phi enters the dynamics only
+    through gamma = phi + alpha and the hip spring only through alpha - u_off_alpha, so
+    (phi + c, alpha - c, u_off_alpha - c) is an exact symmetry of the stride: the hip
+    offset is a body-pitch offset, a flat direction of the NLP (README: departures)."""
+    lo, hi = [], []
+    actuator = {"hip": model.hip, "leg": model.leg}
+    for fp in FREE_PARAMETERS:
+        if fp.pea_only and (actuator[fp.joint] == "SEA" or fp.joint == "hip"):
+            lo.append(0.0)
+            hi.append(0.0)
+        else:
+            lo.append(fp.lower)
+            hi.append(fp.upper)
+    return np.array(lo), np.array(hi)
+
+
+__all__ = ["EFFORT", "OBJECTIVES", "StrideSpec", "clearance_taper",
+           "default_parameter_bounds", "state_bounds", "state_scale", "stride_ocp"]

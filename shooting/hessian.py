@@ -1,0 +1,264 @@
+"""Block-wise exact Hessian of the Lagrangian of a multiple-shooting NLP.
+
+The Lagrangian ``sigma f + lambda^T g`` of :class:`~shooting.transcription.MultipleShooting`
+is a sum of pieces that each depend on a few variables: per shooting interval its end
+state, Lagrange integral and step constraints (functions of the interval's z = [x0 | u0 |
+u1 | p | h | t0]), per node constraint its kernel (functions of [x | u | p | t]), plus the
+objective's division by the total duration and the proximal term. Its Hessian is
+therefore the sum of small dense blocks on each piece's variables, the same blocks as the
+Jacobian's.
+
+Each block is the central finite difference of the piece's *exact* gradient (the
+sensitivities of the integrator, the kernels' Jacobians) along each of its inputs, with
+all intervals of a phase perturbed at once in one :func:`integrate_intervals` call
+(every interval gets its own perturbed copy of its inputs, so the shared control nodes
+and parameters do not mix): 2 nz batched integrations per phase and Hessian. The
+derivatives of the time grid (h = T_i / N, t0 = start + k h) are linear maps applied
+afterwards. Second derivatives come out to ~1e-9 relative (central differences of exact
+first derivatives); Ipopt's Newton steps need no more.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from shooting.integrate import integrate_intervals
+from shooting.transcription import EvaluationError, MultipleShooting, _PhaseLayout, _row_bound
+
+
+class BlockHessian:
+    """Lower-triangular COO Hessian of the Lagrangian of ``nlp`` (module docstring)."""
+
+    def __init__(self, nlp: MultipleShooting, relative_step: float = 1e-5) -> None:
+        self.nlp = nlp
+        self.step = relative_step
+        self._node_items = self._collect_node_items()
+        blocks: list[tuple[np.ndarray, np.ndarray]] = []
+        for lay in nlp.layouts:
+            blocks.append(_tri_pairs(lay.interval_cols))
+        for item in self._node_items:
+            blocks.append(_tri_pairs(item["cols"]))
+        n = nlp.n
+        extra_r, extra_c = [np.arange(n)], [np.arange(n)]        # diagonal (proximal)
+        if nlp.ocp.per_duration:
+            for t in nlp.tcols:
+                extra_r.append(np.full(t + 1, t))
+                extra_c.append(np.arange(t + 1))
+        rows = np.concatenate([b[0].ravel() for b in blocks] + extra_r)
+        cols = np.concatenate([b[1].ravel() for b in blocks] + extra_c)
+        key = rows.astype(np.int64) * n + cols
+        uniq, inverse = np.unique(key, return_inverse=True)
+        self.rows = (uniq // n).astype(np.int64)
+        self.cols = (uniq % n).astype(np.int64)
+        self.nnz = uniq.shape[0]
+        sizes = [b[0].size for b in blocks]
+        offs = np.concatenate([[0], np.cumsum(sizes)])
+        self._block_index = [inverse[offs[j]:offs[j + 1]] for j in range(len(blocks))]
+        self._tri_local = [_tri_mask(lay.interval_cols.shape[1]) for lay in nlp.layouts] + \
+            [_tri_mask(it["cols"].shape[1]) for it in self._node_items]
+        self._extra_index = inverse[offs[-1]:]
+        self._diag = self._extra_index[:n]
+        self._tpos = []
+        pos = n
+        for t in nlp.tcols:
+            self._tpos.append(self._extra_index[pos:pos + t + 1])
+            pos += t + 1
+        self.stats = {"evaluations": 0, "integrations": 0}
+
+    def structure(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.rows, self.cols
+
+    # -- node constraints ------------------------------------------------------------------
+    def _collect_node_items(self) -> list[dict[str, Any]]:
+        """Every kernel evaluated at nodes: its layout, nodes, rows, multiplier rows, sign."""
+        nlp = self.nlp
+        items: list[dict[str, Any]] = []
+        for lay in nlp.layouts:
+            N = lay.N
+            for c, nodes, blk_n, _ in lay.path_blocks:
+                if blk_n is not None:
+                    items.append(dict(lay=lay, kernel=c.kernel, n_out=c.n_out, rows=c.rows,
+                                      nodes=nodes, mult=blk_n.rows, sign=1.0,
+                                      cols=lay.node_cols[nodes]))
+            if lay.switching is not None:
+                items.append(dict(lay=lay, kernel=lay.phase.guard.kernel, n_out=1, rows=(0,),
+                                  nodes=np.array([N]), mult=lay.switching.rows, sign=1.0,
+                                  cols=lay.node_cols[[N]]))
+            if lay.index + 1 < nlp.nph and lay.phase.jump is not None:
+                nxt = nlp.layouts[lay.index + 1]
+                items.append(dict(lay=lay, kernel=lay.phase.jump.kernel, n_out=nxt.nx,
+                                  rows=tuple(range(nxt.nx)), nodes=np.array([N]),
+                                  mult=lay.linkage.rows, sign=-1.0, cols=lay.node_cols[[N]]))
+        for pc, lay, node, blk in nlp.point_blocks:
+            items.append(dict(lay=lay, kernel=pc.kernel, n_out=pc.n_out, rows=pc.rows,
+                              nodes=np.array([node]), mult=blk.rows, sign=1.0,
+                              cols=lay.node_cols[[node]]))
+        return items
+
+    # -- values ----------------------------------------------------------------------------
+    def values(self, w: np.ndarray, lam: np.ndarray, sigma: float) -> np.ndarray:
+        """The Hessian of ``sigma f + lam^T g`` at w, in the order of :meth:`structure`."""
+        nlp = self.nlp
+        ev = nlp.evaluate(w, True)
+        self.stats["evaluations"] += 1
+        H = np.zeros(self.nnz)
+        T = w[nlp.tcols]
+        total = float(T.sum())
+        wgt = nlp.ocp.objective_weight
+        omega = sigma * wgt / total if nlp.ocp.per_duration else sigma * wgt
+        for j, lay in enumerate(nlp.layouts):
+            Hl = self._interval_blocks(lay, w, lam, omega)
+            mask = self._tri_local[j]
+            H += np.bincount(self._block_index[j], weights=Hl[:, mask[0], mask[1]].ravel(),
+                             minlength=self.nnz)
+        off = len(nlp.layouts)
+        for j, item in enumerate(self._node_items):
+            Hn = self._node_blocks(item, w, lam)
+            mask = self._tri_local[off + j]
+            H += np.bincount(self._block_index[off + j],
+                             weights=Hn[:, mask[0], mask[1]].ravel(), minlength=self.nnz)
+        if nlp.ocp.per_duration:
+            a = ev.grad_lagrange
+            c1 = sigma * wgt / total**2
+            c2 = 2.0 * sigma * wgt * ev.lagrange / total**3
+            for i, t in enumerate(nlp.tcols):
+                vals = -c1 * a[:t + 1].copy()
+                vals[nlp.tcols[:i + 1]] -= c1 * a[t]
+                vals[nlp.tcols[:i + 1]] += c2
+                np.add.at(H, self._tpos[i], vals)
+        if nlp._proximal is not None:
+            H[self._diag] += sigma * nlp._proximal[1]
+        if not np.all(np.isfinite(H)):
+            raise EvaluationError("non-finite Hessian")
+        return H
+
+    def _deltas(self, lay: _PhaseLayout) -> np.ndarray:
+        """Finite-difference step per z column, in units of the variables' scales."""
+        nlp = self.nlp
+        nx, nu = lay.nx, nlp.nu
+        sc = np.concatenate([
+            _row_bound(lay.phase.state_scale, nx, "state_scale"),
+            np.tile(_row_bound(nlp.ocp.control_scale, nu, "control_scale"), 2),
+            _row_bound(nlp.ocp.parameter_scale, nlp.np, "parameter_scale"),
+            [nlp.ocp.duration_scale / lay.N, nlp.ocp.duration_scale]])
+        return self.step * sc
+
+    def _interval_blocks(self, lay: _PhaseLayout, w: np.ndarray, lam: np.ndarray,
+                         omega: float) -> np.ndarray:
+        """Hessian blocks (N, L, L) of the intervals' part of the Lagrangian on their NLP
+        columns: matching rows, step constraints, the Lagrange integrand (weight omega)."""
+        nlp = self.nlp
+        opt = nlp.options
+        N, nx, nu, npar = lay.N, lay.nx, nlp.nu, nlp.np
+        nz = nx + 2 * nu + npar + 2
+        S = w[lay.xcols]
+        Ug = w[nlp.uoff:nlp.uoff + nlp.n_controls * nu].reshape(-1, nu)
+        U = Ug[lay.gidx]
+        p = w[nlp.pcols]
+        T = w[nlp.tcols]
+        h = T[lay.index] / N
+        t_start = float(T[:lay.index].sum())
+        Z = np.hstack([S[:-1], U[:-1], U[1:], np.tile(p, (N, 1)), np.full((N, 1), h),
+                       (t_start + h * np.arange(N))[:, None]])          # (N, nz)
+        delta = self._deltas(lay)
+        # copies: (interval k, column c, sign) -> Z[k] + sign delta_c e_c
+        Zc = np.repeat(Z[:, None, None, :], nz, axis=1).repeat(2, axis=2)  # (N, nz, 2, nz)
+        idx = np.arange(nz)
+        Zc[:, idx, 0, idx] += delta
+        Zc[:, idx, 1, idx] -= delta
+        Zc = Zc.reshape(-1, nz)
+        steps = [(c, blk_s) for c, _, _, blk_s in lay.path_blocks if blk_s is not None]
+        i_u0, i_u1, i_p = nx, nx + nu, nx + 2 * nu
+        r = integrate_intervals(lay.system, Zc[:, :nx], Zc[:, i_u0:i_u1], Zc[:, i_u1:i_p],
+                                Zc[:, i_p:i_p + npar], Zc[:, -2], Zc[:, -1], method=opt.method,
+                                n_steps=opt.n_steps, rtol=opt.rtol, atol=opt.atol,
+                                max_steps=opt.max_steps, sensitivities=True,
+                                step_sensitivities=bool(steps))
+        self.stats["integrations"] += 1
+        if not r.success:
+            raise EvaluationError(f"Hessian of phase {lay.phase.name}: {r.message}")
+        M = Zc.shape[0]
+        lam_m = np.repeat(lam[lay.matching.rows].reshape(N, nx), 2 * nz, axis=0)  # (M, nx)
+        G = np.einsum("mx,mxz->mz", lam_m, r.jac)
+        if lay.system.nquad:
+            G += omega * r.jac_q[:, 0, :]
+        for c, blk_s in steps:
+            nin = opt.n_steps - 1
+            _, R = nlp.step_values(lay, c, r, Zc[:, i_u0:i_u1], Zc[:, i_u1:i_p],
+                                   np.ascontiguousarray(Zc[:, i_p:i_p + npar]), True)
+            lam_s = np.repeat(lam[blk_s.rows].reshape(N, nin * c.m), 2 * nz, axis=0)
+            G += np.einsum("mr,mrz->mz", lam_s.reshape(M, nin * c.m),
+                           R.reshape(M, nin * c.m, nz))
+        G = G.reshape(N, nz, 2, nz)
+        Hz = (G[:, :, 0, :] - G[:, :, 1, :]) / (2.0 * delta[None, :, None])   # [k, c, :]
+        Hz = 0.5 * (Hz + np.transpose(Hz, (0, 2, 1)))
+        return _map_time(Hz, lay.interval_tcoef)
+
+    def _node_blocks(self, item: dict[str, Any], w: np.ndarray, lam: np.ndarray) -> np.ndarray:
+        """Hessian blocks (n, L, L) of a node kernel's part of the Lagrangian."""
+        nlp = self.nlp
+        lay: _PhaseLayout = item["lay"]
+        nodes = item["nodes"]
+        nx, nu, npar = lay.nx, nlp.nu, nlp.np
+        ncol = nx + nu + npar + 1
+        n = nodes.size
+        T = w[nlp.tcols]
+        Ug = w[nlp.uoff:nlp.uoff + nlp.n_controls * nu].reshape(-1, nu)
+        t = float(T[:lay.index].sum()) + T[lay.index] * nodes / lay.N
+        Y = np.hstack([w[lay.xcols[nodes]], Ug[lay.gidx[nodes]],
+                       np.tile(w[nlp.pcols], (n, 1)), t[:, None]])           # (n, ncol)
+        d = self._deltas(lay)
+        delta = np.concatenate([d[:nx + nu], d[nx + 2 * nu:nx + 2 * nu + npar],
+                                [nlp.ocp.duration_scale * self.step]])
+        Yc = np.repeat(Y[:, None, None, :], ncol, axis=1).repeat(2, axis=2)
+        idx = np.arange(ncol)
+        Yc[:, idx, 0, idx] += delta
+        Yc[:, idx, 1, idx] -= delta
+        Yc = Yc.reshape(-1, ncol)
+        _, J = nlp._points(item["kernel"], item["n_out"], Yc[:, -1], Yc[:, :nx],
+                           Yc[:, nx:nx + nu], np.ascontiguousarray(Yc[:, nx + nu:nx + nu + npar]),
+                           lay.system.data, True)
+        m = len(item["rows"])
+        lam_i = item["sign"] * lam[item["mult"]].reshape(n, m)
+        G = np.einsum("nr,nrc->nc", np.repeat(lam_i, 2 * ncol, axis=0),
+                      J[:, list(item["rows"]), :]).reshape(n, ncol, 2, ncol)
+        Hy = (G[:, :, 0, :] - G[:, :, 1, :]) / (2.0 * delta[None, :, None])
+        Hy = 0.5 * (Hy + np.transpose(Hy, (0, 2, 1)))
+        # t = start + tau T_i: its row/column spread over the durations (node_tcoef)
+        coef = lay.node_tcoef[nodes]                                         # (n, i + 1)
+        k = ncol - 1
+        out = np.zeros((n, k + coef.shape[1], k + coef.shape[1]))
+        out[:, :k, :k] = Hy[:, :k, :k]
+        out[:, :k, k:] = Hy[:, :k, k:] * coef[:, None, :]
+        out[:, k:, :k] = np.transpose(out[:, :k, k:], (0, 2, 1))
+        out[:, k:, k:] = Hy[:, k:, k:] * coef[:, :, None] * coef[:, None, :]
+        return out
+
+
+def _map_time(Hz: np.ndarray, tcoef: np.ndarray) -> np.ndarray:
+    """A^T Hz A with A = diag(I, C_k): z's (h, t0) rows/columns onto the durations."""
+    n, nz, _ = Hz.shape
+    k = nz - 2
+    L = k + tcoef.shape[2]
+    out = np.empty((n, L, L))
+    out[:, :k, :k] = Hz[:, :k, :k]
+    out[:, :k, k:] = np.einsum("nab,nbj->naj", Hz[:, :k, k:], tcoef)
+    out[:, k:, :k] = np.transpose(out[:, :k, k:], (0, 2, 1))
+    out[:, k:, k:] = np.einsum("nbi,nbc,ncj->nij", tcoef, Hz[:, k:, k:], tcoef)
+    return out
+
+
+def _tri_mask(L: int) -> tuple[np.ndarray, np.ndarray]:
+    return np.tril_indices(L)
+
+
+def _tri_pairs(item_cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Lower-triangle (row >= col) NLP index pairs of each item's local block."""
+    a, b = _tri_mask(item_cols.shape[1])
+    ra, rb = item_cols[:, a], item_cols[:, b]
+    return np.maximum(ra, rb), np.minimum(ra, rb)
+
+
+__all__ = ["BlockHessian"]
