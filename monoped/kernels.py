@@ -82,7 +82,9 @@ D_SMOOTH = 29  # smoothing width of max(., 0) in cost_quad / objective_quad (0: 
 D_COST = 30  # objective_quad: 0 positive motor work, 1 electrical losses, 2 positive el. work
 D_MU = 31  # friction coefficient of the optional stance constraint |lambda_x| <= mu lambda_y
 #            (0: constraint off, its two rows are absent)
-ND = 32
+D_LIMIT_SCALE = 32  # factor r >= 1 on the motor force and speed limits (1: MODEL.md's;
+#                    larger: the loosened limits of a homotopy stage)
+ND = 33
 
 # free parameter vector p (monoped.parameters.FREE_PARAMETER_NAMES order), per joint pairs
 P_K = 0  # spring stiffness k
@@ -1040,8 +1042,8 @@ def _common_path(x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray,
                  out: np.ndarray, jac: np.ndarray, want_jac: bool) -> int:
     """Rows shared by both phases; returns the next free row. Order: l - l_min, l_max - l;
     per SEA joint (hip first) u_max - u, u_max + u; per joint (hip first)
-    F_lim - F, F_lim + F, w_lim - w, w_lim + w with F_lim = c_lim P_max / ubar,
-    w_lim = ubar (1 - c_lim)."""
+    F_lim - F, F_lim + F, w_lim - w, w_lim + w with F_lim = r c_lim P_max / ubar,
+    w_lim = r ubar (1 - c_lim), r = data[D_LIMIT_SCALE] (1 in MODEL.md)."""
     nq = n_coordinates(data)
     ncol = _jac_columns(nq)
     nrow = path_constraint_count(data, False) - 1
@@ -1068,8 +1070,9 @@ def _common_path(x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray,
         fi = _force_index(data, j)
         ub = p[P_UBAR + j]
         cl = data[D_CLIM + j]
-        flim = cl * data[D_PMAX + j] / ub
-        wlim = ub * (1.0 - cl)
+        scale = data[D_LIMIT_SCALE]
+        flim = scale * cl * data[D_PMAX + j] / ub
+        wlim = scale * ub * (1.0 - cl)
         w = x[nq + fi]
         out[r] = flim - u[j]
         out[r + 1] = flim + u[j]
@@ -1082,7 +1085,7 @@ def _common_path(x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray,
             jac[r, cub] = jac[r + 1, cub] = -flim / ub
             jac[r + 2, nq + fi] = -1.0
             jac[r + 3, nq + fi] = 1.0
-            jac[r + 2, cub] = jac[r + 3, cub] = 1.0 - cl
+            jac[r + 2, cub] = jac[r + 3, cub] = scale * (1.0 - cl)
         r += 4
     return r
 

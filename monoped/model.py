@@ -53,6 +53,7 @@ def build_data(hip: str, leg: str, fixed: FixedParameters) -> np.ndarray:
     d[[kn.D_J1, kn.D_J2, kn.D_J3]] = f.j1, f.j2, f.j3
     d[[kn.D_L2, kn.D_L3, kn.D_RFOOT]] = f.l2, f.l3, f.r_foot
     d[kn.D_GRAVITY] = 1.0
+    d[kn.D_LIMIT_SCALE] = 1.0
     d[[kn.D_LMIN, kn.D_LMAX]] = f.l_min, f.l_max
     return d
 
@@ -105,10 +106,16 @@ class Monoped:
         smoothing: float | None = None,
         cost: int | str | None = None,
         mu: float | None = None,
+        limit_scale: float | None = None,
     ) -> np.ndarray:
         """`data` with the per-problem entries set: stance contact constant c, cost
-        smoothing width, objective selection (index or name of COST_NAMES), friction mu."""
+        smoothing width, objective selection (index or name of COST_NAMES), friction mu,
+        the factor r >= 1 on the motor limits (a homotopy's loosened limits)."""
         d = self._data.copy()
+        if limit_scale is not None:
+            if not limit_scale >= 1.0:
+                raise ValueError(f"limit_scale must be >= 1, got {limit_scale!r}")
+            d[kn.D_LIMIT_SCALE] = float(limit_scale)
         if contact is not None:
             d[kn.D_CONTACT] = float(contact)
         if smoothing is not None:

@@ -14,7 +14,7 @@ each phase with a free duration and its own uniform shooting grid:
 * bounds on every node state: l_min <= l <= l_max, SEA |u_l| <= 0.15, |u_alpha| <= pi/4;
 * path constraints at the nodes: motor force |F| <= c_lim P_max / ubar and speed
   |w| <= ubar (1 - c_lim); on the nodes and the integrator's steps: stance lambda_y >= 0,
-  flight swing clearance y_f - r_foot >= c s(tau) (`clearance_taper`), optional friction
+  flight swing clearance y_f - r_foot >= c s(tau) (`clearance_taper`, cubic), optional friction
   cone |lambda_x| <= mu lambda_y;
 * objective: the cost of transport, (integral of the cost rate) / (m g v T), with max(., 0)
   smoothed for the solver; or the motor effort integral(F^2) / T of a homotopy stage.
@@ -50,8 +50,8 @@ class StrideSpec:
     ``parameter_lower``/``parameter_upper`` are the free parameters' bounds
     (FREE_PARAMETER_NAMES order; equal values fix one), ``durations`` the (lower, upper)
     bounds of the descent, stance and ascent durations. ``motor_limits=False`` drops the
-    motor force and speed rows, ``limit_slack`` > 0 loosens them by that much (relaxed
-    homotopy stages); ``clearance`` is c of the swing
+    motor force and speed rows, ``limit_scale`` r > 1 loosens them to r times MODEL.md's
+    (relaxed homotopy stages); ``clearance`` is c of the swing
     clearance (0: plain y_f >= r_foot), tapered over ``taper`` of a phase at the
     touchdown and liftoff ends; ``friction`` is mu (0: no friction cone).
     """
@@ -65,7 +65,7 @@ class StrideSpec:
     motor_force: bool = True
     motor_velocity: bool = True
     motor_limits: bool = True
-    limit_slack: float = 0.0
+    limit_scale: float = 1.0
     clearance: float = 0.01
     taper: float = 0.25
     friction: float = 0.0
@@ -85,10 +85,12 @@ class StrideSpec:
 
 def clearance_taper(tau: float, phase: str, width: float = 0.25) -> float:
     """s(tau) of the swing clearance: 1 away from the contact end of a flight phase,
-    falling linearly to 0 at touchdown (descent, tau = 1) or liftoff (ascent, tau = 0)
-    over the fraction ``width`` of the phase."""
+    falling to 0 at touchdown (descent, tau = 1) or liftoff (ascent, tau = 0) as the cube
+    of the distance to that end over the fraction ``width`` of the phase. Cubic, not
+    linear: the foot leaves the ground with zero velocity (rolling contact), so its height
+    grows like t^2 after liftoff and no linear margin can be met close to it."""
     d = 1.0 - tau if phase == PHASE_NAMES[0] else tau
-    return min(1.0, max(d, 0.0) / width) if width > 0.0 else 1.0
+    return min(1.0, max(d, 0.0) / width) ** 3 if width > 0.0 else 1.0
 
 
 def _rows(model: Monoped, phase: str, names: Sequence[str], mu: float) -> list[int]:
@@ -140,23 +142,34 @@ def stride_ocp(model: Monoped, spec: StrideSpec) -> Ocp:
         lagrange, cost = kn.effort_quad, None
     else:
         lagrange, cost = kn.objective_quad, spec.objective
-    flight_data = model.kernel_data(smoothing=spec.smoothing, cost=cost)
-    stance_data = model.kernel_data(contact=0.0, smoothing=spec.smoothing, cost=cost, mu=mu)
-    flight = OdeSystem(kn.flight_rhs, nx, model.nu, data=flight_data, name="flight")
-    stance = OdeSystem(kn.stance_rhs, nx, model.nu, data=stance_data, name="stance")
+    flight_data = model.kernel_data(smoothing=spec.smoothing, cost=cost,
+                                    limit_scale=spec.limit_scale)
+    stance_data = model.kernel_data(contact=0.0, smoothing=spec.smoothing, cost=cost, mu=mu,
+                                    limit_scale=spec.limit_scale)
+    flight = OdeSystem(kn.flight_rhs, nx, model.nu, data=flight_data, name="flight",
+                       autonomous=True)
+    stance = OdeSystem(kn.stance_rhs, nx, model.nu, data=stance_data, name="stance",
+                       autonomous=True)
     lo, hi = state_bounds(model, spec)
     scale = state_scale(model)
     limits = _limit_names(spec)
     Nd, Ns, Na = spec.intervals
 
     def limit_rows(phase: str, nodes: Sequence[int] | None) -> list[PathConstraint]:
-        if not limits:
-            return []
+        """Motor force rows at the nodes (linear in the piecewise-linear control, so the
+        nodes bound it everywhere); motor speed rows at the nodes and on the steps."""
         kernel = kn.flight_path if phase == "flight" else kn.stance_path
-        n_out = len(model.path_constraint_names(phase, mu))
-        return [PathConstraint(kernel, n_out, rows=_rows(model, phase, limits, mu), nodes=nodes,
-                               lower=-spec.limit_slack, name="motor_limits",
-                               row_names=model.path_constraint_names(phase, mu))]
+        names = model.path_constraint_names(phase, mu)
+        out = []
+        for name, rows, steps in (("motor_force", [r for r in limits if r.startswith("F")],
+                                   False),
+                                  ("motor_speed", [r for r in limits if r.startswith("w")],
+                                   True)):
+            if rows:
+                out.append(PathConstraint(kernel, len(names), rows=_rows(model, phase, rows, mu),
+                                          nodes=nodes, steps=steps, name=name,
+                                          row_names=names))
+        return out
 
     def clearance(phase: str, nodes: Sequence[int]) -> PathConstraint:
         c, width = spec.clearance, spec.taper
@@ -179,7 +192,8 @@ def stride_ocp(model: Monoped, spec: StrideSpec) -> Ocp:
 
     def contact_at_entry(t: float, x: np.ndarray) -> np.ndarray:
         return model.kernel_data(contact=model.contact_constraints(x[:nq], 0.0)[0],
-                                 smoothing=spec.smoothing, cost=cost, mu=mu)
+                                 smoothing=spec.smoothing, cost=cost, mu=mu,
+                                 limit_scale=spec.limit_scale)
 
     start_lo = np.full(nx, -INF)
     start_hi = np.full(nx, INF)

@@ -8,14 +8,15 @@ objective's division by the total duration and the proximal term. Its Hessian is
 therefore the sum of small dense blocks on each piece's variables, the same blocks as the
 Jacobian's.
 
-Each block is the central finite difference of the piece's *exact* gradient (the
-sensitivities of the integrator, the kernels' Jacobians) along each of its inputs, with
-all intervals of a phase perturbed at once in one :func:`integrate_intervals` call
-(every interval gets its own perturbed copy of its inputs, so the shared control nodes
-and parameters do not mix): 2 nz batched integrations per phase and Hessian. The
-derivatives of the time grid (h = T_i / N, t0 = start + k h) are linear maps applied
-afterwards. Second derivatives come out to ~1e-9 relative (central differences of exact
-first derivatives); Ipopt's Newton steps need no more.
+Each interval block is the forward finite difference of the piece's *exact* gradient
+(the integrator's sensitivities) along each of its inputs, with all intervals of a phase
+perturbed at once in one :func:`integrate_intervals` call (every interval gets its own
+perturbed copy of its inputs, so the shared control nodes and parameters do not mix):
+one batched integration of N (1 + nz') intervals per phase and Hessian, nz' the inputs
+that are neither fixed variables nor the start time of an autonomous system. Node
+kernels, cheap, use central differences. The derivatives of the time grid (h = T_i / N,
+t0 = start + k h) are linear maps applied afterwards. Second derivatives come out to
+~1e-7 relative; Ipopt's Newton steps need no more.
 """
 
 from __future__ import annotations
@@ -31,7 +32,7 @@ from shooting.transcription import EvaluationError, MultipleShooting, _PhaseLayo
 class BlockHessian:
     """Lower-triangular COO Hessian of the Lagrangian of ``nlp`` (module docstring)."""
 
-    def __init__(self, nlp: MultipleShooting, relative_step: float = 1e-5) -> None:
+    def __init__(self, nlp: MultipleShooting, relative_step: float = 1e-7) -> None:
         self.nlp = nlp
         self.step = relative_step
         self._node_items = self._collect_node_items()
@@ -145,6 +146,18 @@ class BlockHessian:
             [nlp.ocp.duration_scale / lay.N, nlp.ocp.duration_scale]])
         return self.step * sc
 
+    def _active_z(self, lay: _PhaseLayout) -> np.ndarray:
+        """The z columns worth differencing: not a fixed variable (Ipopt ignores their
+        Hessian rows), not t0 of an autonomous system (its derivatives are zero)."""
+        nlp = self.nlp
+        nx, nu, npar = lay.nx, nlp.nu, nlp.np
+        fixed = nlp.lower == nlp.upper
+        keep = np.ones(nx + 2 * nu + npar + 2, dtype=bool)
+        keep[nx + 2 * nu:nx + 2 * nu + npar] = ~fixed[nlp.pcols]
+        keep[-2] = not fixed[nlp.tcols[lay.index]]
+        keep[-1] = not (lay.system.autonomous or bool(fixed[nlp.tcols[:lay.index + 1]].all()))
+        return np.flatnonzero(keep)
+
     def _interval_blocks(self, lay: _PhaseLayout, w: np.ndarray, lam: np.ndarray,
                          omega: float) -> np.ndarray:
         """Hessian blocks (N, L, L) of the intervals' part of the Lagrangian on their NLP
@@ -163,37 +176,43 @@ class BlockHessian:
         Z = np.hstack([S[:-1], U[:-1], U[1:], np.tile(p, (N, 1)), np.full((N, 1), h),
                        (t_start + h * np.arange(N))[:, None]])          # (N, nz)
         delta = self._deltas(lay)
-        # copies: (interval k, column c, sign) -> Z[k] + sign delta_c e_c
-        Zc = np.repeat(Z[:, None, None, :], nz, axis=1).repeat(2, axis=2)  # (N, nz, 2, nz)
-        idx = np.arange(nz)
-        Zc[:, idx, 0, idx] += delta
-        Zc[:, idx, 1, idx] -= delta
+        active = self._active_z(lay)
+        na = active.size
+        # copies: the base point, then (interval k, active column c) -> Z[k] + delta_c e_c
+        Zc = np.repeat(Z[:, None, :], na + 1, axis=1)                     # (N, na + 1, nz)
+        Zc[:, 1 + np.arange(na), active] += delta[active]
         Zc = Zc.reshape(-1, nz)
         steps = [(c, blk_s) for c, _, _, blk_s in lay.path_blocks if blk_s is not None]
         i_u0, i_u1, i_p = nx, nx + nu, nx + 2 * nu
         r = integrate_intervals(lay.system, Zc[:, :nx], Zc[:, i_u0:i_u1], Zc[:, i_u1:i_p],
                                 Zc[:, i_p:i_p + npar], Zc[:, -2], Zc[:, -1], method=opt.method,
-                                n_steps=opt.n_steps, rtol=opt.rtol, atol=opt.atol,
+                                n_steps=lay.n_steps, rtol=opt.rtol, atol=opt.atol,
                                 max_steps=opt.max_steps, sensitivities=True,
                                 step_sensitivities=bool(steps))
         self.stats["integrations"] += 1
         if not r.success:
             raise EvaluationError(f"Hessian of phase {lay.phase.name}: {r.message}")
         M = Zc.shape[0]
-        lam_m = np.repeat(lam[lay.matching.rows].reshape(N, nx), 2 * nz, axis=0)  # (M, nx)
+        copies = na + 1
+        lam_m = np.repeat(lam[lay.matching.rows].reshape(N, nx), copies, axis=0)  # (M, nx)
         G = np.einsum("mx,mxz->mz", lam_m, r.jac)
         if lay.system.nquad:
             G += omega * r.jac_q[:, 0, :]
         for c, blk_s in steps:
-            nin = opt.n_steps - 1
+            nin = lay.n_steps - 1
             _, R = nlp.step_values(lay, c, r, Zc[:, i_u0:i_u1], Zc[:, i_u1:i_p],
                                    np.ascontiguousarray(Zc[:, i_p:i_p + npar]), True)
-            lam_s = np.repeat(lam[blk_s.rows].reshape(N, nin * c.m), 2 * nz, axis=0)
+            lam_s = np.repeat(lam[blk_s.rows].reshape(N, nin * c.m), copies, axis=0)
             G += np.einsum("mr,mrz->mz", lam_s.reshape(M, nin * c.m),
                            R.reshape(M, nin * c.m, nz))
-        G = G.reshape(N, nz, 2, nz)
-        Hz = (G[:, :, 0, :] - G[:, :, 1, :]) / (2.0 * delta[None, :, None])   # [k, c, :]
-        Hz = 0.5 * (Hz + np.transpose(Hz, (0, 2, 1)))
+        G = G.reshape(N, copies, nz)
+        Hz = np.zeros((N, nz, nz))
+        Hz[:, active, :] = (G[:, 1:, :] - G[:, :1, :]) / delta[active][None, :, None]
+        # symmetric: a skipped (fixed or inert) direction keeps the row its partner wrote
+        Hz = np.where(np.isin(np.arange(nz), active)[None, :, None] &
+                      np.isin(np.arange(nz), active)[None, None, :],
+                      0.5 * (Hz + np.transpose(Hz, (0, 2, 1))),
+                      Hz + np.transpose(Hz, (0, 2, 1)))
         return _map_time(Hz, lay.interval_tcoef)
 
     def _node_blocks(self, item: dict[str, Any], w: np.ndarray, lam: np.ndarray) -> np.ndarray:

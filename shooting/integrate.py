@@ -77,6 +77,8 @@ class OdeSystem:
 
     ``rhs`` and ``quad`` are ``@njit`` kernels of the contract; ``data`` is passed through
     untouched. ``nquad`` is the number of quadrature outputs (0 when ``quad`` is None).
+    ``autonomous``: neither kernel depends on t (a promise that saves the t0 direction in
+    second derivatives; first derivatives are computed either way).
     """
 
     rhs: Any
@@ -86,6 +88,7 @@ class OdeSystem:
     quad: Any = None
     nquad: int = 0
     name: str = ""
+    autonomous: bool = False
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "data", np.ascontiguousarray(self.data, dtype=float))

@@ -40,7 +40,7 @@ import numpy as np
 
 from shooting._points import evaluate_points
 from shooting.contract import kernel_address
-from shooting.guess import Guess
+from shooting.guess import Guess, Multipliers
 from shooting.integrate import OdeSystem, integrate_phase
 from shooting.ocp import INF, Ocp, OcpPhase, PathConstraint, _row_bound, bound_at
 
@@ -53,13 +53,15 @@ class EvaluationError(ArithmeticError):
 class ShootingOptions:
     """How the shooting intervals are integrated.
 
-    ``n_steps`` fixed steps of ``method`` per interval (the default, and required for
-    path constraints on the integrator's steps), or ``n_steps=None`` for the scheme's
-    error control (``rtol``, ``atol``; derivatives then freeze the step sequence).
+    ``n_steps`` fixed steps of ``method`` per interval, one number for every phase or one
+    per phase (the default, and required for path constraints on the integrator's steps;
+    :mod:`shooting.refine` chooses them from an error estimate), or ``n_steps=None`` for
+    the scheme's error control (``rtol``, ``atol``; derivatives then freeze the step
+    sequence).
     """
 
     method: str = "rk4"
-    n_steps: int | None = 4
+    n_steps: int | tuple[int, ...] | None = 4
     rtol: float = 1e-8
     atol: float = 1e-10
     max_steps: int = 2000
@@ -91,6 +93,7 @@ class _PhaseLayout:
     node_tcoef: np.ndarray          # (N + 1, i + 1) d t_k / d T_j
     interval_tcoef: np.ndarray      # (N, 2, i + 1) d (h, t0_k) / d T_j
     path_nodes: list[np.ndarray] = field(default_factory=list)
+    n_steps: int | None = None      # fixed steps per interval (None: error-controlled)
     # filled by the constraint layout
     matching: _Block | None = None
     matching_dense: int = 0
@@ -191,9 +194,10 @@ class MultipleShooting:
                                        np.tile(self.tcols[:i + 1], (N, 1))])
             system = OdeSystem(ph.system.rhs, ph.nx, nu, data=ph.system.data,
                                quad=ph.lagrange, nquad=0 if ph.lagrange is None else 1,
-                               name=ph.name)
+                               name=ph.name, autonomous=ph.system.autonomous)
             lay = _PhaseLayout(i, ph, system, N, ph.nx, x_blocks[i], gidx[i], ucols,
-                               node_cols, interval_cols, node_tcoef, itc)
+                               node_cols, interval_cols, node_tcoef, itc,
+                               n_steps=self.phase_steps(i))
             for c in ph.path:
                 nodes = range(N + 1) if c.nodes is None else c.nodes
                 sel = sorted({int(k_) % (N + 1) if -(N + 1) <= int(k_) <= N else
@@ -202,6 +206,15 @@ class MultipleShooting:
             self.layouts.append(lay)
         self.lower, self.upper = self._variable_bounds()
         self.x_scaling = 1.0 / self._variable_scale()
+
+    def phase_steps(self, i: int) -> int | None:
+        """Fixed integrator steps per interval of phase i (None: error-controlled)."""
+        ns = self.options.n_steps
+        if ns is None or isinstance(ns, int):
+            return ns
+        if len(ns) != self.nph:
+            raise ValueError(f"n_steps has {len(ns)} entries, the Ocp {self.nph} phases")
+        return int(ns[i])
 
     def _variable_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         ocp = self.ocp
@@ -362,8 +375,8 @@ class MultipleShooting:
                 else:
                     blk_n = None
                 blk_s = None
-                if c.steps and self.options.n_steps > 1:
-                    ns = self.options.n_steps
+                if c.steps and lay.n_steps > 1:
+                    ns = lay.n_steps
                     nin = ns - 1
                     items = np.repeat(lay.interval_cols, nin, axis=0)
                     r, cc = dense(N * nin, m, items)
@@ -457,6 +470,25 @@ class MultipleShooting:
         rho[self.tcols] = durations
         self._proximal = (self.pack(reference), rho * self.x_scaling**2)
 
+    def transfer(self, other: MultipleShooting, guess: Guess) -> Guess:
+        """``guess`` (a solution of ``other``) with its multipliers carried over to this NLP:
+        constraint multipliers by row name (rows new here start at 0), bound multipliers
+        where the variables are the same; for a re-solve on other step counts."""
+        mult = guess.multipliers
+        out = guess.copy()
+        out.multipliers, out.layout = None, ()
+        if mult is None or other.n != self.n or mult.constraints.shape[0] != other.m:
+            return out
+        index = {name: i for i, name in enumerate(other.row_names)}
+        lam = np.zeros(self.m)
+        for i, name in enumerate(self.row_names):
+            j = index.get(name)
+            if j is not None:
+                lam[i] = mult.constraints[j]
+        out.multipliers = Multipliers(lam, mult.lower.copy(), mult.upper.copy(), mult.mu)
+        out.layout = self.layout_key
+        return out
+
     def clip_to_bounds(self, w: np.ndarray) -> np.ndarray:
         return np.minimum(np.maximum(w, self.lower), self.upper)
 
@@ -522,7 +554,7 @@ class MultipleShooting:
             H = np.full(N, h)
             T0 = t_start[lay.index] + h * np.arange(N)
             r = integrate_phase(lay.system, S[:-1], U, p, H, T0, method=opt.method,
-                                n_steps=opt.n_steps, rtol=opt.rtol, atol=opt.atol,
+                                n_steps=lay.n_steps, rtol=opt.rtol, atol=opt.atol,
                                 max_steps=opt.max_steps, sensitivities=want,
                                 step_sensitivities=step_sens)
             self.stats["integrations"] += 1
@@ -645,7 +677,7 @@ class MultipleShooting:
         ``r`` with step sensitivities when ``want``), each with its control going U0 -> U1
         and parameters p (np,) or (n, np): values (n * (n_steps - 1), m) and their
         derivatives w.r.t. the intervals' z = [x0 | u0 | u1 | p | h | t0]."""
-        ns = self.options.n_steps
+        ns = lay.n_steps
         nx, nu = lay.nx, self.nu
         n = U0.shape[0]
         s = np.arange(1, ns) / ns

@@ -1,0 +1,175 @@
+"""The staged homotopy that takes the built-in guess to an optimum of the stride OCP.
+
+A stage is plain data (:class:`Stage`, the YAML's ``solver.homotopy`` entries): which
+objective, which parameters and durations are free, whether and how loosely the motor
+limits hold, the smoothing of max(., 0), a grid. Each stage starts from the previous
+stage's solution (primal, and dual where the NLP is the same), and after each solve the
+integration error of the solution is estimated (:mod:`shooting.refine`): if it exceeds
+the tolerance, the step counts are raised and the stage solved again, so no stage hands
+on an optimum of the integrator's error.
+
+Why these stages (measured on PEA/SEA, v = 1.025; see the README):
+
+* ``settle``: from the guessed hop, with the guessed morphology fixed, no motor limits and
+  the motor effort as cost, the multiple-shooting gaps close; durations are free but held
+  near the guess by a proximal term (fixed durations made the guessed hop infeasible;
+  free ones drifted to other basins);
+* ``limits``: still the effort cost, morphology free, the motor limits of MODEL.md
+  loosened by a slack that shrinks to zero (switched on at once, the limits made Ipopt
+  report local infeasibility);
+* ``cost``: the true cost of transport, with the smoothing of max(., 0) tightened.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, replace
+from typing import Any
+
+from monoped.model import Monoped
+from monoped.ocp import EFFORT, StrideSpec, stride_ocp
+from shooting.guess import Guess, resample
+from shooting.refine import integration_error, steps_for_tolerance
+from shooting.solve import OcpResult, SolverOptions, solve
+from shooting.transcription import MultipleShooting, ShootingOptions
+
+
+@dataclass(frozen=True)
+class Stage:
+    """One homotopy stage (module docstring). ``objective``: "cost" (the problem's) or
+    "effort"; ``smoothing`` None keeps the problem's; ``parameters``/``durations``:
+    "free" or "fixed" (at the stage's start values); ``intervals`` re-grids first;
+    ``integration_tolerance`` is what the stage's solution must meet (the integration
+    error estimate of :mod:`shooting.refine`, state-scale units), strict only where an
+    optimum is handed out, loose where a stage only finds the way."""
+
+    name: str
+    objective: str = "cost"
+    smoothing: float | None = None
+    parameters: str = "free"
+    durations: str = "free"
+    motor_limits: bool = True
+    limit_scale: float = 1.0
+    proximal_durations: float = 0.0
+    intervals: tuple[int, int, int] | None = None
+    max_iterations: int | None = None
+    integration_tolerance: float = float("inf")
+
+
+def default_homotopy(smoothing: float, final_tolerance: float = 1e-8) -> tuple[Stage, ...]:
+    """The built-in stages (module docstring) for the problem's final smoothing."""
+    stages = [Stage("settle", objective="effort", parameters="fixed", motor_limits=False,
+                    proximal_durations=10.0)]
+    stages += [Stage(f"limits{r:g}", objective="effort", limit_scale=r)
+               for r in (10.0, 3.0, 1.5, 1.0)]
+    eps = 0.1
+    while eps > smoothing * 1.0001:
+        stages.append(Stage(f"cost{eps:g}", smoothing=eps))
+        eps *= 0.1
+    stages.append(Stage("cost", smoothing=smoothing, integration_tolerance=final_tolerance))
+    return tuple(stages)
+
+
+@dataclass
+class StageRecord:
+    """What one stage did."""
+
+    name: str
+    status: str
+    success: bool
+    iterations: int
+    objective: float
+    seconds: float
+    n_steps: tuple[int, ...]
+    integration_error: float
+    resolves: int
+
+    def to_dict(self) -> dict[str, Any]:
+        return dict(self.__dict__, n_steps=list(self.n_steps))
+
+
+@dataclass
+class HomotopyResult:
+    """The last stage's result and transcription, and the record of every stage."""
+
+    result: OcpResult
+    nlp: MultipleShooting
+    spec: StrideSpec
+    stages: list[StageRecord]
+    seconds: float
+
+    @property
+    def success(self) -> bool:
+        return bool(self.result.success) and all(s.success for s in self.stages)
+
+
+def stage_spec(base: StrideSpec, stage: Stage, guess: Guess) -> StrideSpec:
+    """The stride problem of one stage, starting from ``guess``."""
+    spec = replace(base, intervals=guess.intervals,
+                   objective=EFFORT if stage.objective == "effort" else base.objective,
+                   smoothing=base.smoothing if stage.smoothing is None else stage.smoothing,
+                   motor_limits=base.motor_limits and stage.motor_limits,
+                   limit_scale=stage.limit_scale)
+    if stage.parameters == "fixed":
+        spec = replace(spec, parameter_lower=tuple(guess.parameters),
+                       parameter_upper=tuple(guess.parameters))
+    if stage.durations == "fixed":
+        spec = replace(spec, durations=tuple((t, t) for t in guess.durations))
+    return spec
+
+
+def run_homotopy(model: Monoped, base: StrideSpec, guess: Guess, stages: Sequence[Stage],
+                 solver: SolverOptions, shooting: ShootingOptions, max_resolves: int = 3,
+                 log: Callable[[str], None] | None = None) -> HomotopyResult:
+    """Run ``stages`` from ``guess``; stops at the first stage that fails."""
+    t0 = time.perf_counter()
+    records: list[StageRecord] = []
+    shoot = shooting
+    result = nlp = spec = None
+    for stage in stages:
+        if stage.intervals is not None and tuple(stage.intervals) != guess.intervals:
+            guess = resample(guess, stage.intervals)
+        spec = stage_spec(base, stage, guess)
+        ts = time.perf_counter()
+        iterations, resolves = 0, 0
+        previous = None
+        while True:
+            nlp = MultipleShooting(stride_ocp(model, spec), shoot)
+            if previous is not None:
+                guess = nlp.transfer(previous, guess)
+            if stage.proximal_durations > 0.0:
+                nlp.set_proximal(guess, durations=stage.proximal_durations)
+            opts = solver if stage.max_iterations is None else \
+                replace(solver, max_iterations=stage.max_iterations)
+            result = solve(nlp, guess, opts)
+            iterations += result.iterations
+            if not result.success:
+                err = float("nan")
+                break
+            errors = integration_error(nlp, result.solution)
+            err = max(errors)
+            if err <= stage.integration_tolerance or resolves >= max_resolves:
+                break
+            shoot = replace(shoot, n_steps=steps_for_tolerance(nlp, errors,
+                                                               stage.integration_tolerance))
+            guess, previous = result.solution, nlp
+            resolves += 1
+        n_steps = tuple(lay.n_steps or 0 for lay in nlp.layouts)
+        rec = StageRecord(stage.name, result.status_name, bool(result.success), iterations,
+                          float(result.objective), time.perf_counter() - ts, n_steps, err,
+                          resolves)
+        records.append(rec)
+        if log is not None:
+            log(f"  stage {rec.name:<12} {rec.status:<28} {rec.iterations:5d} it  "
+                f"f = {rec.objective:.6g}  {rec.seconds:6.2f} s  steps {list(n_steps)}"
+                f"  int.err {rec.integration_error:.1e}")
+        if not result.success:
+            break
+        guess = result.solution
+    return HomotopyResult(result, nlp, spec, records, time.perf_counter() - t0)
+
+
+__all__ = ["HomotopyResult", "Stage", "StageRecord", "default_homotopy", "run_homotopy",
+           "stage_spec"]
+
