@@ -172,3 +172,51 @@ def chain_rhs(t, x, u, p, data, out, jac, want_jac):  # noqa: ANN001, ANN201
     if want_jac:
         jac[n, 2 * n] += 1.0
         jac[2 * n - 1, 2 * n + 1] += 1.0
+
+
+@njit(cache=True)
+def ball_thrust_guard(t, x, u, p, data, out, jac, want_jac):  # noqa: ANN001, ANN201
+    """Net upward acceleration of :func:`ball_rhs`, u_y - gravity - drag vy: it crosses zero
+    (direction -1) where the thrust stops lifting the ball. A guard that depends on the
+    control and the parameters, like a stance phase's normal force."""
+    out[0] = u[1] - p[0] - p[1] * x[3]
+    if want_jac:
+        jac[:, :] = 0.0
+        jac[0, 3] = -p[1]
+        jac[0, 5] = 1.0
+        jac[0, 6] = -1.0
+        jac[0, 7] = -x[3]
+
+
+@njit(cache=True)
+def ball_floor_guard(t, x, u, p, data, out, jac, want_jac):  # noqa: ANN001, ANN201
+    """Height of the ball above a floor that moves as y_f(t) = a sin(w t), data = [a, w]
+    (a time-dependent guard: g_t != 0)."""
+    a, w = data[0], data[1]
+    out[0] = x[1] - a * np.sin(w * t)
+    if want_jac:
+        jac[:, :] = 0.0
+        jac[0, 1] = 1.0
+        jac[0, 9] = -a * w * np.cos(w * t)
+
+
+@njit(cache=True)
+def ball_floor_jump(t, x, u, p, data, out, jac, want_jac):  # noqa: ANN001, ANN201
+    """Impact on the moving floor of :func:`ball_floor_guard` with restitution p[2] of the
+    velocity relative to the floor's, v_f(t) = a w cos(w t): vy+ = v_f - p2 (vy- - v_f)
+    (a time-dependent jump map: D_t != 0)."""
+    a, w = data[0], data[1]
+    vf = a * w * np.cos(w * t)
+    e = p[2]
+    out[0] = x[0]
+    out[1] = x[1]
+    out[2] = x[2]
+    out[3] = (1.0 + e) * vf - e * x[3]
+    if want_jac:
+        jac[:, :] = 0.0
+        jac[0, 0] = 1.0
+        jac[1, 1] = 1.0
+        jac[2, 2] = 1.0
+        jac[3, 3] = -e
+        jac[3, 8] = vf - x[3]
+        jac[3, 9] = -(1.0 + e) * a * w * w * np.sin(w * t)
