@@ -29,6 +29,11 @@ mass thrown over flat ground, from :mod:`shooting.examples`)::
     run.t_events, run.sol(2.5), run.x1_dx0
 """
 
+# ruff: noqa: E402  (the cache is keyed before any module below defines a cached function)
+from shooting import jitcache
+
+jitcache.track(__name__)
+
 from shooting.contract import KERNEL_SIGNATURE, KERNEL_TYPE, kernel_ref, null_kernel
 from shooting.events import Guard, Jump, jump_chain, saltation_matrix
 from shooting.hybrid import ControlGrid, Phase, simulate

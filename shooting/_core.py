@@ -8,9 +8,7 @@ See :mod:`shooting.integrate` for the problem, the Python API and why it is buil
 
 from __future__ import annotations
 
-import hashlib
 import warnings
-from pathlib import Path
 
 import numpy as np
 from numba import njit, types
@@ -25,38 +23,14 @@ _EPS = float(np.finfo(float).eps)
 # First-class function types are flagged experimental; they are what makes the cache work.
 warnings.filterwarnings("ignore", category=NumbaExperimentalFeatureWarning)
 
-# numba keys a cached function on its own source file only, but the core compiles in the
-# code of _rk.py, _locate.py and contract.py: after an edit there, the cache would go on
-# serving the old binary (observed: a 3x slower sensitivity loop survived a rewrite).
-# The stamp below is a digest of all four files; a mismatch drops the core's cache entries.
-_SOURCES = ("_core.py", "_rk.py", "_locate.py", "contract.py")
-_DIGEST = hashlib.sha1(b"".join((Path(__file__).parent / n).read_bytes()
-                                for n in _SOURCES)).hexdigest()
-_checked: list[bool] = []
-
-
-def _drop_stale_cache(dispatcher) -> None:
-    if _checked:
-        return
-    _checked.append(True)
-    try:
-        cache_dir = Path(dispatcher._cache._cache_path)
-        stamp = cache_dir / "shooting_core.stamp"
-        if stamp.exists() and stamp.read_text() == _DIGEST:
-            return
-        for f in cache_dir.glob("_core.*.nb[ic]"):
-            f.unlink()
-        cache_dir.mkdir(parents=True, exist_ok=True)
-        stamp.write_text(_DIGEST)
-    except OSError:
-        pass  # read-only install: the cache is then as fresh as the install itself
-
-
 def _core_jit(sig, **flags):
-    """``@njit(sig, cache=True)`` (eager, one signature) after the stale-cache check."""
+    """``@njit(sig, cache=True)``, compiled (or loaded) eagerly for that one signature.
+
+    The cache is keyed on all of ``shooting``'s sources (:mod:`shooting.jitcache`): the core
+    compiles in the code of ``_rk.py``, ``_locate.py`` and ``contract.py``.
+    """
     def wrap(fn):
         disp = njit(cache=True, **flags)(fn)
-        _drop_stale_cache(disp)
         disp.compile(sig.args)
         disp.disable_compile()
         return disp
