@@ -1,0 +1,144 @@
+"""numba's cache keyed on every source a compiled function can depend on (shooting.jitcache).
+
+* In a temporary copy of the packages (with their filled caches), a cached function that
+  calls a monoped kernel -- once from another file of the package, once from a script of
+  the source tree, as a test helper would -- returns the kernel's new result in a fresh
+  process after the kernel is edited (numba alone serves the old machine code); two
+  processes starting at once on the edited sources both do; and shooting's cache, which
+  does not depend on monoped, is left as it was (the core is not recompiled).
+* Every cached function of both packages is stamped with its package's digest: shooting's
+  own, and monoped's, which covers shooting too (monoped imports it); a test file's with
+  the digest of the packages it imports.
+* clear() removes cache files in __pycache__ and under NUMBA_CACHE_DIR, nothing else.
+"""
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+from numba import njit
+
+import monoped.kernels as kn
+import shooting
+from shooting import jitcache
+
+ROOT = Path(shooting.__file__).resolve().parents[1]
+
+PACKAGE_CALLER = '''
+from numba import njit
+from monoped import kernels as kn
+
+
+@njit(cache=True)
+def probe(data):
+    return kn.n_coordinates(data)
+'''
+
+SCRIPT_CALLER = '''
+import numpy as np
+from numba import njit
+
+import monoped.kernels
+
+
+@njit(cache=True)
+def helper(data):
+    return 10 * monoped.kernels.n_coordinates(data)
+
+
+if __name__ == "__main__":
+    import shooting
+    from monoped import probe
+    print(shooting.__file__, probe.probe(np.zeros(40)), helper(np.zeros(40)))
+'''
+
+
+def _run(tree, n=1):
+    """Run the script caller in n fresh processes at once; their outputs."""
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
+    env["PYTHONPATH"] = str(tree)
+    procs = [subprocess.Popen([sys.executable, str(tree / "scripts" / "caller.py")], cwd=tree,
+                              env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                              text=True) for _ in range(n)]
+    outs = []
+    for p in procs:
+        out, err = p.communicate(timeout=300)
+        assert p.returncode == 0, err
+        outs.append(out.split())
+    return outs
+
+
+def _cache_files(d):
+    return {f.name: (f.stat().st_mtime_ns, f.read_bytes())
+            for f in sorted((d / "__pycache__").glob("*.nb[ic]"))}
+
+
+def test_an_edited_callee_reaches_its_callers_in_other_files(tmp_path):
+    tree = tmp_path / "tree"
+    for pkg in ("shooting", "monoped"):
+        shutil.copytree(ROOT / pkg, tree / pkg)       # with the caches this suite filled
+    (tree / "monoped" / "probe.py").write_text(PACKAGE_CALLER)
+    (tree / "scripts").mkdir()
+    (tree / "scripts" / "caller.py").write_text(SCRIPT_CALLER)
+
+    first = _run(tree)[0]
+    assert Path(first[0]).resolve() == tree / "shooting" / "__init__.py"
+    assert first[1:] == ["5", "50"]
+    core_cache = _cache_files(tree / "shooting")
+    assert any(name.startswith("_core.integrate_core") for name in core_cache)
+
+    kernels = tree / "monoped" / "kernels.py"
+    source = kernels.read_text()
+    old = "    return 5 + int(data[D_SEA]) + int(data[D_SEA + 1])"
+    assert source.count(old) == 1
+    kernels.write_text(source.replace(old, old.replace("5 +", "7 +")))
+
+    for out in _run(tree, n=2):                       # two workers importing at once
+        assert out[1:] == ["7", "70"]
+    assert _run(tree)[0][1:] == ["7", "70"]           # and what they cached is right
+    assert _cache_files(tree / "shooting") == core_cache
+
+
+def test_cached_functions_carry_the_digest_of_their_package_and_its_imports():
+    d_shooting = jitcache.digest_for(ROOT / "shooting" / "_core.py")
+    d_monoped = jitcache.digest_for(ROOT / "monoped" / "kernels.py")
+    assert d_shooting and d_monoped and d_shooting != d_monoped
+    assert jitcache.digest_for(ROOT / "shooting" / "_rk.py") == d_shooting
+    assert jitcache.digest_for(ROOT / "monoped" / "model.py") == d_monoped
+    # a test helper calling monoped kernels depends on monoped (and so on shooting)
+    assert jitcache.digest_for(ROOT / "tests" / "test_stride.py") == d_monoped
+    assert jitcache.digest_for(ROOT / "tests" / "test_shooting_hybrid.py") == d_shooting
+    assert jitcache.digest_for(sys.modules["numba"].__file__) is None
+    from shooting import _core
+    for dispatcher, digest in ((_core.integrate_core, d_shooting), (kn.flight_rhs, d_monoped),
+                               (_helper, d_monoped)):
+        stamp = dispatcher._cache._cache_file._source_stamp
+        assert stamp[1] == digest
+
+
+@njit(cache=True)
+def _helper(x):
+    return np.sum(x)
+
+
+def test_clear_removes_the_cache_files_of_a_source_tree(tmp_path, monkeypatch):
+    tree = tmp_path / "tree"
+    (tree / "pkg" / "__pycache__").mkdir(parents=True)
+    (tree / "pkg" / "mod.py").write_text("x = 1\n")
+    keep = tree / "pkg" / "__pycache__" / "mod.cpython-311.pyc"
+    keep.write_bytes(b"")
+    in_tree = [tree / "pkg" / "__pycache__" / n for n in ("mod.f-1.py311.nbi",
+                                                           "mod.f-1.py311.1.nbc")]
+    cache_dir = tmp_path / "numba_cache"
+    monkeypatch.setattr(jitcache.config, "CACHE_DIR", str(cache_dir))
+    user_dir = jitcache.cache_dirs(tree / "pkg")[-1]
+    assert user_dir.is_relative_to(cache_dir)
+    user_dir.mkdir(parents=True)
+    elsewhere = [user_dir / "mod.f-1.py311.nbi"]
+    for f in in_tree + elsewhere:
+        f.write_bytes(b"")
+    assert jitcache.clear([tree]) == 3
+    assert keep.exists() and not any(f.exists() for f in in_tree + elsewhere)
