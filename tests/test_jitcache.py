@@ -9,6 +9,8 @@
 * Every cached function of both packages is stamped with its package's digest: shooting's
   own, and monoped's, which covers shooting too (monoped imports it); a test file's with
   the digest of the packages it imports.
+* On a synthetic tree: a package's digest covers the packages it imports, transitively, and
+  nothing else; an installed environment inside the tree is not keyed.
 * clear() removes cache files in __pycache__ and under NUMBA_CACHE_DIR, nothing else.
 """
 
@@ -122,6 +124,43 @@ def test_cached_functions_carry_the_digest_of_their_package_and_its_imports():
 @njit(cache=True)
 def _helper(x):
     return np.sum(x)
+
+
+TREE = {
+    "a/__init__.py": "",
+    "a/mod.py": "import numpy as np\nfrom b.core import f\n",
+    "b/__init__.py": "",
+    "b/core.py": "def f():\n    return 1\n",
+    "c/__init__.py": "import os, math\n",
+    "scripts/run.py": "import sys\nimport a.mod as m\n",
+    "scripts/alone.py": "import numpy\n",
+    ".venv/lib/site-packages/d/__init__.py": "import a\n",
+}
+
+
+def _tree_digests(root, edit=None):
+    for name, text in TREE.items():
+        (root / name).parent.mkdir(parents=True, exist_ok=True)
+        (root / name).write_text(text + (edit[1] if edit and edit[0] == name else ""))
+    roots = ((root, frozenset({"a"})),)
+    return {name: jitcache._claim_in(str(root / name), roots) for name in TREE}
+
+
+def test_digest_covers_the_package_and_what_it_imports_transitively(tmp_path):
+    """a imports b, c imports neither: an edit of b changes the digests of a, b and of a
+    script importing a, not those of c or of a script importing none; an installed
+    environment inside the tree is never keyed; the digest does not depend on where the
+    tree is."""
+    base = _tree_digests(tmp_path / "t0")
+    assert base == _tree_digests(tmp_path / "elsewhere")
+    assert base["a/mod.py"] == base["a/__init__.py"] == base["scripts/run.py"]
+    assert base[".venv/lib/site-packages/d/__init__.py"] is None
+    b = _tree_digests(tmp_path / "t1", ("b/core.py", "# edited\n"))
+    changed = {n for n in TREE if b[n] != base[n]}
+    assert changed == {"a/__init__.py", "a/mod.py", "b/__init__.py", "b/core.py",
+                       "scripts/run.py"}
+    c = _tree_digests(tmp_path / "t2", ("c/__init__.py", "x = 2\n"))
+    assert {n for n in TREE if c[n] != base[n]} == {"c/__init__.py"}
 
 
 def test_clear_removes_the_cache_files_of_a_source_tree(tmp_path, monkeypatch):
