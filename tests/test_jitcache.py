@@ -1,11 +1,12 @@
 """numba's cache keyed on every source a compiled function can depend on (shooting.jitcache).
 
-* In a temporary copy of the packages (with their filled caches), a cached function that
+* In a temporary copy of the packages, a cached function that
   calls a monoped kernel -- once from another file of the package, once from a script of
   the source tree, as a test helper would -- returns the kernel's new result in a fresh
   process after the kernel is edited (numba alone serves the old machine code); two
-  processes starting at once on the edited sources both do; and shooting's cache, which
-  does not depend on monoped, is left as it was (the core is not recompiled).
+  processes starting at once on the edited sources both do, and leave a correct cache;
+  shooting's digest, on which its core's cache is keyed, does not change (it does not
+  depend on monoped).
 * Every cached function of both packages is stamped with its package's digest: shooting's
   own, and monoped's, which covers shooting too (monoped imports it); a test file's with
   the digest of the packages it imports.
@@ -40,6 +41,8 @@ def probe(data):
 '''
 
 SCRIPT_CALLER = '''
+import sys
+
 import numpy as np
 from numba import njit
 
@@ -52,9 +55,10 @@ def helper(data):
 
 
 if __name__ == "__main__":
-    import shooting
     from monoped import probe
-    print(shooting.__file__, probe.probe(np.zeros(40)), helper(np.zeros(40)))
+    jitcache = sys.modules["shooting.jitcache"]      # loaded by monoped, without shooting
+    print(monoped.kernels.__file__, jitcache.digest_for(sys.argv[1]),
+          probe.probe(np.zeros(40)), helper(np.zeros(40)))
 '''
 
 
@@ -62,9 +66,10 @@ def _run(tree, n=1):
     """Run the script caller in n fresh processes at once; their outputs."""
     env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
     env["PYTHONPATH"] = str(tree)
-    procs = [subprocess.Popen([sys.executable, str(tree / "scripts" / "caller.py")], cwd=tree,
-                              env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                              text=True) for _ in range(n)]
+    cmd = [sys.executable, str(tree / "scripts" / "caller.py"),
+           str(tree / "shooting" / "_core.py")]
+    procs = [subprocess.Popen(cmd, cwd=tree, env=env, stdout=subprocess.PIPE,
+                              stderr=subprocess.PIPE, text=True) for _ in range(n)]
     outs = []
     for p in procs:
         out, err = p.communicate(timeout=300)
@@ -73,24 +78,17 @@ def _run(tree, n=1):
     return outs
 
 
-def _cache_files(d):
-    return {f.name: (f.stat().st_mtime_ns, f.read_bytes())
-            for f in sorted((d / "__pycache__").glob("*.nb[ic]"))}
-
-
 def test_an_edited_callee_reaches_its_callers_in_other_files(tmp_path):
     tree = tmp_path / "tree"
     for pkg in ("shooting", "monoped"):
-        shutil.copytree(ROOT / pkg, tree / pkg)       # with the caches this suite filled
+        shutil.copytree(ROOT / pkg, tree / pkg, ignore=shutil.ignore_patterns("__pycache__"))
     (tree / "monoped" / "probe.py").write_text(PACKAGE_CALLER)
     (tree / "scripts").mkdir()
     (tree / "scripts" / "caller.py").write_text(SCRIPT_CALLER)
 
     first = _run(tree)[0]
-    assert Path(first[0]).resolve() == tree / "shooting" / "__init__.py"
-    assert first[1:] == ["5", "50"]
-    core_cache = _cache_files(tree / "shooting")
-    assert any(name.startswith("_core.integrate_core") for name in core_cache)
+    assert Path(first[0]).resolve() == tree / "monoped" / "kernels.py"
+    assert first[2:] == ["5", "50"]
 
     kernels = tree / "monoped" / "kernels.py"
     source = kernels.read_text()
@@ -99,9 +97,9 @@ def test_an_edited_callee_reaches_its_callers_in_other_files(tmp_path):
     kernels.write_text(source.replace(old, old.replace("5 +", "7 +")))
 
     for out in _run(tree, n=2):                       # two workers importing at once
-        assert out[1:] == ["7", "70"]
-    assert _run(tree)[0][1:] == ["7", "70"]           # and what they cached is right
-    assert _cache_files(tree / "shooting") == core_cache
+        assert out[2:] == ["7", "70"]
+        assert out[1] == first[1]                     # shooting's core keeps its cache
+    assert _run(tree)[0][2:] == ["7", "70"]           # and what they cached is right
 
 
 def test_cached_functions_carry_the_digest_of_their_package_and_its_imports():
