@@ -79,6 +79,8 @@ def _run(tree, n=1):
 
 
 def test_an_edited_callee_reaches_its_callers_in_other_files(tmp_path):
+    """Fresh processes see an edited kernel through cached callers in other files (a
+    package module, a script), also two at once; shooting's digest is unchanged."""
     tree = tmp_path / "tree"
     for pkg in ("shooting", "monoped"):
         shutil.copytree(ROOT / pkg, tree / pkg, ignore=shutil.ignore_patterns("__pycache__"))
@@ -103,6 +105,8 @@ def test_an_edited_callee_reaches_its_callers_in_other_files(tmp_path):
 
 
 def test_cached_functions_carry_the_digest_of_their_package_and_its_imports():
+    """The stamps of the loaded dispatchers of both packages (and of this file) carry the
+    digest of their package and of what it imports."""
     d_shooting = jitcache.digest_for(ROOT / "shooting" / "_core.py")
     d_monoped = jitcache.digest_for(ROOT / "monoped" / "kernels.py")
     assert d_shooting and d_monoped and d_shooting != d_monoped
@@ -162,6 +166,7 @@ def test_digest_covers_the_package_and_what_it_imports_transitively(tmp_path):
 
 
 def test_clear_removes_the_cache_files_of_a_source_tree(tmp_path, monkeypatch):
+    """clear() deletes *.nbi/*.nbc in __pycache__ and under NUMBA_CACHE_DIR, not .pyc."""
     tree = tmp_path / "tree"
     (tree / "pkg" / "__pycache__").mkdir(parents=True)
     (tree / "pkg" / "mod.py").write_text("x = 1\n")

@@ -59,6 +59,8 @@ def _steady_step(tab, h):
 @pytest.mark.parametrize("tab", TABS, ids=lambda t: t.name)
 @pytest.mark.parametrize("h,t0", [(1.0, 0.0), (2.0, 0.5)])
 def test_step_sequence_is_pinned_where_the_estimate_is_a_power_law(tab, h, t0):
+    """xdot = t^4: the accepted first step as given, then at most 10x growth, then the
+    steady 0.9 ds*, the step counts, and one rejection of a too-long first step."""
     ds_star = _steady_step(tab, h)
     steady = 0.9 * ds_star
     # an accepted first step is taken as given; then at most 10x growth, then steady
@@ -84,6 +86,8 @@ def test_step_sequence_is_pinned_where_the_estimate_is_a_power_law(tab, h, t0):
 
 @pytest.mark.parametrize("tab", TABS, ids=lambda t: t.name)
 def test_no_growth_right_after_a_rejection(tab):
+    """xdot = t^5: the step after the one accepted after a rejection is not longer, although
+    the controller grows that same step when it was not preceded by a rejection."""
     r = _power_run(5, tab, 0.5, 1.0)
     assert r.n_rejected >= 1
     first, second = np.diff(r.s_steps)[:2]
@@ -98,6 +102,7 @@ def test_no_growth_right_after_a_rejection(tab):
 @pytest.mark.parametrize("tab", TABS, ids=lambda t: t.name)
 @pytest.mark.parametrize("h", [0.7, 3.0])
 def test_automatic_first_step_is_hairers_rule(tab, h):
+    """The first step, accepted at once, equals scipy's select_initial_step on dx/ds."""
     data, p = np.array([0.3]), np.array([1.3, 0.15, 0.8])
     x0, u0, u1, t0 = np.array([0.9, -0.4]), np.array([0.5]), np.array([-0.7]), 0.35
     rtol, atol = 1e-6, 1e-9
