@@ -35,8 +35,9 @@ Design notes:
   ``NUMBA_CACHE_DIR`` if set, the user-wide cache for a read-only install (the locator
   here wraps the one numba would pick). Setting ``NUMBA_CACHE_LOCATOR_CLASSES`` replaces
   numba's locator list and bypasses this module.
-* Cost: the sources are read and hashed once per process, on the first cached function
-  of a package (~1 ms for shooting + monoped, measured; ``benchmarks/jitcache.py``).
+* Cost: the sources are read, hashed and scanned once per process, on the first cached
+  function of a package: 2.7-3.3 ms of a 0.4-0.8 s ``import shooting, monoped``
+  (``benchmarks/jitcache.py``, 2-core machine, numba 0.68.1).
 * It uses numba's cache-locator interface (``numba.core.caching``), tested with 0.68.
 * :func:`clear` deletes the cache files of a source tree wherever numba may have put them
   (never needed for freshness; to free space or to time a cold start).
