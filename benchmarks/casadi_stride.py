@@ -35,6 +35,7 @@ Run as a script: the staged homotopy on one problem, printing COT, iterations an
 
 from __future__ import annotations
 
+import argparse
 import json
 import math
 import pathlib
@@ -850,3 +851,156 @@ def slip_guess(hip: str, leg: str, velocity: float, k_leg: float = 20.0,
                         "controls": np.zeros((samples, 2))} for ph in PHASES},
         "slip": {"touchdown_angle": a0, "apex_speed": vx},
     }
+
+
+# ---------------------------------------------------------------------------------------
+# staged homotopy and the command line
+
+STAGES = ("fixed_effort", "free_effort", "cost")
+
+
+def staged_solve(hip: str, leg: str, cost: str, velocity: float, guess: Mapping[str, Any],
+                 ipopt_options: Mapping[str, Any] | None = None,
+                 stages: Sequence[str] = STAGES, fix_durations: bool = False,
+                 **build_options: Any) -> list[dict[str, Any]]:
+    """Solve through a small homotopy, each stage started from the previous solution:
+
+    "fixed_effort": minimum effort with the parameters (and with `fix_durations` the
+    phase durations) fixed at the guess: finds controls that close the periodic stride;
+    "free_effort": the same with everything free; "cost": the true objective (COT of
+    `cost`). Returns one result per stage (with "stage" added); stops after a failed one.
+    Fixing the durations of the SLIP guess too makes the first stage infeasible (its
+    stance time does not end with lambda_y = 0 for the monoped), hence the default.
+    """
+    results: list[dict[str, Any]] = []
+    current = dict(guess)
+    for stage in stages:
+        kw = dict(build_options)
+        if stage == "fixed_effort":  # a number as bounds fixes the variable
+            p0 = {fp.name: fp.initial for fp in FREE_PARAMETERS}
+            p0.update(current.get("parameters", {}))
+            kw["parameter_bounds"] = p0
+            if fix_durations:
+                kw["duration_bounds"] = dict(current["durations"])
+        objective = "cot" if stage == "cost" else "effort"
+        problem = build(hip, leg, cost, velocity, objective=objective, **kw)
+        result = solve(problem, current, ipopt_options)
+        result["stage"] = stage
+        results.append(result)
+        if not result["success"]:
+            break
+        current = {k: result[k] for k in ("durations", "parameters", "phases")}
+    return results
+
+
+def _summary(r: Mapping[str, Any]) -> str:
+    p = r["parameters"]
+    return (f"{r['stage']:<13} {r['status']:<28} it {r['iterations']:>4}  "
+            f"setup {r['wall']['setup']:6.2f} s  solve {r['wall']['solve']:7.2f} s  "
+            f"cot {r['cot']:.5f}  T {sum(r['durations'].values()):.3f}  "
+            f"k_a {p['k_alpha']:.4g} k_l {p['k_l']:.4g} ub_a {p['ubar_alpha']:.4g} "
+            f"ub_l {p['ubar_l']:.4g}")
+
+
+def _plain(obj: Any) -> Any:
+    if isinstance(obj, dict):
+        return {k: _plain(v) for k, v in obj.items() if k not in ("w", "multipliers")}
+    if isinstance(obj, list | tuple):
+        return [_plain(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, np.generic):
+        return obj.item()
+    return obj
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--hip", default="PEA")
+    parser.add_argument("--leg", default="SEA")
+    parser.add_argument("--cost", default="positive_motor_work", choices=COST_NAMES)
+    parser.add_argument("--velocity", type=float, default=1.025)
+    parser.add_argument("--intervals", type=int, nargs=3, default=(8, 12, 8))
+    parser.add_argument("--transcription", default="collocation",
+                        choices=("collocation", "multiple_shooting"))
+    parser.add_argument("--degree", type=int, default=3)
+    parser.add_argument("--scheme", default="legendre", choices=("legendre", "radau"))
+    parser.add_argument("--integrator", default="rk", choices=("rk", "cvodes"))
+    parser.add_argument("--steps", type=int, default=4)
+    parser.add_argument("--eps", type=float, default=1e-3)
+    parser.add_argument("--hessian", default="limited-memory",
+                        choices=("limited-memory", "exact"))
+    parser.add_argument("--tol", type=float, default=1e-6)
+    parser.add_argument("--max-iter", type=int, default=1000)
+    parser.add_argument("--print-level", type=int, default=0)
+    parser.add_argument("--stages", nargs="+", default=list(STAGES), choices=STAGES)
+    parser.add_argument("--interior-rows", nargs="*", default=None, choices=INTERIOR_ROWS)
+    parser.add_argument("--apex-height", type=float, default=1.2, help="SLIP guess")
+    parser.add_argument("--k-leg", type=float, default=20.0, help="SLIP guess")
+    parser.add_argument("--guess-parameters", default='{"k_alpha": 0.1, "ubar_alpha": 1.5, '
+                        '"ubar_l": 0.3}', help="JSON: parameters of the fixed first stage")
+    parser.add_argument("--json", help="write the results (without w, multipliers) here")
+    a = parser.parse_args(argv)
+
+    guess = slip_guess(a.hip, a.leg, a.velocity, k_leg=a.k_leg, apex_height=a.apex_height)
+    guess["parameters"].update(json.loads(a.guess_parameters))
+    ipopt = {"tol": a.tol, "max_iter": a.max_iter, "print_level": a.print_level,
+             "hessian_approximation": a.hessian}
+    build_options: dict[str, Any] = {
+        "intervals": tuple(a.intervals), "transcription": a.transcription, "eps": a.eps,
+        "degree": a.degree, "collocation_scheme": a.scheme, "integrator": a.integrator,
+        "steps": a.steps, "interior_rows": a.interior_rows}
+    print(f"{a.hip}/{a.leg} {a.cost} v={a.velocity} intervals={tuple(a.intervals)} "
+          f"{a.transcription} hessian={a.hessian} tol={a.tol}")
+    t0 = time.perf_counter()
+    results = staged_solve(a.hip, a.leg, a.cost, a.velocity, guess, ipopt,
+                           stages=a.stages, **build_options)
+    total = time.perf_counter() - t0
+    print(f"NLP: {results[0]['size'][0]} variables, {results[0]['size'][1]} constraints, "
+          f"{results[0]['transcription']}")
+    for r in results:
+        print(_summary(r))
+    last = results[-1]
+    print(f"total {total:.1f} s; final costs (exact max, quadrature): "
+          + ", ".join(f"{k} {v:.5f}" for k, v in last["costs"].items()))
+    if a.json:
+        pathlib.Path(a.json).write_text(json.dumps(_plain({"args": vars(a), "total_s": total,
+                                                           "results": results}), indent=1))
+    return 0 if last["success"] else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
+
+
+def resimulate(result: Mapping[str, Any], hip: str, leg: str, velocity: float,
+               rtol: float = 1e-10) -> dict[str, Any]:
+    """Re-simulate a solution with the project's event-driven simulator (DOPRI5, guards:
+    touchdown, liftoff, apex), from its apex state with its parameters and piecewise-linear
+    controls (held past a node grid that ends before the guard fires): the check of
+    MODEL.md section 4 that a reported COT is the exact integral on the re-simulated
+    motion. Returns the event-located phase durations, the exact COTs of the three costs,
+    and the periodicity error |x(T) - x(0) - v T e_x|_inf."""
+    from monoped import Monoped
+    from monoped import kernels as kn
+    from monoped.stride import simulate_stride
+    from shooting import ControlGrid
+
+    model = Monoped(hip, leg)
+    x0 = np.asarray(result["phases"]["descent"]["states"][0], float)
+    grids = [ControlGrid(np.asarray(result["phases"][ph]["times"], float),
+                         np.asarray(result["phases"][ph]["controls"], float)) for ph in PHASES]
+    p = model.parameter_vector(result["parameters"])
+    sim = simulate_stride(model, x0, p, controls=grids, quad=kn.cost_exact_quad, nquad=3,
+                          rtol=rtol, atol=rtol * 1e-2, sensitivities=False)
+    if not sim.success or len(sim.phases) != 3:
+        return {"success": False, "message": sim.message}
+    T = sim.t1
+    q = sum(ph.q for ph in sim.phases)
+    target = x0.copy()
+    target[0] += velocity * T
+    return {"success": True,
+            "durations": {ph: float(r.t1 - r.t0) for ph, r in zip(PHASES, sim.phases,
+                                                                 strict=True)},
+            "costs": dict(zip(COST_NAMES, (float(c) for c in q / (velocity * T)), strict=True)),
+            "periodicity_error": float(np.max(np.abs(sim.x1 - target)))}

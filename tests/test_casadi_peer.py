@@ -8,6 +8,7 @@ derivations. Skipped when CasADi (the optional `benchmark` extra) is absent.
 
 import importlib.util
 import pathlib
+import sys
 
 import numpy as np
 import pytest
@@ -25,15 +26,18 @@ RTOL = 1e-12  # values: max |peer - kernel| / max |kernel|
 RTOL_JAC = 1e-10  # Jacobians: AD against hand derivation
 
 
-def _load_peer():
-    path = pathlib.Path(__file__).resolve().parents[1] / "benchmarks" / "casadi_monoped.py"
-    spec = importlib.util.spec_from_file_location("casadi_monoped", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+def _load(name):
+    """A module of benchmarks/ (scripts, not a package) by file, registered by name."""
+    if name not in sys.modules:
+        path = pathlib.Path(__file__).resolve().parents[1] / "benchmarks" / f"{name}.py"
+        spec = importlib.util.spec_from_file_location(name, path)
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[name] = module
+        spec.loader.exec_module(module)
+    return sys.modules[name]
 
 
-peer = _load_peer()
+peer = _load("casadi_monoped")
 
 
 def _samples(model, seed):
@@ -158,3 +162,81 @@ def test_limits_match_path_kernels(pair):
         mine = np.concatenate([[F_lim[j] - u[j], F_lim[j] + u[j], w_lim[j] - w[j],
                                 w_lim[j] + w[j]] for j in range(2)])
         assert _rel(rows, mine) < RTOL
+
+
+# ---------------------------------------------------------------------------------------
+# the peer's stride OCP (benchmarks/casadi_stride.py)
+
+
+stride = _load("casadi_stride")  # imports the registered casadi_monoped
+
+
+@pytest.fixture(scope="module")
+def passive_stride():
+    """Descent and stance of a passive stride simulated with the project's event-driven
+    simulator (touchdown and liftoff located by guards), as a plain-data guess."""
+    from monoped.stride import simulate_stride
+
+    model = Monoped("PEA", "SEA")
+    params = {"k_alpha": 2.0, "k_l": 20.0, "ubar_alpha": 2.0, "ubar_l": 0.5}
+    x0 = np.array([0.0, 1.1, 0.0, 0.3, 1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    sim = simulate_stride(model, x0, model.parameter_vector(params), rtol=1e-11, atol=1e-13,
+                          sensitivities=False)
+    guess = {"durations": {}, "parameters": params, "phases": {}}
+    for ph, res in zip(stride.PHASES[:2], sim.phases[:2], strict=True):
+        t = np.linspace(res.t0, res.t1, 401)
+        X = np.array([sim.sol(ti) for ti in t])
+        X[0], X[-1] = res.x0, res.x1  # the states on either side of the events
+        guess["durations"][ph] = res.t1 - res.t0
+        guess["phases"][ph] = {"times": t - res.t0, "states": X, "controls": np.zeros((401, 2))}
+    guess["durations"]["ascent"] = 0.5  # the passive ascent never reaches an apex: unused
+    guess["phases"]["ascent"] = guess["phases"]["descent"]
+    return guess
+
+
+@pytest.mark.parametrize("transcription", ["collocation", "multiple_shooting"])
+def test_stride_rows_vanish_on_simulated_motion(passive_stride, transcription):
+    """MODEL.md sections 3-4 as the peer transcribes them: on a motion simulated with the
+    project's own integrator and event location, the descent and stance dynamics rows
+    (collocation defects, interval continuity) vanish to discretization accuracy, and the
+    touchdown (foot height 0, impact map), impulse (Lambda_y >= 0) and liftoff (lambda_y
+    = 0) rows to the simulator's accuracy; so the two codes pose the same switching."""
+    problem = stride.build("PEA", "SEA", intervals=(8, 12, 8), transcription=transcription,
+                           clearance=0.0)
+    w0 = stride.initial_point(problem, passive_stride)
+    v = stride.constraint_violations(problem, w0)
+    for group in ("descent:continuity", "descent:defects", "stance:continuity",
+                  "stance:defects"):
+        assert v.get(group, 0.0) < 2e-4, (group, v.get(group))
+    for group in ("touchdown:foot_height", "touchdown:impact_map", "touchdown:impulse",
+                  "liftoff:lambda_y"):
+        assert v[group] < 1e-8, (group, v[group])
+    # node path constraints of the two phases hold on this slow passive motion
+    assert max(val for k, val in v.items() if k.startswith(("descent:nodes",
+                                                            "stance:nodes"))) == 0.0
+
+
+def test_guess_round_trip():
+    """A result's `phases` is a guess: interpolating it back onto the same grid gives the
+    same node states and controls (and parameters, durations), so stages chain exactly
+    (up to the rounding of normalized times)."""
+    problem = stride.build("SEA", "PEA", intervals=(3, 4, 3), transcription="multiple_shooting",
+                           steps=1)
+    rng = np.random.default_rng(5)
+    w = rng.uniform(0.1, 0.9, problem.lbx.size)
+    w = np.clip(w, problem.lbx, problem.ubx)
+    result = stride._result(problem, w, {"f": 0.0, "lam_x": w * 0, "lam_g": np.zeros(
+        problem.lbg.size)}, {"return_status": "-", "success": True, "iter_count": 0}, 0.0, 0.0)
+    np.testing.assert_allclose(stride.initial_point(problem, result), w, rtol=1e-13, atol=1e-15)
+
+
+def test_clearance_taper():
+    """MODEL.md section 4 swing clearance profile: 1 away from the contacts, 0 at touchdown
+    (descent end) and liftoff (ascent start), linear over the first/last quarter."""
+    taper = stride.clearance_taper
+    assert taper(0.0, "descent") == 1.0 and taper(1.0, "descent") == 0.0
+    assert taper(0.0, "ascent") == 0.0 and taper(1.0, "ascent") == 1.0
+    assert taper(0.875, "descent") == pytest.approx(0.5)
+    assert taper(0.125, "ascent") == pytest.approx(0.5)
+    with pytest.raises(ValueError):
+        taper(0.5, "stance")
