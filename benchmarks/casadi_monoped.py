@@ -38,6 +38,24 @@ def smooth_positive_part(z: ca.SX, eps: ca.SX | float) -> ca.SX:
     return (ca.sqrt(z * z + eps * eps) + z) / 2
 
 
+def _spd_solve(M: ca.SX, b: ca.SX) -> ca.SX:
+    """M^-1 b for a symmetric positive definite M by CasADi's sparse symbolic LDL^T
+    (no pivoting needed; ~40 % fewer operations than the generic `casadi.solve`, a QR)."""
+    D, LT, perm = ca.ldl(M)
+    return ca.ldl_solve(b, D, LT, perm)
+
+
+def _kkt_solve(M: ca.SX, J: ca.SX, a: ca.SX, b: ca.SX) -> tuple[ca.SX, ca.SX]:
+    """(z, lam) of [[M, -J^T], [J, 0]] [z; lam] = [a; b] with two constraint rows, by the
+    Schur complement: lam = (J M^-1 J^T)^-1 (b - J M^-1 a), z = M^-1 (a + J^T lam)."""
+    Y = _spd_solve(M, ca.horzcat(a, J.T))
+    S = ca.mtimes(J, Y[:, 1:])
+    r = b - ca.mtimes(J, Y[:, 0])
+    det = S[0, 0] * S[1, 1] - S[0, 1] * S[1, 0]
+    lam = ca.vertcat(S[1, 1] * r[0] - S[0, 1] * r[1], S[0, 0] * r[1] - S[1, 0] * r[0]) / det
+    return Y[:, 0] + ca.mtimes(Y[:, 1:], lam), lam
+
+
 class CasadiMonoped:
     """One actuator configuration (hip, leg in {"PEA", "SEA"}) as CasADi SX functions.
 
@@ -176,16 +194,13 @@ class CasadiMonoped:
                                     self.foot[1] - f.r_foot)
         self.J = ca.jacobian(self.g_contact, q)
         self.Jdot_qd = ca.mtimes(ca.jacobian(ca.mtimes(self.J, qd), q), qd)
-        kkt = ca.blockcat([[self.M, -self.J.T], [self.J, ca.SX(2, 2)]])
 
         # flight: M qdd + h = tau
-        qdd_flight = ca.solve(self.M, self.tau - self.h)
+        qdd_flight = _spd_solve(self.M, self.tau - self.h)
         # stance: [[M, -J^T], [J, 0]] [qdd; lambda] = [tau - h; -Jdot qd]
-        sol = ca.solve(kkt, ca.vertcat(self.tau - self.h, -self.Jdot_qd))
-        qdd_stance, self.lam = sol[: self.nq], sol[self.nq :]
+        qdd_stance, self.lam = _kkt_solve(self.M, self.J, self.tau - self.h, -self.Jdot_qd)
         # touchdown: [[M, -J^T], [J, 0]] [qd+; Lambda] = [M qd-; 0], positions unchanged
-        sol = ca.solve(kkt, ca.vertcat(Mqd, ca.SX(2, 1)))
-        qd_plus, self.Lambda = sol[: self.nq], sol[self.nq :]
+        qd_plus, self.Lambda = _kkt_solve(self.M, self.J, Mqd, ca.SX(2, 1))
         loss = (ca.dot(qd, Mqd) - ca.dot(qd_plus, ca.mtimes(self.M, qd_plus))) / 2
 
         # costs and the loss breakdown (section 4)

@@ -641,7 +641,9 @@ def solve(problem: Problem, guess: Mapping[str, Any],
     Result keys: status (Ipopt's return status), success, cot (the selected cost with
     the smoothed integrand over v T, whatever the objective), objective, costs (all three
     COTs with the exact max(., 0), by the transcription's quadrature), losses (loss
-    breakdown as COT incl. collision), parameters, durations, apex_height, iterations,
+    breakdown as COT incl. collision), energy_balance (positive work - losses, as COT: 0
+    up to discretization), friction_ratio_peak (max |lambda_x| / lambda_y at the stance
+    nodes before liftoff), parameters, durations, apex_height, iterations,
     wall {"setup": nlpsol creation incl. expansion, "solve": Ipopt call, "build"},
     timings (CasADi's split of the solve), phases (node times/states/controls, the guess
     format, so a result is the guess of the next stage), multipliers, Lambda (touchdown
@@ -686,6 +688,12 @@ def _result(problem: Problem, w: np.ndarray, sol: Mapping[str, Any], stats: Mapp
     losses = dict(zip(LOSS_NAMES, total[Q_LOSSES] / vT, strict=True))
     losses["collision"] = float(rep[1]) / vT
     timings = {k: float(v) for k, v in stats.items() if k.startswith("t_wall")}
+    # over a periodic stride positive motor work = damping + negative work + collision
+    balance = total[Q_COSTS][0] / vT - sum(losses.values())
+    st = phases["stance"]
+    pv = np.array([params[n] for n in FREE_PARAMETER_NAMES])
+    lam = np.array([np.array(problem.model.contact_force(x, u, pv)).ravel()
+                    for x, u in zip(st["states"][:-1], st["controls"][:-1], strict=True)])
     return {
         "status": stats["return_status"],
         "success": bool(stats["success"]),
@@ -694,6 +702,8 @@ def _result(problem: Problem, w: np.ndarray, sol: Mapping[str, Any], stats: Mapp
         "costs": dict(zip(COST_NAMES, (float(c) for c in total[Q_COSTS] / vT), strict=True)),
         "losses": {k: float(v) for k, v in losses.items()},
         "effort": float(total[Q_EFFORT] / T),
+        "energy_balance": float(balance),
+        "friction_ratio_peak": float(np.max(np.abs(lam[:, 0]) / np.maximum(lam[:, 1], 1e-300))),
         "parameters": {k: float(v) for k, v in params.items()},
         "durations": {k: float(v) for k, v in durations.items()},
         "apex_height": float(phases["descent"]["states"][0, 1]),
@@ -939,6 +949,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--k-leg", type=float, default=20.0, help="SLIP guess")
     parser.add_argument("--guess-parameters", default='{"k_alpha": 0.1, "ubar_alpha": 1.5, '
                         '"ubar_l": 0.3}', help="JSON: parameters of the fixed first stage")
+    parser.add_argument("--resimulate", action="store_true",
+                        help="re-simulate the final solution with the project's simulator")
     parser.add_argument("--json", help="write the results (without w, multipliers) here")
     a = parser.parse_args(argv)
 
@@ -963,6 +975,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     last = results[-1]
     print(f"total {total:.1f} s; final costs (exact max, quadrature): "
           + ", ".join(f"{k} {v:.5f}" for k, v in last["costs"].items()))
+    print(f"energy balance residual {last['energy_balance']:.2e} (COT), peak friction ratio "
+          f"{last['friction_ratio_peak']:.3g}, apex height {last['apex_height']:.4f}, "
+          "durations " + ", ".join(f"{k} {v:.4f}" for k, v in last["durations"].items()))
+    if a.resimulate:
+        rs = resimulate(last, a.hip, a.leg, a.velocity)
+        last["resimulation"] = rs
+        print("re-simulated:", rs)
     if a.json:
         pathlib.Path(a.json).write_text(json.dumps(_plain({"args": vars(a), "total_s": total,
                                                            "results": results}), indent=1))

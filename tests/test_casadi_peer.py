@@ -22,8 +22,8 @@ from monoped.model import random_state  # noqa: E402
 CONFIGS = [("PEA", "PEA"), ("PEA", "SEA"), ("SEA", "PEA"), ("SEA", "SEA")]
 EPS = 1e-3  # cost smoothing width
 N_STATES = 25  # random states per configuration
-RTOL = 1e-12  # values: max |peer - kernel| / max |kernel|
-RTOL_JAC = 1e-10  # Jacobians: AD against hand derivation
+RTOL = 1e-12  # values: max |peer - kernel| / max |kernel| (seen: <= 7e-14)
+RTOL_JAC = 1e-12  # Jacobians: AD against hand derivation (seen: <= 1.3e-14)
 
 
 def _load(name):
