@@ -232,10 +232,14 @@ class MultipleShooting:
     """Multiple shooting with a CasADi integrator per interval.
 
     The interval is integrated on local time s in [0, 1] (dx/ds = h f, control
-    u0 + s (u1 - u0)) with the step size and controls as integrator parameters, outputs
-    at s = i/M (i = 1..M: the interior states for path checks, then the end state).
-    `"rk"`: CasADi's fixed-step RK4, one step per output (M steps), `simplify` so the NLP
-    can be expanded to SX; `"cvodes"`: BDF with tolerances, not expandable.
+    u0 + s (u1 - u0)) in M pieces, states available at s = i/M (the interior points for
+    path checks, then the end state).
+    `"rk"`: CasADi's fixed-step RK4, one integrator call per step, chained M times: CasADi
+    `simplify`s a fixed-step integrator to an expandable MX function only for a single
+    output time (with an output grid it silently keeps the RungeKutta node, whose
+    sensitivities cost ~50x more per NLP Jacobian), so each call is one step from its own
+    step-start to step-end control values. `"cvodes"`: BDF with tolerances over the output
+    grid s = 1/M, ..., 1; not expandable.
     """
 
     name = "multiple_shooting"
@@ -252,18 +256,21 @@ class MultipleShooting:
         self._cache: dict[tuple[str, str], ca.Function] = {}
 
     def _integrator(self, f: ca.Function, L: ca.Function) -> ca.Function:
+        """x(s) on s in [0, 1] with dx/ds = h f(x, ua + s (ub - ua), p), quadrature h L;
+        parameters [ua, ub, p, h]. "rk": one RK4 step; "cvodes": outputs at s = i/M."""
         key = (f.name(), L.name())
         if key not in self._cache:
             nx, nu, npar = f.size1_in(0), f.size1_in(1), f.size1_in(2)
             x, s, h = ca.SX.sym("x", nx), ca.SX.sym("s"), ca.SX.sym("h")
-            u0, u1, p = ca.SX.sym("u0", nu), ca.SX.sym("u1", nu), ca.SX.sym("p", npar)
-            u = u0 + s * (u1 - u0)
-            dae = {"x": x, "t": s, "p": ca.vertcat(u0, u1, p, h),
+            ua, ub, p = ca.SX.sym("ua", nu), ca.SX.sym("ub", nu), ca.SX.sym("p", npar)
+            u = ua + s * (ub - ua)
+            dae = {"x": x, "t": s, "p": ca.vertcat(ua, ub, p, h),
                    "ode": h * f(x, u, p), "quad": h * L(x, u, p)}
-            grid = [i / self.steps for i in range(1, self.steps + 1)]
             if self.integrator == "rk":
-                opts = {"number_of_finite_elements": self.steps, "simplify": True}
+                grid: Any = 1.0
+                opts = {"number_of_finite_elements": 1, "simplify": True}
             else:
+                grid = [i / self.steps for i in range(1, self.steps + 1)]
                 opts = {"abstol": 1e-10, "reltol": 1e-8}
             opts.update(self.options)
             self._cache[key] = ca.integrator(f"{f.name()}_{L.name()}_F", self.integrator,
@@ -272,10 +279,20 @@ class MultipleShooting:
 
     def interval(self, f: ca.Function, L: ca.Function, x0: Any, xc: Any, u0: Any, u1: Any,
                  p: Any, h: Any) -> IntervalResult:
-        r = self._integrator(f, L)(x0=x0, p=ca.vertcat(u0, u1, p, h))
-        xf, qf = r["xf"], r["qf"]
-        return IntervalResult(xf[:, -1], [], qf[:, -1],
-                              [xf[:, i] for i in range(self.steps - 1)])
+        F = self._integrator(f, L)
+        if self.integrator == "cvodes":
+            r = F(x0=x0, p=ca.vertcat(u0, u1, p, h))
+            xf, qf = r["xf"], r["qf"]
+            return IntervalResult(xf[:, -1], [], qf[:, -1],
+                                  [xf[:, i] for i in range(self.steps - 1)])
+        x, quad, states = x0, 0, []
+        for i in range(self.steps):
+            ua = u0 + (i / self.steps) * (u1 - u0)
+            ub = u0 + ((i + 1) / self.steps) * (u1 - u0)
+            r = F(x0=x, p=ca.vertcat(ua, ub, p, h / self.steps))
+            x, quad = r["xf"], quad + r["qf"]
+            states.append(x)
+        return IntervalResult(x, [], quad, states[:-1])
 
     def describe(self) -> str:
         return f"multiple shooting ({self.integrator}, {self.steps} steps per interval)"
