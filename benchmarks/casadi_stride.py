@@ -635,11 +635,12 @@ DEFAULT_IPOPT = {"tol": 1e-6, "max_iter": 1000, "print_level": 0,
                  "hessian_approximation": "limited-memory"}
 
 
-def _solver(problem: Problem, options: Mapping[str, Any]) -> ca.Function:
-    key = json.dumps(options, sort_keys=True, default=str)
+def _solver(problem: Problem, options: Mapping[str, Any],
+            casadi_options: Mapping[str, Any] | None = None) -> ca.Function:
+    key = json.dumps([options, casadi_options], sort_keys=True, default=str)
     if key not in problem._solvers:
         opts = {"ipopt": dict(options), "expand": problem.transcription.expand,
-                "print_time": False}
+                "print_time": False, **dict(casadi_options or {})}
         if options.get("print_level", 5) == 0:
             opts["ipopt"]["sb"] = "yes"  # no Ipopt banner
         problem._solvers[key] = ca.nlpsol("stride", "ipopt", problem.nlp, opts)
@@ -647,13 +648,16 @@ def _solver(problem: Problem, options: Mapping[str, Any]) -> ca.Function:
 
 
 def solve(problem: Problem, guess: Mapping[str, Any],
-          ipopt_options: Mapping[str, Any] | None = None) -> dict[str, Any]:
+          ipopt_options: Mapping[str, Any] | None = None,
+          casadi_options: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """Solve the problem with Ipopt from a plain-data guess; returns plain data.
 
     ipopt_options: Ipopt options by Ipopt's names (tol, max_iter, hessian_approximation
     "limited-memory" | "exact" (CasADi's AD Hessian), mu_init, warm_start_init_point,
     print_level, ...), over DEFAULT_IPOPT. A guess with "multipliers" (from a previous
     result of the same problem) passes them as lam_x0 / lam_g0 for a warm start.
+    casadi_options: further `nlpsol` options, e.g. {"jit": True, "compiler": "shell"}
+    (C code generation: seen 1.9 -> 0.46 ms per collocation Jacobian for ~100 s of gcc).
 
     Result keys: status (Ipopt's return status), success, cot (the selected cost with
     the smoothed integrand over v T, whatever the objective), objective, costs (all three
@@ -668,7 +672,7 @@ def solve(problem: Problem, guess: Mapping[str, Any],
     """
     opts = {**DEFAULT_IPOPT, **dict(ipopt_options or {})}
     t0 = time.perf_counter()
-    solver = _solver(problem, opts)
+    solver = _solver(problem, opts, casadi_options)
     t_setup = time.perf_counter() - t0
     args = {"x0": initial_point(problem, guess), "lbx": problem.lbx, "ubx": problem.ubx,
             "lbg": problem.lbg, "ubg": problem.ubg}
@@ -880,6 +884,39 @@ def slip_guess(hip: str, leg: str, velocity: float, k_leg: float = 20.0,
     }
 
 
+def resimulate(result: Mapping[str, Any], hip: str, leg: str, velocity: float,
+               rtol: float = 1e-10) -> dict[str, Any]:
+    """Re-simulate a solution with the project's event-driven simulator (DOPRI5, guards:
+    touchdown, liftoff, apex), from its apex state with its parameters and piecewise-linear
+    controls (held past a node grid that ends before the guard fires): the check of
+    MODEL.md section 4 that a reported COT is the exact integral on the re-simulated
+    motion. Returns the event-located phase durations, the exact COTs of the three costs,
+    and the periodicity error |x(T) - x(0) - v T e_x|_inf."""
+    from monoped import Monoped
+    from monoped import kernels as kn
+    from monoped.stride import simulate_stride
+    from shooting import ControlGrid
+
+    model = Monoped(hip, leg)
+    x0 = np.asarray(result["phases"]["descent"]["states"][0], float)
+    grids = [ControlGrid(np.asarray(result["phases"][ph]["times"], float),
+                         np.asarray(result["phases"][ph]["controls"], float)) for ph in PHASES]
+    p = model.parameter_vector(result["parameters"])
+    sim = simulate_stride(model, x0, p, controls=grids, quad=kn.cost_exact_quad, nquad=3,
+                          rtol=rtol, atol=rtol * 1e-2, sensitivities=False)
+    if not sim.success or len(sim.phases) != 3:
+        return {"success": False, "message": sim.message}
+    T = sim.t1
+    q = sum(ph.q for ph in sim.phases)
+    target = x0.copy()
+    target[0] += velocity * T
+    return {"success": True,
+            "durations": {ph: float(r.t1 - r.t0) for ph, r in zip(PHASES, sim.phases,
+                                                                 strict=True)},
+            "costs": dict(zip(COST_NAMES, (float(c) for c in q / (velocity * T)), strict=True)),
+            "periodicity_error": float(np.max(np.abs(sim.x1 - target)))}
+
+
 # ---------------------------------------------------------------------------------------
 # staged homotopy and the command line
 
@@ -1007,36 +1044,3 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 if __name__ == "__main__":
     sys.exit(main())
-
-
-def resimulate(result: Mapping[str, Any], hip: str, leg: str, velocity: float,
-               rtol: float = 1e-10) -> dict[str, Any]:
-    """Re-simulate a solution with the project's event-driven simulator (DOPRI5, guards:
-    touchdown, liftoff, apex), from its apex state with its parameters and piecewise-linear
-    controls (held past a node grid that ends before the guard fires): the check of
-    MODEL.md section 4 that a reported COT is the exact integral on the re-simulated
-    motion. Returns the event-located phase durations, the exact COTs of the three costs,
-    and the periodicity error |x(T) - x(0) - v T e_x|_inf."""
-    from monoped import Monoped
-    from monoped import kernels as kn
-    from monoped.stride import simulate_stride
-    from shooting import ControlGrid
-
-    model = Monoped(hip, leg)
-    x0 = np.asarray(result["phases"]["descent"]["states"][0], float)
-    grids = [ControlGrid(np.asarray(result["phases"][ph]["times"], float),
-                         np.asarray(result["phases"][ph]["controls"], float)) for ph in PHASES]
-    p = model.parameter_vector(result["parameters"])
-    sim = simulate_stride(model, x0, p, controls=grids, quad=kn.cost_exact_quad, nquad=3,
-                          rtol=rtol, atol=rtol * 1e-2, sensitivities=False)
-    if not sim.success or len(sim.phases) != 3:
-        return {"success": False, "message": sim.message}
-    T = sim.t1
-    q = sum(ph.q for ph in sim.phases)
-    target = x0.copy()
-    target[0] += velocity * T
-    return {"success": True,
-            "durations": {ph: float(r.t1 - r.t0) for ph, r in zip(PHASES, sim.phases,
-                                                                 strict=True)},
-            "costs": dict(zip(COST_NAMES, (float(c) for c in q / (velocity * T)), strict=True)),
-            "periodicity_error": float(np.max(np.abs(sim.x1 - target)))}
