@@ -10,9 +10,12 @@ transcriptions that share everything but the interval equations:
 * `"multiple_shooting"`: a CasADi integrator per interval (`"rk"`: fixed-step RK4 with M
   steps, expanded to SX like the collocation NLP; or `"cvodes"`, not expandable).
 
+    guess = slip_guess("PEA", "SEA", 1.025)            # or the project's own guess
     problem = build("PEA", "SEA", "positive_motor_work", 1.025, intervals=(8, 12, 8))
-    result = solve(problem, slip_guess("PEA", "SEA", 1.025), {"tol": 1e-6})
-    result["cot"], result["iterations"], result["wall"]
+    result = solve(problem, guess, {"tol": 1e-6})     # one cold solve (may not converge
+    result["cot"], result["iterations"], result["wall"]  # from the SLIP guess), or:
+    results = staged_solve("PEA", "SEA", "positive_motor_work", 1.025, guess,
+                           {"hessian_approximation": "exact"})  # the homotopy
 
 The NLP (the same as our own transcription poses, see `build` for the details):
 
@@ -587,12 +590,14 @@ def build(hip: str = "PEA", leg: str = "SEA", cost: str = "positive_motor_work",
                                           T_total], ["w"], ["integrals", "collision",
                                                             "Lambda", "T"])
     lbx, ubx = nlp.bounds()
-    return Problem(hip.upper(), leg.upper(), cost, float(velocity),
-                   (N["descent"], N["stance"], N["ascent"]), objective, float(eps), tr, model,
-                   {"x": w, "f": f, "g": ca.vertcat(*nlp.g)}, lbx, ubx, np.array(nlp.lbg),
-                   np.array(nlp.ubg), nlp.blocks, nlp.groups, np.array(nlp.row_groups), active,
-                   report,
-                   time.perf_counter() - t0)
+    return Problem(
+        hip=model.hip, leg=model.leg, cost=cost, velocity=float(velocity),
+        intervals=(N["descent"], N["stance"], N["ascent"]), objective=objective,
+        eps=float(eps), transcription=tr, model=model,
+        nlp={"x": w, "f": f, "g": ca.vertcat(*nlp.g)}, lbx=lbx, ubx=ubx,
+        lbg=np.array(nlp.lbg), ubg=np.array(nlp.ubg), blocks=nlp.blocks, groups=nlp.groups,
+        row_groups=np.array(nlp.row_groups), parameter_names=active, report=report,
+        build_seconds=time.perf_counter() - t0)
 
 
 # ---------------------------------------------------------------------------------------
@@ -777,7 +782,8 @@ def _slip_stance(a0: float, vx: float, vy: float, k: float) -> Any:
 
 
 def slip_guess(hip: str, leg: str, velocity: float, k_leg: float = 20.0,
-               apex_height: float = 1.1, retraction: float = 0.12,
+               apex_height: float = 1.2, retraction: float = 0.12,
+               parameters: Mapping[str, float] | None = None,
                samples: int = 41) -> dict[str, Any]:
     """A plain-data guess from a symmetric SLIP stride (the point-mass spring-leg model).
 
@@ -788,7 +794,12 @@ def slip_guess(hip: str, leg: str, velocity: float, k_leg: float = 20.0,
     liftoff to its touchdown angle (rates matched) and retracts by `retraction` at the
     apex (sin^2 profile, for the swing clearance); a SEA hip motor follows the leg (no hip
     torque, as in the SLIP), a SEA leg motor sits at l - l_o (its spring is the SLIP's in
-    stance, at rest in flight); controls 0. Parameters: k_l = k_leg, others default.
+    stance, at rest in flight); controls 0.
+    Parameters (what the first, fixed-parameter homotopy stage uses): k_l = k_leg, a weak
+    hip spring k_alpha = 0.1 (the SLIP has no hip torque; a stiff PEA hip spring makes
+    the fixed stage infeasible within the hip motor's force limit), ubar_alpha = 1.5 and
+    ubar_l = 0.3 (force and velocity limits that admit the motion), overridden by
+    `parameters`.
     """
     from scipy.interpolate import CubicHermiteSpline
     from scipy.optimize import brentq
@@ -877,7 +888,8 @@ def slip_guess(hip: str, leg: str, velocity: float, k_leg: float = 20.0,
     times = {"descent": t, "stance": ts, "ascent": t}
     return {
         "durations": {"descent": t_f, "stance": t_s, "ascent": t_f},
-        "parameters": {"k_l": k_leg},
+        "parameters": {"k_alpha": 0.1, "k_l": k_leg, "ubar_alpha": 1.5, "ubar_l": 0.3,
+                       **dict(parameters or {})},
         "phases": {ph: {"times": times[ph], "states": phases[ph],
                         "controls": np.zeros((samples, 2))} for ph in PHASES},
         "slip": {"touchdown_angle": a0, "apex_speed": vx},
@@ -1001,15 +1013,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--interior-rows", nargs="*", default=None, choices=INTERIOR_ROWS)
     parser.add_argument("--apex-height", type=float, default=1.2, help="SLIP guess")
     parser.add_argument("--k-leg", type=float, default=20.0, help="SLIP guess")
-    parser.add_argument("--guess-parameters", default='{"k_alpha": 0.1, "ubar_alpha": 1.5, '
-                        '"ubar_l": 0.3}', help="JSON: parameters of the fixed first stage")
+    parser.add_argument("--guess-parameters", default="{}",
+                        help="JSON: parameters of the fixed first stage (over slip_guess's)")
     parser.add_argument("--resimulate", action="store_true",
                         help="re-simulate the final solution with the project's simulator")
     parser.add_argument("--json", help="write the results (without w, multipliers) here")
     a = parser.parse_args(argv)
 
-    guess = slip_guess(a.hip, a.leg, a.velocity, k_leg=a.k_leg, apex_height=a.apex_height)
-    guess["parameters"].update(json.loads(a.guess_parameters))
+    guess = slip_guess(a.hip, a.leg, a.velocity, k_leg=a.k_leg, apex_height=a.apex_height,
+                       parameters=json.loads(a.guess_parameters))
     ipopt = {"tol": a.tol, "max_iter": a.max_iter, "print_level": a.print_level,
              "hessian_approximation": a.hessian}
     build_options: dict[str, Any] = {
