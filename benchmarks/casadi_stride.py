@@ -664,16 +664,20 @@ def solve(problem: Problem, guess: Mapping[str, Any],
     casadi_options: further `nlpsol` options, e.g. {"jit": True, "compiler": "shell"}
     (C code generation: seen 1.9 -> 0.46 ms per collocation Jacobian for ~100 s of gcc).
 
-    Result keys: status (Ipopt's return status), success, cot (the selected cost with
-    the smoothed integrand over v T, whatever the objective), objective, costs (all three
-    COTs with the exact max(., 0), by the transcription's quadrature), losses (loss
-    breakdown as COT incl. collision), energy_balance (positive work - losses, as COT: 0
-    up to discretization), friction_ratio_peak (max |lambda_x| / lambda_y at the stance
-    nodes before liftoff), parameters, durations, apex_height, iterations,
-    wall {"setup": nlpsol creation incl. expansion, "solve": Ipopt call, "build"},
-    timings (CasADi's split of the solve), phases (node times/states/controls, the guess
-    format, so a result is the guess of the next stage), multipliers, Lambda (touchdown
-    impulse).
+    Result keys:
+    * status (Ipopt's return status), success, iterations, objective;
+    * cot: the selected cost, smoothed integrand, over v T (whatever the objective);
+      costs: the three COTs with the exact max(., 0) by the transcription's quadrature;
+      losses: the loss breakdown as COT, collision included; effort;
+    * checks: energy_balance (positive work - losses, as COT: 0 up to discretization),
+      friction_ratio_peak (max |lambda_x| / lambda_y at the stance nodes before
+      liftoff), contact_drift (max |g| of the rolling-contact constraints over the stance
+      nodes: imposed at touchdown only, carried by the dynamics), Lambda (touchdown
+      impulse);
+    * parameters, durations, apex_height; phases (node times/states/controls per phase:
+      the guess format, so a result is the next stage's guess); w, multipliers;
+    * wall {"build", "setup": nlpsol creation incl. expansion, "solve": the Ipopt call},
+      timings (CasADi's split of the solve), size, transcription.
     """
     opts = {**DEFAULT_IPOPT, **dict(ipopt_options or {})}
     t0 = time.perf_counter()
@@ -720,6 +724,10 @@ def _result(problem: Problem, w: np.ndarray, sol: Mapping[str, Any], stats: Mapp
     pv = np.array([params[n] for n in FREE_PARAMETER_NAMES])
     lam = np.array([np.array(problem.model.contact_force(x, u, pv)).ravel()
                     for x, u in zip(st["states"][:-1], st["controls"][:-1], strict=True)])
+    # contact constraints g = [x_f + r gamma - c, y_f - r] over stance, c from touchdown
+    c = float(problem.model.contact_constraints(st["states"][0], 0.0)[0])
+    drift = max(float(np.max(np.abs(np.array(problem.model.contact_constraints(x, c)))))
+                for x in st["states"])
     return {
         "status": stats["return_status"],
         "success": bool(stats["success"]),
@@ -729,6 +737,7 @@ def _result(problem: Problem, w: np.ndarray, sol: Mapping[str, Any], stats: Mapp
         "losses": {k: float(v) for k, v in losses.items()},
         "effort": float(total[Q_EFFORT] / T),
         "energy_balance": float(balance),
+        "contact_drift": drift,
         "friction_ratio_peak": float(np.max(np.abs(lam[:, 0]) / np.maximum(lam[:, 1], 1e-300))),
         "parameters": {k: float(v) for k, v in params.items()},
         "durations": {k: float(v) for k, v in durations.items()},
@@ -1041,7 +1050,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     last = results[-1]
     print(f"total {total:.1f} s; final costs (exact max, quadrature): "
           + ", ".join(f"{k} {v:.5f}" for k, v in last["costs"].items()))
-    print(f"energy balance residual {last['energy_balance']:.2e} (COT), peak friction ratio "
+    print(f"energy balance residual {last['energy_balance']:.2e} (COT), contact drift "
+          f"{last['contact_drift']:.1e}, peak friction ratio "
           f"{last['friction_ratio_peak']:.3g}, apex height {last['apex_height']:.4f}, "
           "durations " + ", ".join(f"{k} {v:.4f}" for k, v in last["durations"].items()))
     if a.resimulate:
