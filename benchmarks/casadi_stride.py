@@ -638,6 +638,13 @@ def initial_point(problem: Problem, guess: Mapping[str, Any]) -> np.ndarray:
 
 DEFAULT_IPOPT = {"tol": 1e-6, "max_iter": 1000, "print_level": 0,
                  "hessian_approximation": "limited-memory"}
+# Ipopt options for a warm start from a result with its multipliers (same NLP structure):
+# seen on the default problem, exact Hessian: re-solve 66 iterations (cold 298), the
+# neighbouring velocity v + 0.1 in 29; from the same point with the default mu_init and no
+# multipliers Ipopt is pushed off the active bounds and did not reconverge in 1000.
+WARM_START_IPOPT = {"warm_start_init_point": "yes", "mu_init": 1e-6,
+                    "warm_start_bound_push": 1e-9, "warm_start_mult_bound_push": 1e-9,
+                    "warm_start_slack_bound_push": 1e-9}
 
 
 def _solver(problem: Problem, options: Mapping[str, Any],
@@ -660,7 +667,8 @@ def solve(problem: Problem, guess: Mapping[str, Any],
     ipopt_options: Ipopt options by Ipopt's names (tol, max_iter, hessian_approximation
     "limited-memory" | "exact" (CasADi's AD Hessian), mu_init, warm_start_init_point,
     print_level, ...), over DEFAULT_IPOPT. A guess with "multipliers" (from a previous
-    result of the same problem) passes them as lam_x0 / lam_g0 for a warm start.
+    result of the same problem) passes them as lam_x0 / lam_g0 for a warm start (use
+    with WARM_START_IPOPT).
     casadi_options: further `nlpsol` options, e.g. {"jit": True, "compiler": "shell"}
     (C code generation: seen 1.9 -> 0.46 ms per collocation Jacobian for ~100 s of gcc).
 
