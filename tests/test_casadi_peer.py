@@ -194,15 +194,16 @@ def passive_stride():
     return guess
 
 
-@pytest.mark.parametrize("transcription", ["collocation", "multiple_shooting"])
-def test_stride_rows_vanish_on_simulated_motion(passive_stride, transcription):
+@pytest.mark.parametrize("transcription, integrator", [
+    ("collocation", None), ("multiple_shooting", "rk"), ("multiple_shooting", "cvodes")])
+def test_stride_rows_vanish_on_simulated_motion(passive_stride, transcription, integrator):
     """MODEL.md sections 3-4 as the peer transcribes them: on a motion simulated with the
     project's own integrator and event location, the descent and stance dynamics rows
     (collocation defects, interval continuity) vanish to discretization accuracy, and the
     touchdown (foot height 0, impact map), impulse (Lambda_y >= 0) and liftoff (lambda_y
     = 0) rows to the simulator's accuracy; so the two codes pose the same switching."""
     problem = stride.build("PEA", "SEA", intervals=(8, 12, 8), transcription=transcription,
-                           clearance=0.0)
+                           integrator=integrator or "rk", clearance=0.0)
     w0 = stride.initial_point(problem, passive_stride)
     v = stride.constraint_violations(problem, w0)
     for group in ("descent:continuity", "descent:defects", "stance:continuity",
