@@ -12,30 +12,49 @@ problem:
   cost: positive_motor_work   # positive_motor_work | electrical_losses | positive_electrical_work
   velocity: 1.025             # average forward speed v
   intervals:                  # shooting intervals per phase
-    descent: 10               # flight, apex -> touchdown
-    stance: 10
-    ascent: 10                # flight, liftoff -> apex
+    descent: 8                # flight, apex -> touchdown
+    stance: 12
+    ascent: 8                 # flight, liftoff -> apex
   constraints:
     leg_length: true          # l_min <= l <= l_max
     motor_position: true      # SEA |u_alpha| <= pi/4, |u_l| <= 0.15
     motor_force: true         # |F| <= c_lim P_max / ubar
     motor_velocity: true      # |w| <= ubar (1 - c_lim)
-    swing_clearance: 0.01     # flight: y_f - r_foot >= c s(t), 0 disables
+    swing_clearance: 0.01     # flight: y_f - r_foot >= c s(tau), cubic taper at contact, 0 disables
     friction_cone: false      # stance |lambda_x| <= mu lambda_y (off, as in the paper)
     friction_coefficient: 1.0
   smoothing: 0.001            # width of the smooth max(., 0) used while solving
   integrator:
     scheme: rk4               # rk4 | rkf45 | dopri5
-    steps_per_interval: 4     # fixed-step schemes
+    steps_per_interval: 4     # fixed-step schemes: initial count, raised per phase to meet the stages' integration tolerance
     rtol: 1.0e-8              # error-controlled schemes
     atol: 1.0e-10
 
-solver:                       # Ipopt
+solver:                       # Ipopt, through a staged homotopy (README: Solving)
   tolerance: 1.0e-6
-  max_iterations: 1000
-  hessian_approximation: limited-memory   # limited-memory | exact
-  print_level: 5
+  constraint_tolerance: 1.0e-8  # Ipopt's constr_viol_tol (absolute)
+  max_iterations: 500         # per stage
+  hessian_approximation: exact  # exact (block-wise, from the sensitivities) | limited-memory
+  print_level: 0              # Ipopt's own output (0: only one line per stage)
   options: {}                 # any further Ipopt option, e.g. {mu_strategy: adaptive}
+  starts:                     # multi-start: the built-in hop guess with these knobs (null: derived)
+  - {k_l: 25.0, flight_time: 0.6, stance_fraction: 0.8, leg_length: 1.0, speed_margin: 1.5, k_alpha: 0.01, ubar_alpha: null, ubar_l: null}
+  - {k_l: 300.0, flight_time: 0.9, stance_fraction: 0.8, leg_length: 1.0, speed_margin: 1.5, k_alpha: 2.0, ubar_alpha: null, ubar_l: null}
+  homotopy:                   # stages, each from the previous one's solution (smoothing null: problem.smoothing)
+  - {name: settle, objective: effort, smoothing: null, parameters: fixed, durations: free, motor_limits: false, limit_scale: 1.0, limit_slack: 0.0, proximal_durations: 10.0, intervals: null, max_iterations: null, integration_tolerance: 1.0e-3}
+  - {name: limits10, objective: cost, smoothing: 1.0, parameters: free, durations: free, motor_limits: true, limit_scale: 10.0, limit_slack: 0.0, proximal_durations: 0.0, intervals: null, max_iterations: null, integration_tolerance: 1.0e-3}
+  - {name: limits3, objective: cost, smoothing: 1.0, parameters: free, durations: free, motor_limits: true, limit_scale: 3.0, limit_slack: 0.0, proximal_durations: 0.0, intervals: null, max_iterations: null, integration_tolerance: 1.0e-3}
+  - {name: limits1.5, objective: cost, smoothing: 1.0, parameters: free, durations: free, motor_limits: true, limit_scale: 1.5, limit_slack: 0.0, proximal_durations: 0.0, intervals: null, max_iterations: null, integration_tolerance: 1.0e-3}
+  - {name: limits1, objective: cost, smoothing: 1.0, parameters: free, durations: free, motor_limits: true, limit_scale: 1.0, limit_slack: 0.0, proximal_durations: 0.0, intervals: null, max_iterations: null, integration_tolerance: 1.0e-3}
+  - {name: cost0.1, objective: cost, smoothing: 0.1, parameters: free, durations: free, motor_limits: true, limit_scale: 1.0, limit_slack: 0.0, proximal_durations: 0.0, intervals: null, max_iterations: null, integration_tolerance: 1.0e-3}
+  - {name: cost0.01, objective: cost, smoothing: 0.01, parameters: free, durations: free, motor_limits: true, limit_scale: 1.0, limit_slack: 0.0, proximal_durations: 0.0, intervals: null, max_iterations: null, integration_tolerance: 1.0e-6}
+  - {name: cost, objective: cost, smoothing: null, parameters: free, durations: free, motor_limits: true, limit_scale: 1.0, limit_slack: 0.0, proximal_durations: 0.0, intervals: null, max_iterations: null, integration_tolerance: 1.0e-7}
+
+certificate:                  # re-simulation with events of every optimum (README: Certificate)
+  state_tolerance: 1.0e-6     # node states vs the re-simulation (state-scale units)
+  time_tolerance: 1.0e-6      # switching times
+  constraint_tolerance: 1.0e-4  # path constraints and bounds between the NLP's samples
+  energy_tolerance: 1.0e-5    # energy balance, relative to the positive motor work
 
 study:                        # used by `monoped-opt study`
   velocities: {start: 0.025, stop: 1.825, step: 0.1}   # or a list [0.025, 0.525]

@@ -1,7 +1,9 @@
 """The `monoped-opt` command line: wires a YAML configuration to the model and the solver.
 
-Exit status: 0 success, 2 user error (bad configuration or arguments, reported in one
-line without a traceback), 3 a subcommand whose capability has not landed yet.
+Exit status: 0 success (for `run`: a certified optimum), 2 user error (bad configuration
+or arguments, reported in one line without a traceback), 3 a subcommand whose capability
+has not landed yet, 4 `run` ended without a certified optimum (the result is written all
+the same, with the reasons).
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from monoped.parameters import active_free_parameters
 
 EXIT_USAGE = 2
 EXIT_NOT_IMPLEMENTED = 3
+EXIT_NOT_CERTIFIED = 4
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -31,6 +34,11 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("config", type=Path, help="YAML configuration file")
     run.add_argument("--out", type=Path, default=None,
                      help="output folder (default: output.directory of the config)")
+    run.add_argument("--warm-start", type=Path, default=None, metavar="RESULT",
+                     help="start from a result.json (or its folder): primal and dual")
+    run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                     help="override one config key, e.g. problem.velocity=0.825 "
+                     "(validated like the file; repeatable)")
     study = sub.add_parser("study", help="solve the study (configurations x costs x velocities)")
     study.add_argument("config", type=Path, help="YAML configuration file")
     plot = sub.add_parser("plot", help="plot the results of a run or a study")
@@ -70,15 +78,57 @@ def describe_problem(config: Config) -> str:
 
 
 def _run(args: argparse.Namespace) -> int:
-    config = load_config(args.config)
+    import json
+
+    from monoped.solve import solve_stride, write_result
+
+    config = load_config(args.config, overrides=args.set)
     out = args.out if args.out is not None else Path(config.output.directory)
+    warm = None
+    if args.warm_start is not None:
+        path = args.warm_start / "result.json" if args.warm_start.is_dir() else args.warm_start
+        try:
+            warm = json.loads(path.read_text())
+            warm["source"] = str(path)
+            warm["solution"]["phases"]
+        except (OSError, ValueError, KeyError, TypeError) as err:
+            print(f"monoped-opt: error: {path}: expected a result.json of monoped-opt run, "
+                  f"got {type(err).__name__}: {err}", file=sys.stderr)
+            return EXIT_USAGE
     print(describe_problem(config))
     out.mkdir(parents=True, exist_ok=True)
-    (out / "config.resolved.yaml").write_text(yaml.safe_dump(config_to_dict(config),
-                                                             sort_keys=False))
-    print(f"resolved configuration written to {out / 'config.resolved.yaml'}")
-    print("the optimal-control solver has not landed yet: validated only")
-    return 0
+    resolved = config_to_dict(config)
+    (out / "config.resolved.yaml").write_text(yaml.safe_dump(resolved, sort_keys=False))
+    best, candidates = solve_stride(config, warm, log=lambda m: print(m, flush=True))
+    path = write_result(out, best, candidates, resolved)
+    print(summary(best.report))
+    print(f"written: {path}, {out / 'trajectory.npz'}")
+    return 0 if best.certified else EXIT_NOT_CERTIFIED
+
+
+def summary(report: dict) -> str:
+    """The few lines a run ends with: status, COT, morphology, iterations, times."""
+    t = report["timing"]
+    cert = report["certificate"]
+    lines = [
+        f"status        {report['status']}, "
+        + ("certified" if report["certified"] else "NOT certified"),
+        f"COT           {report['cot']:.6g} ({report['cost']}, exact on the re-simulation;"
+        f" solver's smoothed {report['cot_smoothed']})",
+        "parameters    " + ", ".join(f"{k} {v:.5g}" for k, v in report["parameters"].items()),
+        f"apex height   {report['apex_height']:.5g}, durations "
+        + ", ".join(f"{k} {v:.4g}" for k, v in report["phase_durations"].items()),
+        f"iterations    {report['iterations']} over {len(report['stages'])} stages",
+        f"time          {t['total']:.1f} s (compile/load {t['compile']:.1f}, evaluation "
+        f"{t['evaluation']:.1f}, Ipopt {t['ipopt']:.1f})",
+        f"checks        energy balance {report['energy_balance_residual']:.2g}, "
+        f"re-simulation {report['resimulation_max_error']:.2g}, contact drift "
+        f"{report['contact_drift']:.2g}, peak |lambda_x|/lambda_y "
+        f"{report['peak_friction_ratio']:.3g}",
+    ]
+    for reason in cert["reasons"]:
+        lines.append(f"  failed: {reason}")
+    return "\n".join(lines)
 
 
 def _not_yet(what: str) -> int:

@@ -78,9 +78,9 @@ class ModelConfig:
 class IntervalsConfig:
     """Shooting intervals per phase of the stride (flight, stance, flight)."""
 
-    descent: int = field(default=10, metadata=_bounds(1, 1000))
-    stance: int = field(default=10, metadata=_bounds(1, 1000))
-    ascent: int = field(default=10, metadata=_bounds(1, 1000))
+    descent: int = field(default=8, metadata=_bounds(1, 1000))
+    stance: int = field(default=12, metadata=_bounds(1, 1000))
+    ascent: int = field(default=8, metadata=_bounds(1, 1000))
 
 
 @dataclass(frozen=True)
@@ -116,13 +116,83 @@ class ProblemConfig:
 
 
 @dataclass(frozen=True)
+class StageConfig:
+    """One homotopy stage (monoped.homotopy.Stage); null keeps the problem's value."""
+
+    name: str = "stage"
+    objective: Literal["cost", "effort"] = "cost"
+    smoothing: float | None = field(default=None, metadata=_bounds(0.0, 100.0, open_lo=True))
+    parameters: Literal["free", "fixed"] = "free"
+    durations: Literal["free", "fixed"] = "free"
+    motor_limits: bool = True
+    limit_scale: float = field(default=1.0, metadata=_bounds(1.0, 1e6))
+    limit_slack: float = field(default=0.0, metadata=_bounds(0.0, 1e6))
+    proximal_durations: float = field(default=0.0, metadata=_bounds(0.0, 1e9))
+    intervals: IntervalsConfig | None = None
+    max_iterations: int | None = field(default=None, metadata=_bounds(0, 1_000_000))
+    # the integration error its solution must meet (state-scale units); .inf: unchecked
+    integration_tolerance: float = field(default=1e-3, metadata=_bounds(0.0, math.inf,
+                                                                         open_lo=True))
+
+
+@dataclass(frozen=True)
+class StartConfig:
+    """Knobs of the built-in hop guess (monoped.guess.HopGuess); null: derived."""
+
+    k_l: float = field(default=25.0, metadata=_bounds(1e-4, 1000.0))
+    flight_time: float = field(default=0.6, metadata=_bounds(0.0, 10.0, open_lo=True))
+    stance_fraction: float = field(default=0.8, metadata=_bounds(0.0, 10.0, open_lo=True))
+    leg_length: float = field(default=1.0, metadata=_bounds(0.0, 10.0, open_lo=True))
+    speed_margin: float = field(default=1.5, metadata=_bounds(1.0, 100.0))
+    k_alpha: float | None = field(default=None, metadata=_bounds(1e-4, 1000.0))
+    ubar_alpha: float | None = field(default=None, metadata=_bounds(1e-4, 10.0))
+    ubar_l: float | None = field(default=None, metadata=_bounds(1e-4, 10.0))
+
+
+def _default_starts() -> list[StartConfig]:
+    return [StartConfig(flight_time=0.6, k_alpha=0.01),
+            StartConfig(flight_time=0.9, k_l=300.0, k_alpha=2.0)]
+
+
+def _default_homotopy() -> list[StageConfig]:
+    """The built-in stages (why these: monoped.homotopy module docstring, README)."""
+    stages = [StageConfig("settle", objective="effort", parameters="fixed", motor_limits=False,
+                          proximal_durations=10.0)]
+    stages += [StageConfig(f"limits{r:g}", smoothing=1.0, limit_scale=r)
+               for r in (10.0, 3.0, 1.5, 1.0)]
+    stages += [StageConfig("cost0.1", smoothing=0.1),
+               StageConfig("cost0.01", smoothing=0.01, integration_tolerance=1e-6),
+               StageConfig("cost", smoothing=None, integration_tolerance=1e-7)]
+    return stages
+
+
+@dataclass(frozen=True)
 class SolverConfig:
     tolerance: float = field(default=1e-6, metadata=_bounds(0.0, 1.0, open_lo=True))
-    max_iterations: int = field(default=1000, metadata=_bounds(0, 1_000_000))
-    hessian_approximation: Hessian = "limited-memory"
-    print_level: int = field(default=5, metadata=_bounds(0, 12))
+    # Ipopt's constr_viol_tol: the matching conditions hold far below the certificate's
+    constraint_tolerance: float = field(default=1e-8, metadata=_bounds(0.0, 1.0, open_lo=True))
+    max_iterations: int = field(default=500, metadata=_bounds(0, 1_000_000))  # per stage
+    hessian_approximation: Hessian = "exact"
+    print_level: int = field(default=0, metadata=_bounds(0, 12))
     # Further Ipopt options, passed as they are (Ipopt rejects unknown names at solve time).
     options: dict[str, int | float | str] = field(default_factory=dict)
+    # Multi-start: the built-in guess with each of these knobs; the best certified optimum
+    # is kept.
+    starts: list[StartConfig] = field(default_factory=_default_starts)
+    homotopy: list[StageConfig] = field(default_factory=_default_homotopy)
+
+
+@dataclass(frozen=True)
+class CertificateConfig:
+    """Tolerances of the re-simulation certificate (shooting.certificate)."""
+
+    state_tolerance: float = field(default=1e-6, metadata=_bounds(0.0, 1.0, open_lo=True))
+    time_tolerance: float = field(default=1e-6, metadata=_bounds(0.0, 1.0, open_lo=True))
+    # path constraints and state bounds along the re-simulation, between the NLP's samples
+    constraint_tolerance: float = field(default=1e-4, metadata=_bounds(0.0, 1.0,
+                                                                        open_lo=True))
+    # energy balance residual relative to the positive motor work
+    energy_tolerance: float = field(default=1e-5, metadata=_bounds(0.0, 1.0, open_lo=True))
 
 
 @dataclass(frozen=True)
@@ -164,13 +234,15 @@ class Config:
     model: ModelConfig = field(default_factory=ModelConfig)
     problem: ProblemConfig = field(default_factory=ProblemConfig)
     solver: SolverConfig = field(default_factory=SolverConfig)
+    certificate: CertificateConfig = field(default_factory=CertificateConfig)
     study: StudyConfig = field(default_factory=StudyConfig)
     output: OutputConfig = field(default_factory=OutputConfig)
     source: str = field(default="<defaults>", metadata={"internal": True})
 
 
-def load_config(path: str | Path) -> Config:
-    """Read and validate a YAML configuration file."""
+def load_config(path: str | Path, overrides: list[str] | None = None) -> Config:
+    """Read and validate a YAML configuration file; ``overrides`` are ``KEY=VALUE``
+    strings (dotted key paths, YAML values) applied before validation."""
     path = Path(path)
     name = str(path)
     try:
@@ -186,7 +258,34 @@ def load_config(path: str | Path) -> Config:
         where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else "?"
         problem = getattr(err, "problem", None) or str(err)
         raise ConfigError(name, "", "valid YAML", f"<{problem} at {where}>") from None
-    return config_from_dict({} if raw is None else raw, source=name)
+    raw = {} if raw is None else raw
+    for item in overrides or ():
+        raw = apply_override(raw, item, name)
+    return config_from_dict(raw, source=name)
+
+
+def apply_override(raw: Any, item: str, file: str = "--set") -> Any:
+    """``raw`` with ``KEY=VALUE`` set (KEY a dotted path, VALUE parsed as YAML)."""
+    key, sep, value = item.partition("=")
+    if not sep or not key:
+        raise ConfigError(file, "--set", "KEY=VALUE, e.g. problem.velocity=0.825", item)
+    if not isinstance(raw, dict):
+        raise ConfigError(file, "", "a mapping at the top level", raw)
+    try:
+        parsed = yaml.safe_load(value)
+    except yaml.YAMLError:
+        raise ConfigError(file, key, "a YAML value", value) from None
+    node = raw
+    parts = key.split(".")
+    for part in parts[:-1]:
+        child = node.get(part)
+        if child is None:
+            child = node[part] = {}
+        if not isinstance(child, dict):
+            raise ConfigError(file, key, f"{part} to be a mapping", child)
+        node = child
+    node[parts[-1]] = parsed
+    return raw
 
 
 def config_from_dict(raw: Any, source: str = "<dict>") -> Config:

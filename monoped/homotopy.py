@@ -51,6 +51,7 @@ class Stage:
     durations: str = "free"
     motor_limits: bool = True
     limit_scale: float = 1.0
+    limit_slack: float = 0.0
     proximal_durations: float = 0.0
     intervals: tuple[int, int, int] | None = None
     max_iterations: int | None = None
@@ -84,6 +85,10 @@ class StageRecord:
     n_steps: tuple[int, ...]
     integration_error: float
     resolves: int
+    objective_kind: str = "cost"
+    first_evaluation: float = 0.0
+    evaluation: float = 0.0
+    ipopt: float = 0.0
 
     def to_dict(self) -> dict[str, Any]:
         return dict(self.__dict__, n_steps=list(self.n_steps))
@@ -103,6 +108,24 @@ class HomotopyResult:
     def success(self) -> bool:
         return bool(self.result.success) and all(s.success for s in self.stages)
 
+    @property
+    def objective_is_cost(self) -> bool:
+        """The last stage optimized the problem's cost (not the effort)."""
+        return bool(self.stages) and self.stages[-1].objective_kind == "cost"
+
+    @property
+    def stages_first_evaluation(self) -> float:
+        """Seconds of the stages' first evaluations (kernel loading or compiling)."""
+        return sum(s.first_evaluation for s in self.stages)
+
+    @property
+    def evaluation_seconds(self) -> float:
+        return sum(s.evaluation for s in self.stages)
+
+    @property
+    def ipopt_seconds(self) -> float:
+        return sum(s.ipopt for s in self.stages)
+
 
 def stage_spec(base: StrideSpec, stage: Stage, guess: Guess) -> StrideSpec:
     """The stride problem of one stage, starting from ``guess``."""
@@ -110,7 +133,7 @@ def stage_spec(base: StrideSpec, stage: Stage, guess: Guess) -> StrideSpec:
                    objective=EFFORT if stage.objective == "effort" else base.objective,
                    smoothing=base.smoothing if stage.smoothing is None else stage.smoothing,
                    motor_limits=base.motor_limits and stage.motor_limits,
-                   limit_scale=stage.limit_scale)
+                   limit_scale=stage.limit_scale, limit_slack=stage.limit_slack)
     if stage.parameters == "fixed":
         spec = replace(spec, parameter_lower=tuple(guess.parameters),
                        parameter_upper=tuple(guess.parameters))
@@ -133,6 +156,7 @@ def run_homotopy(model: Monoped, base: StrideSpec, guess: Guess, stages: Sequenc
         spec = stage_spec(base, stage, guess)
         ts = time.perf_counter()
         iterations, resolves = 0, 0
+        timing = {"first_evaluation": 0.0, "evaluation": 0.0, "ipopt": 0.0}
         previous = None
         while True:
             nlp = MultipleShooting(stride_ocp(model, spec), shoot)
@@ -144,6 +168,8 @@ def run_homotopy(model: Monoped, base: StrideSpec, guess: Guess, stages: Sequenc
                 replace(solver, max_iterations=stage.max_iterations)
             result = solve(nlp, guess, opts)
             iterations += result.iterations
+            for key in timing:
+                timing[key] += result.timing[key]
             if not result.success:
                 err = float("nan")
                 break
@@ -158,7 +184,7 @@ def run_homotopy(model: Monoped, base: StrideSpec, guess: Guess, stages: Sequenc
         n_steps = tuple(lay.n_steps or 0 for lay in nlp.layouts)
         rec = StageRecord(stage.name, result.status_name, bool(result.success), iterations,
                           float(result.objective), time.perf_counter() - ts, n_steps, err,
-                          resolves)
+                          resolves, stage.objective, **timing)
         records.append(rec)
         if log is not None:
             log(f"  stage {rec.name:<12} {rec.status:<28} {rec.iterations:5d} it  "

@@ -50,8 +50,8 @@ class StrideSpec:
     ``parameter_lower``/``parameter_upper`` are the free parameters' bounds
     (FREE_PARAMETER_NAMES order; equal values fix one), ``durations`` the (lower, upper)
     bounds of the descent, stance and ascent durations. ``motor_limits=False`` drops the
-    motor force and speed rows, ``limit_scale`` r > 1 loosens them to r times MODEL.md's
-    (relaxed homotopy stages); ``clearance`` is c of the swing
+    motor force and speed rows, ``limit_scale`` r > 1 loosens them to r times MODEL.md's,
+    ``limit_slack`` s > 0 by s absolute (relaxed homotopy stages); ``clearance`` is c of the swing
     clearance (0: plain y_f >= r_foot), tapered over ``taper`` of a phase at the
     touchdown and liftoff ends; ``friction`` is mu (0: no friction cone).
     """
@@ -66,6 +66,7 @@ class StrideSpec:
     motor_velocity: bool = True
     motor_limits: bool = True
     limit_scale: float = 1.0
+    limit_slack: float = 0.0
     clearance: float = 0.01
     taper: float = 0.25
     friction: float = 0.0
@@ -167,8 +168,8 @@ def stride_ocp(model: Monoped, spec: StrideSpec) -> Ocp:
                                    True)):
             if rows:
                 out.append(PathConstraint(kernel, len(names), rows=_rows(model, phase, rows, mu),
-                                          nodes=nodes, steps=steps, name=name,
-                                          row_names=names))
+                                          lower=-spec.limit_slack, nodes=nodes, steps=steps,
+                                          name=name, row_names=names))
         return out
 
     def clearance(phase: str, nodes: Sequence[int]) -> PathConstraint:

@@ -1,0 +1,357 @@
+"""`monoped-opt run`: one configuration, cost and speed, solved and certified.
+
+:func:`solve_stride` turns a validated `Config` into the stride OCP (`monoped.ocp`), runs the
+homotopy (`monoped.homotopy`) from each multi-start guess (or one final stage from a warm
+start), certifies every optimum by re-simulation with events (`shooting.certificate`) plus
+the model's own checks, and keeps the best certified one. :func:`write_result` writes
+``result.json`` (every number a reader needs, the motion included, so anyone can
+re-simulate it with another model) and ``trajectory.npz``.
+
+Model checks added to the generic certificate (MODEL.md section 4):
+
+* ``energy_balance``: over the re-simulated periodic stride, positive motor work =
+  damping + negative motor work + collision loss, residual relative to the positive work;
+* ``contact_drift`` (reported): the largest |g(q)| of the rolling contact over stance;
+* ``peak_friction_ratio`` (reported): the largest |lambda_x| / lambda_y over stance,
+  where lambda_y is at least 1 % of its peak (it vanishes at liftoff);
+* the exact costs of transport, integrated with max(., 0) on the re-simulated motion.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from monoped import kernels as kn
+from monoped.config import Config, StageConfig, StartConfig
+from monoped.guess import HopGuess, hop_guess
+from monoped.homotopy import HomotopyResult, Stage, run_homotopy
+from monoped.model import COST_NAMES, Monoped
+from monoped.ocp import StrideSpec
+from monoped.parameters import FREE_PARAMETER_NAMES, active_free_parameters
+from monoped.stride import PHASE_NAMES
+from shooting.certificate import CertificateOptions, certify
+from shooting.guess import Guess
+from shooting.hybrid import control_at
+from shooting.result import Result
+from shooting.solve import SolverOptions
+from shooting.transcription import ShootingOptions
+
+Log = Callable[[str], None]
+
+
+def _silent(msg: str) -> None:
+    return None
+
+
+def build_model(config: Config) -> Monoped:
+    return Monoped(config.model.hip, config.model.leg, **config.model.parameters)
+
+
+def base_spec(config: Config, model: Monoped) -> StrideSpec:
+    """The stride problem of a configuration (the last homotopy stage's)."""
+    from monoped.ocp import default_parameter_bounds
+
+    p = config.problem
+    c = p.constraints
+    lo, hi = default_parameter_bounds(model)
+    names = list(FREE_PARAMETER_NAMES)
+    for name, fp in config.model.free_parameters.items():
+        i = names.index(name)
+        if lo[i] == hi[i] == 0.0 and fp.lower is not None and fp.lower != 0.0:
+            continue  # an offset the configuration does not have
+        if fp.lower is not None:
+            lo[i] = fp.lower
+        if fp.upper is not None:
+            hi[i] = fp.upper
+    iv = p.intervals
+    return StrideSpec(
+        objective=p.cost, velocity=p.velocity, intervals=(iv.descent, iv.stance, iv.ascent),
+        smoothing=p.smoothing, leg_length=c.leg_length, motor_position=c.motor_position,
+        motor_force=c.motor_force, motor_velocity=c.motor_velocity,
+        clearance=c.swing_clearance, friction=c.friction_coefficient if c.friction_cone else 0.0,
+        parameter_lower=tuple(lo), parameter_upper=tuple(hi))
+
+
+def stages_of(config: Config) -> tuple[Stage, ...]:
+    def one(s: StageConfig) -> Stage:
+        iv = None if s.intervals is None else (s.intervals.descent, s.intervals.stance,
+                                               s.intervals.ascent)
+        return Stage(s.name, s.objective, s.smoothing, s.parameters, s.durations,
+                     s.motor_limits, s.limit_scale, s.limit_slack, s.proximal_durations, iv,
+                     s.max_iterations, s.integration_tolerance)
+
+    return tuple(one(s) for s in config.solver.homotopy)
+
+
+def solver_options(config: Config) -> SolverOptions:
+    s = config.solver
+    return SolverOptions(tolerance=s.tolerance, constraint_tolerance=s.constraint_tolerance,
+                         max_iterations=s.max_iterations,
+                         hessian_approximation=s.hessian_approximation,
+                         print_level=s.print_level, options=dict(s.options))
+
+
+def shooting_options(config: Config, n_steps: Any = None) -> ShootingOptions:
+    i = config.problem.integrator
+    steps = i.steps_per_interval if n_steps is None else n_steps
+    if i.scheme != "rk4" and n_steps is None:
+        steps = i.steps_per_interval
+    return ShootingOptions(method=i.scheme, n_steps=steps, rtol=i.rtol, atol=i.atol)
+
+
+def certificate_options(config: Config) -> CertificateOptions:
+    c = config.certificate
+    return CertificateOptions(state_tolerance=c.state_tolerance, time_tolerance=c.time_tolerance,
+                              constraint_tolerance=c.constraint_tolerance)
+
+
+def start_knobs(start: StartConfig, model: Monoped, config: Config) -> HopGuess:
+    """The guess knobs of one start; an ``initial`` of the config's free parameters wins."""
+    knobs = HopGuess(**{k: getattr(start, k) for k in HopGuess.__dataclass_fields__})
+    fp = config.model.free_parameters
+    for name, attr in (("k_l", "k_l"), ("k_alpha", "k_alpha"), ("ubar_alpha", "ubar_alpha"),
+                       ("ubar_l", "ubar_l")):
+        if name in fp and fp[name].initial is not None:
+            knobs = knobs.but(**{attr: fp[name].initial})
+    return knobs
+
+
+@dataclass
+class Candidate:
+    """One start's outcome."""
+
+    label: str
+    homotopy: HomotopyResult
+    certificate: Result | None
+    report: dict[str, Any]
+
+    @property
+    def certified(self) -> bool:
+        return bool(self.report.get("certified"))
+
+
+def solve_stride(config: Config, warm_start: dict[str, Any] | None = None,
+                 log: Log = _silent) -> tuple[Candidate, list[Candidate]]:
+    """Solve and certify (module docstring); returns the best candidate and all of them."""
+    model = build_model(config)
+    spec = base_spec(config, model)
+    stages = stages_of(config)
+    solver = solver_options(config)
+    candidates = []
+    if warm_start is not None:
+        guess = Guess.from_dict(warm_start["solution"], PHASE_NAMES)
+        steps = tuple(warm_start.get("n_steps") or [config.problem.integrator.steps_per_interval]
+                      * 3)
+        final = stages[-1] if stages else Stage("cost")
+        log(f"warm start from {warm_start.get('source', 'a result')} "
+            f"(v = {warm_start.get('velocity')}), one stage")
+        jobs = [("warm start", guess, shooting_options(config, steps), (final,))]
+    else:
+        jobs = []
+        for i, start in enumerate(config.solver.starts):
+            knobs = start_knobs(start, model, config)
+            guess = hop_guess(model, spec.velocity, spec.intervals, knobs)
+            jobs.append((f"start {i + 1}", guess, shooting_options(config), stages))
+    for label, guess, shoot, job_stages in jobs:
+        log(f"{label}:")
+        hom = run_homotopy(model, spec, guess, job_stages, solver, shoot, log=log)
+        cert = None
+        if hom.result.success:
+            cert = certify(hom.nlp, hom.result.solution, certificate_options(config),
+                           quad=kn.accounting_quad, nquad=kn.N_ACCOUNTING)
+        report = stride_report(config, model, hom, cert)
+        cand = Candidate(label, hom, cert, report)
+        candidates.append(cand)
+        verdict = "certified" if cand.certified else \
+            "NOT certified: " + "; ".join(report["certificate"]["reasons"])
+        log(f"  -> {report['status']}, COT {report['cot']:.6g} ({verdict}), "
+            f"{hom.seconds:.1f} s")
+    best = min(candidates, key=_rank)
+    return best, candidates
+
+
+def _rank(c: Candidate) -> tuple:
+    """Certified optima first, then converged ones, lowest cost of transport first."""
+    cot = c.report.get("cot")
+    cot = math.inf if cot is None or not math.isfinite(cot) else cot
+    return (not c.certified, not c.homotopy.success, cot)
+
+
+# -- the report -----------------------------------------------------------------------------
+
+
+def stride_report(config: Config, model: Monoped, hom: HomotopyResult,
+                  cert: Result | None) -> dict[str, Any]:
+    """Everything result.json holds (module docstring and issue 7's list)."""
+    r = hom.result
+    sol = r.solution
+    v = config.problem.velocity
+    names = list(FREE_PARAMETER_NAMES)
+    active = [fp.name for fp in active_free_parameters(model.hip, model.leg)]
+    out: dict[str, Any] = {
+        "configuration": {"hip": model.hip, "leg": model.leg},
+        "cost": config.problem.cost,
+        "velocity": v,
+        "status": r.status_name,
+        "success": bool(hom.success),
+        "message": r.message,
+        "cot_smoothed": float(r.objective) if hom.objective_is_cost else None,
+        "parameters": {n: float(sol.parameters[names.index(n)]) for n in active},
+        "apex_height": float(sol.states[0][0, kn.Q_Y]),
+        "phase_durations": dict(zip(PHASE_NAMES, map(float, sol.durations), strict=True)),
+        "stride_time": float(sol.durations.sum()),
+        "iterations": int(sum(s.iterations for s in hom.stages)),
+        "timing": {"compile": float(hom.stages_first_evaluation),
+                   "evaluation": float(hom.evaluation_seconds),
+                   "ipopt": float(hom.ipopt_seconds), "total": float(hom.seconds)},
+        "stages": [s.to_dict() for s in hom.stages],
+        "n_steps": list(hom.stages[-1].n_steps) if hom.stages else None,
+        "intervals": dict(zip(PHASE_NAMES, sol.intervals, strict=True)),
+        "constraint_violation": float(r.constraint_violation),
+        "binding": list(r.binding[:20]),
+        "coordinates": list(model.coordinates),
+        "initial_state": sol.states[0][0].tolist(),
+        "controls": {name: {"times": sol.node_times(i).tolist(),
+                            "values": sol.controls[i].tolist()}
+                     for i, name in enumerate(PHASE_NAMES)},
+    }
+    out.update(_physics(config, model, sol, cert))
+    return out
+
+
+def _physics(config: Config, model: Monoped, sol: Guess, cert: Result | None) -> dict[str, Any]:
+    """Exact costs, losses, energy balance and contact checks from the re-simulation."""
+    nan = float("nan")
+    empty = {"cot": nan, "costs": {}, "losses": {}, "positive_work": {},
+             "electrical_losses": {}, "energy_balance_residual": nan,
+             "resimulation_max_error": nan, "contact_drift": nan, "peak_friction_ratio": nan,
+             "certified": False,
+             "certificate": {"success": False, "checks": {},
+                             "reasons": ["the solver did not converge"]}}
+    if cert is None:
+        return empty
+    sim = cert.simulation
+    checks = {k: _plain(v) for k, v in cert.checks.items()}
+    reasons = list(cert.reasons)
+    if not checks["phase_sequence"]["passed"]:
+        empty["certificate"] = {"success": False, "checks": checks, "reasons": reasons}
+        empty["resimulation_max_error"] = float(checks["node_states"]["value"])
+        return empty
+    p = sol.parameters
+    Q = np.sum([ph.q for ph in sim.phases], axis=0)
+    acc = dict(zip(kn.ACCOUNTING_NAMES, map(float, Q), strict=True))
+    v = config.problem.velocity
+    T = float(sim.phases[-1].t1 - sim.phases[0].t0)
+    weight = model.fixed.m1 + model.fixed.m2 + model.fixed.m3   # m_o g, g = 1
+    td = sim.x_minus[0]
+    _, collision = model.impact(td[:model.nq], td[model.nq:], p)
+    losses = {"damping_hip": acc["damping_hip"], "damping_leg": acc["damping_leg"],
+              "negative_work_hip": acc["negative_work_hip"],
+              "negative_work_leg": acc["negative_work_leg"], "collision": float(collision)}
+    positive = acc["positive_work_hip"] + acc["positive_work_leg"]
+    residual = abs(positive - sum(losses.values())) / max(positive, 1e-12)
+    tol = config.certificate.energy_tolerance
+    checks["energy_balance"] = {"value": residual, "tolerance": tol,
+                                "passed": bool(residual <= tol)}
+    if residual > tol:
+        reasons.append(f"the energy balance of the re-simulated stride is off by {residual:.3g}"
+                       " of the positive motor work")
+    drift, friction = _stance_checks(model, sim, sol)
+    costs = {name: acc[name] / (weight * v * T) for name in COST_NAMES}
+    success = all(c["passed"] for c in checks.values())
+    return {
+        "cot": costs[config.problem.cost], "costs": costs, "losses": losses,
+        "losses_cot": {k: x / (weight * v * T) for k, x in losses.items()},
+        "positive_work": {"hip": acc["positive_work_hip"], "leg": acc["positive_work_leg"]},
+        "electrical_losses": {"hip": acc["electrical_losses_hip"],
+                              "leg": acc["electrical_losses_leg"]},
+        "energy_balance_residual": residual,
+        "resimulation_max_error": float(checks["node_states"]["value"]),
+        "contact_drift": drift, "peak_friction_ratio": friction,
+        "certified": bool(success),
+        "certificate": {"success": bool(success), "checks": checks, "reasons": reasons},
+    }
+
+
+def _stance_checks(model: Monoped, sim: Result, sol: Guess) -> tuple[float, float]:
+    stance = sim.phases[1]
+    nq = model.nq
+    c = model.contact_constraints(stance.x0[:nq], 0.0)[0]
+    drift = 0.0
+    lam = []
+    for t, x in zip(stance.t_steps, stance.x_steps, strict=True):
+        drift = max(drift, float(np.abs(model.contact_constraints(x[:nq], c)).max()))
+        u = control_at(_grid(sol, 1), t - stance.t0, model.nu)
+        lam.append(model.stance_acceleration(x[:nq], x[nq:], u, sol.parameters)[1])
+    lam = np.array(lam)
+    ok = lam[:, 1] >= 0.01 * lam[:, 1].max()
+    ratio = float(np.max(np.abs(lam[ok, 0]) / lam[ok, 1])) if ok.any() else float("nan")
+    return drift, ratio
+
+
+def _grid(sol: Guess, i: int) -> Any:
+    from shooting.hybrid import ControlGrid
+
+    return ControlGrid(sol.node_times(i), sol.controls[i])
+
+
+def _plain(obj: Any) -> Any:
+    """JSON-ready: numpy scalars and arrays to Python numbers and lists."""
+    if isinstance(obj, dict):
+        return {k: _plain(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_plain(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None if math.isnan(obj) else obj
+    return obj
+
+
+# -- files ----------------------------------------------------------------------------------
+
+
+def write_result(out: Path, best: Candidate, candidates: list[Candidate],
+                 config_dict: dict[str, Any]) -> Path:
+    """``out/result.json`` (atomically) and ``out/trajectory.npz``; returns the json path."""
+    out.mkdir(parents=True, exist_ok=True)
+    sol = best.homotopy.result.solution
+    doc = dict(best.report)
+    doc["starts"] = [{"label": c.label, "status": c.report["status"], "cot": c.report["cot"],
+                      "certified": c.certified, "parameters": c.report["parameters"],
+                      "seconds": c.homotopy.seconds} for c in candidates]
+    doc["chosen_start"] = best.label
+    doc["solution"] = sol.to_dict(PHASE_NAMES)
+    doc["config"] = config_dict
+    doc["written"] = time.strftime("%Y-%m-%dT%H:%M:%S%z")
+    path = out / "result.json"
+    tmp = out / "result.json.tmp"
+    tmp.write_text(json.dumps(_plain(doc), indent=1, allow_nan=True))
+    tmp.replace(path)
+    if best.certificate is not None:
+        sim = best.certificate.simulation
+        u = []
+        for ph in sim.phases:
+            grid = _grid(sol, ph.index)
+            u.append(np.array([control_at(grid, t - ph.t0, 2) for t in ph.t_steps]))
+        np.savez(out / "trajectory.npz", t=sim.t, x=np.asarray(sim.x), phase=sim.phase,
+                 u=np.concatenate(u), t_events=sim.t_events,
+                 coordinates=np.array(best.report["coordinates"]),
+                 **{f"nodes_{n}": s for n, s in zip(PHASE_NAMES, sol.states, strict=True)},
+                 **{f"controls_{n}": c for n, c in zip(PHASE_NAMES, sol.controls, strict=True)})
+    return path
+
+
+__all__ = ["Candidate", "base_spec", "build_model", "solve_stride", "stride_report",
+           "write_result"]
+
