@@ -151,7 +151,7 @@ class StartConfig:
 
 def _default_starts() -> list[StartConfig]:
     return [StartConfig(flight_time=0.6, k_alpha=0.01),
-            StartConfig(flight_time=0.9, k_l=300.0, k_alpha=2.0)]
+            StartConfig(flight_time=0.9, k_l=50.0, k_alpha=0.01)]
 
 
 def _default_homotopy() -> list[StageConfig]:

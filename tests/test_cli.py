@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -49,12 +50,37 @@ def test_missing_config_file_exits_2(tmp_path):
     assert result.returncode == 2 and "no such file" in result.stderr
 
 
-def test_run_default_config_describes_the_problem(tmp_path):
-    result = cli("run", "configs/default.yaml", "--out", str(tmp_path / "out"))
-    assert result.returncode == 0, result.stderr
-    assert "PEA hip / SEA leg" in result.stdout
-    assert "positive_motor_work" in result.stdout and "1.025" in result.stdout
-    assert (tmp_path / "out" / "config.resolved.yaml").exists()
+def test_run_writes_a_result_and_says_when_it_is_not_certified(tmp_path):
+    """A run stopped early (one short stage) still writes result.json with the reasons and
+    exits 4, not 0: an uncertified result is never presented as an optimum."""
+    out = tmp_path / "out"
+    result = cli("run", "configs/default.yaml", "--out", str(out),
+                 "--set", "solver.starts=[{flight_time: 0.6}]",
+                 "--set", "solver.homotopy=[{name: short, objective: effort, max_iterations: 2}]",
+                 "--set", "problem.intervals={descent: 3, stance: 4, ascent: 3}")
+    assert result.returncode == 4, result.stderr
+    assert "PEA hip / SEA leg" in result.stdout and "NOT certified" in result.stdout
+    doc = json.loads((out / "result.json").read_text())
+    assert doc["certified"] is False and doc["certificate"]["reasons"]
+    assert doc["configuration"] == {"hip": "PEA", "leg": "SEA"} and doc["velocity"] == 1.025
+    assert (out / "config.resolved.yaml").exists()
+
+
+def test_set_overrides_are_validated_like_the_file(tmp_path):
+    result = cli("run", "configs/default.yaml", "--set", "problem.velocty=0.8")
+    assert result.returncode == 2 and "problem.velocty" in result.stderr
+    assert "did you mean 'velocity'" in result.stderr
+    result = cli("run", "configs/default.yaml", "--set", "problem.velocity=-3")
+    assert result.returncode == 2 and "problem.velocity: expected" in result.stderr
+    result = cli("run", "configs/default.yaml", "--set", "velocity")
+    assert result.returncode == 2 and "KEY=VALUE" in result.stderr
+
+
+def test_bad_warm_start_file_exits_2(tmp_path):
+    bad = tmp_path / "result.json"
+    bad.write_text("{}")
+    result = cli("run", "configs/default.yaml", "--warm-start", str(bad))
+    assert result.returncode == 2 and "result.json" in result.stderr
 
 
 def test_unfinished_subcommands_exit_3(tmp_path):

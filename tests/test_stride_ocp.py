@@ -1,0 +1,98 @@
+"""The stride OCP of MODEL.md section 4 (monoped/ocp.py) as the NLP Ipopt sees.
+
+* Exact first derivatives: the full NLP Jacobian (matching through flight and stance,
+  the impact linkage, touchdown/liftoff switching, motor limits at nodes and on steps,
+  swing clearance and lambda_y on steps, touchdown impulse, periodicity with the x shift
+  v T) and the objective gradient (cost of transport per duration) equal central finite
+  differences, in configurations with parallel and series joints and with the friction
+  cone on.
+* The block-wise exact Hessian of the Lagrangian equals central differences of the
+  Lagrangian's exact gradient.
+* The built-in guess is a periodic hop: x(T) = v T, the ascent ends where the descent
+  starts, touchdown and liftoff at the foot height r_foot, the foot rolling in stance.
+"""
+
+import numpy as np
+import pytest
+from finite_differences import central_fd
+
+from monoped import Monoped
+from monoped import kernels as kn
+from monoped.guess import HopGuess, hop_guess
+from monoped.ocp import StrideSpec, stride_ocp
+from shooting.hessian import BlockHessian
+from shooting.transcription import MultipleShooting, ShootingOptions
+
+SMALL = (3, 4, 3)
+
+
+def stride_point(hip, leg, friction=0.0, seed=0):
+    model = Monoped(hip, leg)
+    spec = StrideSpec(velocity=0.8, intervals=SMALL, smoothing=0.05, friction=friction,
+                      objective="positive_electrical_work")
+    nlp = MultipleShooting(stride_ocp(model, spec), ShootingOptions("rk4", 3))
+    guess = hop_guess(model, 0.8, SMALL, HopGuess(flight_time=0.5, k_alpha=3.0))
+    rng = np.random.default_rng(seed)
+    w = nlp.pack(guess)
+    w += 1e-3 * rng.normal(size=w.size) / nlp.x_scaling   # off the guess's symmetries
+    w[nlp.pcols] = np.maximum(w[nlp.pcols], 0.05)
+    w[nlp.pcols[[4, 5]]] = 0.01 * (model.hip == "PEA"), 0.02 * (model.leg == "PEA")
+    return model, nlp, w
+
+
+@pytest.mark.parametrize(("hip", "leg", "friction"), [("PEA", "SEA", 0.0), ("SEA", "PEA", 0.8)])
+def test_stride_jacobian_and_gradient_match_finite_differences(hip, leg, friction):
+    model, nlp, w = stride_point(hip, leg, friction)
+    ev = nlp.evaluate(w)
+    rows, cols = nlp.jacobian_structure()
+    J = np.zeros((nlp.m, nlp.n))
+    J[rows, cols] = ev.jac
+    fd = central_fd(lambda z: nlp.evaluate(z, derivatives=False).g, w)
+    scale = np.maximum(1.0, np.abs(fd).max(axis=1, keepdims=True))
+    err = np.abs(J - fd) / scale
+    worst = np.unravel_index(err.argmax(), err.shape)
+    assert err.max() < 1e-6, (nlp.row_names[worst[0]], nlp.variable_name(worst[1]), err.max())
+    fd_f = central_fd(lambda z: np.array([nlp.evaluate(z, derivatives=False).f]), w)[0]
+    np.testing.assert_allclose(ev.grad, fd_f, rtol=1e-6, atol=1e-8)
+
+
+def test_stride_hessian_matches_finite_differences_of_the_gradient():
+    model, nlp, w = stride_point("SEA", "SEA", seed=2)
+    rng = np.random.default_rng(5)
+    lam = rng.normal(size=nlp.m)
+    sigma = 0.8
+    hb = BlockHessian(nlp)
+    H = np.zeros((nlp.n, nlp.n))
+    r, c = hb.structure()
+    H[r, c] = hb.values(w, lam, sigma)
+    H = H + np.tril(H, -1).T
+    rows, cols = nlp.jacobian_structure()
+    free = nlp.lower < nlp.upper
+
+    def lagrangian_gradient(z):
+        ev = nlp._evaluate(z, True)
+        return sigma * ev.grad + np.bincount(cols, weights=ev.jac * lam[rows], minlength=nlp.n)
+
+    fd = central_fd(lagrangian_gradient, w, rel=1e-5)
+    fd = 0.5 * (fd + fd.T)
+    sub = np.ix_(free, free)     # Ipopt never reads the rows of fixed variables
+    assert np.abs(H[sub] - fd[sub]).max() <= 1e-5 * np.abs(fd[sub]).max()
+
+
+@pytest.mark.parametrize(("hip", "leg"), [("PEA", "PEA"), ("SEA", "SEA")])
+def test_built_in_guess_is_a_periodic_rolling_hop(hip, leg):
+    model = Monoped(hip, leg)
+    v = 1.025
+    g = hop_guess(model, v, (6, 8, 6))
+    nq = model.nq
+    start, end = g.states[0][0], g.states[2][-1]
+    assert end[kn.Q_X] == pytest.approx(v * g.durations.sum())
+    np.testing.assert_allclose(np.delete(end, kn.Q_X), np.delete(start, kn.Q_X), atol=1e-12)
+    r = model.fixed.r_foot
+    assert model.foot_position(g.states[0][-1][:nq])[1] == pytest.approx(r, abs=1e-12)
+    assert model.foot_position(g.states[2][0][:nq])[1] == pytest.approx(r, abs=1e-12)
+    c = model.contact_constraints(g.states[1][0][:nq], 0.0)[0]
+    for x in g.states[1]:
+        np.testing.assert_allclose(model.contact_constraints(x[:nq], c), 0.0, atol=1e-12)
+        np.testing.assert_allclose(model.contact_jacobian(x[:nq]) @ x[nq:], 0.0, atol=1e-12)
+    assert start[nq + kn.Q_Y] == 0.0 and start[kn.Q_X] == 0.0
