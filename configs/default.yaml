@@ -55,6 +55,7 @@ certificate:                  # re-simulation with events of every optimum (READ
   time_tolerance: 1.0e-6      # switching times
   constraint_tolerance: 1.0e-4  # path constraints and bounds between the NLP's samples
   energy_tolerance: 1.0e-5    # energy balance, relative to the positive motor work
+  refinements: 2              # re-solves with doubled steps where the failure is the discretization's
 
 study:                        # used by `monoped-opt study`
   velocities: {start: 0.025, stop: 1.825, step: 0.1}   # or a list [0.025, 0.525]

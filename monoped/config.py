@@ -193,6 +193,9 @@ class CertificateConfig:
                                                                         open_lo=True))
     # energy balance residual relative to the positive motor work
     energy_tolerance: float = field(default=1e-5, metadata=_bounds(0.0, 1.0, open_lo=True))
+    # re-solves of the last stage with doubled steps where the certificate failed on the
+    # discretization (node states, switching times, constraints between samples)
+    refinements: int = field(default=2, metadata=_bounds(0, 10))
 
 
 @dataclass(frozen=True)

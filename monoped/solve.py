@@ -23,7 +23,7 @@ import json
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -163,11 +163,30 @@ def solve_stride(config: Config, warm_start: dict[str, Any] | None = None,
     for label, guess, shoot, job_stages in jobs:
         log(f"{label}:")
         hom = run_homotopy(model, spec, guess, job_stages, solver, shoot, log=log)
-        cert = None
-        if hom.result.success:
-            cert = certify(hom.nlp, hom.result.solution, certificate_options(config),
-                           quad=kn.accounting_quad, nquad=kn.N_ACCOUNTING)
+        cert = _certify(config, hom)
+        history = []
+        final = job_stages[-1]
+        for _ in range(config.certificate.refinements):
+            phases = _discretization_failures(cert)
+            if not phases:
+                break
+            history.append(_plain({k: v for k, v in cert.items() if k != "simulation"}))
+            steps = list(hom.nlp.options.n_steps) if isinstance(hom.nlp.options.n_steps,
+                                                                tuple) else \
+                [hom.nlp.layouts[i].n_steps for i in range(3)]
+            for name in phases:
+                steps[PHASE_NAMES.index(name)] *= 2
+            log(f"  certificate failed on the discretization ({'; '.join(cert.reasons)}):"
+                f" steps {steps}, re-solving the last stage")
+            tighter = replace(final, integration_tolerance=final.integration_tolerance / 10)
+            more = run_homotopy(model, spec, hom.result.solution, (tighter,), solver,
+                                replace(hom.nlp.options, n_steps=tuple(steps)), log=log)
+            more.stages = hom.stages + more.stages
+            more.seconds += hom.seconds
+            hom = more
+            cert = _certify(config, hom)
         report = stride_report(config, model, hom, cert)
+        report["certificate_history"] = history
         cand = Candidate(label, hom, cert, report)
         candidates.append(cand)
         verdict = "certified" if cand.certified else \
@@ -176,6 +195,28 @@ def solve_stride(config: Config, warm_start: dict[str, Any] | None = None,
             f"{hom.seconds:.1f} s")
     best = min(candidates, key=_rank)
     return best, candidates
+
+
+def _certify(config: Config, hom: HomotopyResult) -> Result | None:
+    if not hom.result.success:
+        return None
+    return certify(hom.nlp, hom.result.solution, certificate_options(config),
+                   quad=kn.accounting_quad, nquad=kn.N_ACCOUNTING)
+
+
+def _discretization_failures(cert: Result | None) -> list[str]:
+    """Phases to refine when the certificate failed only where a finer integration (more
+    steps, hence more samples of the path constraints) can help; [] otherwise."""
+    if cert is None or cert.success:
+        return []
+    checks = cert.checks
+    refinable = ("node_states", "path_constraints", "switching_times")
+    if any(not c["passed"] for k, c in checks.items() if k not in refinable):
+        return []
+    phases = {c.get("phase") for k, c in checks.items() if k in refinable and not c["passed"]}
+    if "switching_times" in checks and not checks["switching_times"]["passed"]:
+        phases |= set(PHASE_NAMES)
+    return sorted(p for p in phases if p in PHASE_NAMES)
 
 
 def _rank(c: Candidate) -> tuple:

@@ -97,8 +97,8 @@ def certify(nlp: MultipleShooting, solution: Guess, options: CertificateOptions 
         reasons.append(f"phase {ph.name} ended at t = {t_sim[worst]:.9g} in the "
                        f"re-simulation, {dt[worst]:.3g} {when} the NLP's {t_nlp[worst]:.9g}"
                        + (f": {guard} fired between nodes" if when == "before" else ""))
-    node_dev, where = _node_deviation(nlp, solution, sim, n)
-    checks["node_states"] = _check(node_dev, opt.state_tolerance, where=where)
+    node_dev, where, phase = _node_deviation(nlp, solution, sim, n)
+    checks["node_states"] = _check(node_dev, opt.state_tolerance, where=where, phase=phase)
     if not checks["node_states"]["passed"]:
         reasons.append(f"the re-simulated state departs from the NLP's nodes by {node_dev:.3g}"
                        f" (state-scale units) at {where}")
@@ -106,6 +106,7 @@ def certify(nlp: MultipleShooting, solution: Guess, options: CertificateOptions 
     worst_path = max(path.items(), key=lambda kv: kv[1][0], default=(None, (0.0, "")))
     checks["path_constraints"] = _check(worst_path[1][0], opt.constraint_tolerance,
                                         worst=worst_path[0], where=worst_path[1][1],
+                                        phase=(worst_path[0] or "").split(".")[0] or None,
                                         per_constraint={k: v[0] for k, v in path.items()})
     if not checks["path_constraints"]["passed"]:
         reasons.append(f"path constraint {worst_path[0]} is violated by {worst_path[1][0]:.3g}"
@@ -118,15 +119,15 @@ def certify(nlp: MultipleShooting, solution: Guess, options: CertificateOptions 
 
 
 def _node_deviation(nlp: MultipleShooting, solution: Guess, sim: Result,
-                    n: int) -> tuple[float, str]:
-    worst, where = 0.0, ""
+                    n: int) -> tuple[float, str, str | None]:
+    worst, where, phase = 0.0, "", None
     if n == 0:
-        return np.inf, "no phase was simulated"
+        return np.inf, "no phase was simulated", None
     for i in range(n):
         lay = nlp.layouts[i]
         ph = sim.phases[i]
         if ph.x_steps.shape[1] != lay.nx:
-            return np.inf, f"phase {lay.phase.name}: state size differs"
+            return np.inf, f"phase {lay.phase.name}: state size differs", lay.phase.name
         dense = HybridSolution([ph])
         times = ph.t0 + solution.node_times(i)
         xs = dense(times)
@@ -135,7 +136,8 @@ def _node_deviation(nlp: MultipleShooting, solution: Guess, sim: Result,
         k, j = np.unravel_index(int(np.argmax(dev)), dev.shape)
         if dev[k, j] > worst:
             worst, where = float(dev[k, j]), f"phase {lay.phase.name}, node {k}, state {j}"
-    return worst, where
+            phase = lay.phase.name
+    return worst, where, phase
 
 
 def _constraint_violations(nlp: MultipleShooting, solution: Guess, sim: Result,

@@ -1,0 +1,92 @@
+"""Every shipped configuration x cost config at given speeds, solved by `monoped-opt run`'s
+pipeline (built-in guess, multi-start, homotopy, certificate): one row per run.
+
+    python benchmarks/configurations.py [--velocities 0.525 1.025] [--jobs 2]
+                                        [--out results/configurations] [--json PATH]
+
+Each run is a separate process (`monoped-opt run CONFIG --set problem.velocity=V`), `--jobs`
+at a time, writing its result.json under --out; the table is built from those files (so
+an interrupted batch resumes: finished runs are skipped). Prints a Markdown table: COT,
+parameters, iterations, wall time, certificate.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+SHORT = {"k_alpha": "k_a", "k_l": "k_l", "ubar_alpha": "ub_a", "ubar_l": "ub_l",
+         "u_off_alpha": "off_a", "u_off_l": "off_l"}
+
+
+def runs(velocities: list[float]) -> list[tuple[str, Path, float]]:
+    out = [("default", ROOT / "configs" / "default.yaml", 1.025)]
+    for cfg in sorted((ROOT / "configs").glob("*_*_*.yaml")):
+        for v in velocities:
+            out.append((f"{cfg.stem}@{v}", cfg, v))
+    return out
+
+
+def run_one(name: str, cfg: Path, v: float, out: Path) -> dict:
+    folder = out / name
+    result = folder / "result.json"
+    if not result.exists():
+        folder.mkdir(parents=True, exist_ok=True)
+        t = time.perf_counter()
+        exe = Path(sys.executable).with_name("monoped-opt")
+        with open(folder / "run.log", "w") as log:
+            subprocess.run([str(exe), "run", str(cfg), "--out", str(folder), "--set",
+                            f"problem.velocity={v}"], stdout=log, stderr=subprocess.STDOUT,
+                           cwd=ROOT, check=False)
+        (folder / "wall.txt").write_text(f"{time.perf_counter() - t:.2f}\n")
+    doc = json.loads(result.read_text()) if result.exists() else {}
+    wall = folder / "wall.txt"
+    doc["wall"] = float(wall.read_text()) if wall.exists() else None
+    doc["name"] = name
+    return doc
+
+
+def table(rows: list[dict]) -> str:
+    head = "| run | COT | status | certified | parameters | iterations | wall s | note |"
+    lines = [head, "|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        if "status" not in r:
+            lines.append(f"| {r['name']} | | no result | | | | | |")
+            continue
+        par = ", ".join(f"{SHORT[k]} {v:.4g}" for k, v in r["parameters"].items())
+        note = "" if r["certified"] else "; ".join(r["certificate"]["reasons"])[:120]
+        cot = r["cot"]
+        lines.append(f"| {r['name']} | {cot:.5g} | {r['status']} | "
+                     f"{'yes' if r['certified'] else 'no'} | {par} | {r['iterations']} | "
+                     f"{r['wall']:.1f} | {note} |" if cot is not None else
+                     f"| {r['name']} | - | {r['status']} | no | {par} | {r['iterations']} | "
+                     f"{r['wall']:.1f} | {note} |")
+    return "\n".join(lines)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--velocities", type=float, nargs="+", default=[0.525, 1.025])
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--out", type=Path, default=ROOT / "results" / "configurations")
+    ap.add_argument("--json", type=Path, default=None)
+    a = ap.parse_args()
+    todo = runs(a.velocities)
+    with ThreadPoolExecutor(a.jobs) as pool:
+        rows = list(pool.map(lambda r: run_one(*r, a.out), todo))
+    print(table(rows))
+    if a.json:
+        keep = ("name", "cot", "status", "certified", "parameters", "iterations", "wall",
+                "phase_durations", "apex_height", "energy_balance_residual",
+                "resimulation_max_error", "timing")
+        a.json.write_text(json.dumps([{k: r.get(k) for k in keep} for r in rows], indent=1))
+
+
+if __name__ == "__main__":
+    main()
