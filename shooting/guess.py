@@ -9,7 +9,7 @@ dual warm start). :func:`resample` moves a guess onto other grids.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -46,8 +46,8 @@ class Guess:
     parameters: np.ndarray
     durations: np.ndarray
     multipliers: Multipliers | None = None
-    layout: tuple = field(default=())
-    """The NLP layout the multipliers belong to (set by the transcription)."""
+    layout: str = ""
+    """The NLP layout the multipliers belong to (the transcription's ``layout_key``)."""
 
     def __post_init__(self) -> None:
         self.states = [np.array(s, dtype=float, ndmin=2) for s in self.states]
@@ -106,7 +106,7 @@ class Guess:
         }
         if self.multipliers is not None:
             out["multipliers"] = self.multipliers.to_dict()
-            out["layout"] = list(self.layout)
+            out["layout"] = self.layout
         return out
 
     @classmethod
@@ -118,7 +118,7 @@ class Guess:
                 np.asarray([d["durations"][n] for n in phase_names], float))
         if "multipliers" in d:
             g.multipliers = Multipliers.from_dict(d["multipliers"])
-            g.layout = tuple(d.get("layout", ()))
+            g.layout = str(d.get("layout", ""))
         return g
 
 

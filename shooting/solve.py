@@ -178,7 +178,7 @@ def solve(nlp: MultipleShooting, guess: Guess, options: SolverOptions | None = N
     }
     if opt.max_wall_time is not None:
         ipopt_options["max_wall_time"] = float(opt.max_wall_time)
-    warm = guess.multipliers is not None and tuple(guess.layout) == nlp.layout_key
+    warm = guess.multipliers is not None and guess.layout == nlp.layout_key
     if warm:
         ipopt_options.update({
             "warm_start_init_point": "yes", "mu_init": opt.warm_start_mu,

@@ -272,9 +272,13 @@ class MultipleShooting:
         return f"T.{self.ocp.phases[j - int(self.tcols[0])].name}"
 
     @property
-    def layout_key(self) -> tuple:
-        """Identifies the NLP's layout (multipliers can be reused between equal keys)."""
-        return (self.n, self.m, self.nnz, tuple(b.name for b in self.blocks))
+    def layout_key(self) -> str:
+        """Identifies the NLP's layout, as a digest that survives JSON: multipliers can be
+        reused between NLPs of equal keys (same variables, same constraint rows)."""
+        import hashlib
+
+        text = repr((self.n, self.m, self.nnz, self.row_names))
+        return hashlib.sha1(text.encode()).hexdigest()
 
     # -- constraints ---------------------------------------------------------------------
     def _layout_constraints(self) -> None:
@@ -476,7 +480,7 @@ class MultipleShooting:
         where the variables are the same; for a re-solve on other step counts."""
         mult = guess.multipliers
         out = guess.copy()
-        out.multipliers, out.layout = None, ()
+        out.multipliers, out.layout = None, ""
         if mult is None or other.n != self.n or mult.constraints.shape[0] != other.m:
             return out
         index = {name: i for i, name in enumerate(other.row_names)}

@@ -141,3 +141,27 @@ def test_certificate_catches_a_violation_between_nodes():
     assert not cert.success
     assert not cert.checks["path_constraints"]["passed"]
     assert any("floor" in s for s in cert.reasons)
+
+
+def test_warm_start_survives_a_json_round_trip():
+    """A solution written as JSON (as result.json holds it) and read back warm-starts the
+    same NLP with its multipliers: Ipopt starts at the optimum and stops within a few
+    iterations, at the same objective."""
+    import dataclasses
+    import json
+
+    p = [1.2, 0.3, 0.8]
+    ocp = dataclasses.replace(rich_nlp().ocp, parameter_lower=p, parameter_upper=p, point=())
+    nlp = MultipleShooting(ocp)
+    guess = nlp.unpack(np.clip(np.zeros(nlp.n), nlp.lower, nlp.upper))
+    guess.durations[:] = [0.7, 0.5]
+    guess.parameters[:] = p
+    first = solve(nlp, guess)
+    assert first.success, first.message
+    names = [ph.name for ph in ocp.phases]
+    back = Guess.from_dict(json.loads(json.dumps(first.solution.to_dict(names))), names)
+    assert back.layout == nlp.layout_key
+    again = solve(nlp, back)
+    assert again.warm_start and again.success
+    assert again.iterations <= 5 < first.iterations
+    assert again.objective == pytest.approx(first.objective, rel=1e-7)
