@@ -172,6 +172,21 @@ def stride_ocp(model: Monoped, spec: StrideSpec) -> Ocp:
                                           name=name, row_names=names))
         return out
 
+    def bounds_on_steps(phase: str) -> list[PathConstraint]:
+        """The state bounds (variable bounds at the nodes) between the nodes, on the
+        integrator's interior steps: a stiff leg overshoots l_max between two nodes."""
+        names = model.path_constraint_names(phase, mu)
+        rows = []
+        if spec.leg_length:
+            rows += ["l_min", "l_max"]
+        if spec.motor_position:
+            rows += [n for n in names if n.startswith("u_")]
+        if not rows:
+            return []
+        kernel = kn.flight_path if phase == "flight" else kn.stance_path
+        return [PathConstraint(kernel, len(names), rows=_rows(model, phase, rows, mu),
+                               nodes=(), steps=True, name="state_bounds", row_names=names)]
+
     def clearance(phase: str, nodes: Sequence[int]) -> PathConstraint:
         c, width = spec.clearance, spec.taper
         return PathConstraint(kn.touchdown_guard, 1,
@@ -180,7 +195,7 @@ def stride_ocp(model: Monoped, spec: StrideSpec) -> Ocp:
                               nodes=nodes, steps=True, scale=0.1, name="swing_clearance",
                               row_names=("foot_height",))
 
-    stance_path = limit_rows("stance", None) + [
+    stance_path = limit_rows("stance", None) + bounds_on_steps("stance") + [
         PathConstraint(kn.liftoff_guard, 1, lower=0.0, nodes=range(Ns), steps=True,
                        name="normal_force", row_names=("lambda_y",))]
     if mu > 0.0:
@@ -203,14 +218,15 @@ def stride_ocp(model: Monoped, spec: StrideSpec) -> Ocp:
     durations = spec.durations
     phases = [
         OcpPhase(PHASE_NAMES[0], flight, Nd, durations[0], lo, hi, start_lo, start_hi,
-                 path=limit_rows("flight", None) + [clearance(PHASE_NAMES[0], range(Nd))],
+                 path=limit_rows("flight", None) + bounds_on_steps("flight")
+                 + [clearance(PHASE_NAMES[0], range(Nd))],
                  lagrange=lagrange, guard=Guard(kn.touchdown_guard, -1, name="touchdown"),
                  jump=Jump(kn.impact_jump, name="impact"), state_scale=scale),
         OcpPhase(PHASE_NAMES[1], stance, Ns, durations[1], lo, hi, path=stance_path,
                  lagrange=lagrange, guard=Guard(kn.liftoff_guard, -1, name="liftoff"),
                  entry_data=contact_at_entry, state_scale=scale),
         OcpPhase(PHASE_NAMES[2], flight, Na, durations[2], lo, hi,
-                 path=limit_rows("flight", range(1, Na))
+                 path=limit_rows("flight", range(1, Na)) + bounds_on_steps("flight")
                  + [clearance(PHASE_NAMES[2], range(1, Na))],
                  lagrange=lagrange, guard=Guard(apex_guard, -1, name="apex"), switching=False,
                  state_scale=scale),
