@@ -61,19 +61,26 @@ def describe_problem(config: Config) -> str:
         f"integrator    {p.integrator.scheme}",
         "free parameters:",
     ]
+    from monoped.solve import base_spec
+
+    spec = base_spec(config, model)
     for fp in active_free_parameters(m.hip, m.leg):
-        own = m.free_parameters.get(fp.name)
-        lower = fp.lower if own is None or own.lower is None else own.lower
-        upper = fp.upper if own is None or own.upper is None else own.upper
-        initial = fp.initial if own is None or own.initial is None else own.initial
-        lines.append(f"  {fp.name:<12} in [{lower:g}, {upper:g}], initial {initial:g}")
+        i = model.parameter_names.index(fp.name)
+        lower, upper = spec.parameter_lower[i], spec.parameter_upper[i]
+        if lower == upper:
+            why = " (a body-pitch offset: README, departures)" if fp.name == "u_off_alpha" \
+                else ""
+            lines.append(f"  {fp.name:<12} fixed at {lower:g}{why}")
+        else:
+            lines.append(f"  {fp.name:<12} in [{lower:g}, {upper:g}]")
     c = p.constraints
     switches = [k for k in ("leg_length", "motor_position", "motor_force", "motor_velocity",
                             "friction_cone") if getattr(c, k)]
     lines.append(f"constraints   {', '.join(switches)}; swing clearance {c.swing_clearance}")
     s = config.solver
-    lines.append(f"solver        Ipopt, tol {s.tolerance:g}, max_iter {s.max_iterations}, "
-                 f"hessian {s.hessian_approximation}")
+    lines.append(f"solver        Ipopt, tol {s.tolerance:g}, max_iter {s.max_iterations} per "
+                 f"stage, hessian {s.hessian_approximation}; {len(s.starts)} start(s) x "
+                 f"{len(s.homotopy)} homotopy stages")
     return "\n".join(lines)
 
 
