@@ -62,7 +62,8 @@ study:                        # used by `monoped-opt study`
   configurations: [PEA/PEA, PEA/SEA, SEA/PEA, SEA/SEA] # hip/leg
   costs: [positive_motor_work, electrical_losses, positive_electrical_work]
   output: results/study
-  workers: 1
+  workers: null               # parallel chains (local processes); null: the number of cores
+  scheduler: null             # or a Dask scheduler, tcp://HOST:PORT (pip install 'monoped-opt[cluster]')
 
 output:                       # used by `monoped-opt run`
   directory: results/run

@@ -1,9 +1,9 @@
 """The `monoped-opt` command line: wires a YAML configuration to the model and the solver.
 
 Exit status: 0 success (for `run`: a certified optimum), 2 user error (bad configuration
-or arguments, reported in one line without a traceback), 3 a subcommand whose capability
-has not landed yet, 4 `run` ended without a certified optimum (the result is written all
-the same, with the reasons).
+or arguments, reported in one line without a traceback), 4 `run` ended without a
+certified optimum, or `study` with some problem without one (results are written all the
+same, with the reasons).
 """
 
 from __future__ import annotations
@@ -19,7 +19,6 @@ from monoped.config import Config, ConfigError, config_to_dict, load_config
 from monoped.parameters import active_free_parameters
 
 EXIT_USAGE = 2
-EXIT_NOT_IMPLEMENTED = 3
 EXIT_NOT_CERTIFIED = 4
 
 
@@ -41,8 +40,12 @@ def _parser() -> argparse.ArgumentParser:
                      "(validated like the file; repeatable)")
     study = sub.add_parser("study", help="solve the study (configurations x costs x velocities)")
     study.add_argument("config", type=Path, help="YAML configuration file")
+    study.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                       help="override one config key (as for run)")
     plot = sub.add_parser("plot", help="plot the results of a run or a study")
-    plot.add_argument("results", type=Path, help="results folder")
+    plot.add_argument("results", type=Path, help="results folder (a run's or a study's)")
+    compare = sub.add_parser("compare", help="the paper's comparison table for a study")
+    compare.add_argument("results", type=Path, help="study folder")
     return parser
 
 
@@ -68,9 +71,7 @@ def describe_problem(config: Config) -> str:
         i = model.parameter_names.index(fp.name)
         lower, upper = spec.parameter_lower[i], spec.parameter_upper[i]
         if lower == upper:
-            why = " (a body-pitch offset: README, departures)" if fp.name == "u_off_alpha" \
-                else ""
-            lines.append(f"  {fp.name:<12} fixed at {lower:g}{why}")
+            lines.append(f"  {fp.name:<12} fixed at {lower:g}")
         else:
             lines.append(f"  {fp.name:<12} in [{lower:g}, {upper:g}]")
     c = p.constraints
@@ -138,26 +139,49 @@ def summary(report: dict) -> str:
     return "\n".join(lines)
 
 
-def _not_yet(what: str) -> int:
-    print(f"monoped-opt: {what} is not yet implemented", file=sys.stderr)
-    return EXIT_NOT_IMPLEMENTED
-
-
 def _study(args: argparse.Namespace) -> int:
-    load_config(args.config)
-    return _not_yet("study")
+    from monoped.study import run_study
+
+    config = load_config(args.config, overrides=args.set)
+    summary = run_study(config, progress=lambda m: print(m, flush=True))
+    return 0 if summary["certified"] == summary["problems"] else EXIT_NOT_CERTIFIED
 
 
 def _plot(args: argparse.Namespace) -> int:
-    if not args.results.exists():
-        print(f"monoped-opt: error: {args.results}: no such results folder", file=sys.stderr)
+    from monoped.figures import run_figures, study_figures
+
+    folder = args.results
+    if (folder / "index.csv").exists():
+        paths = study_figures(folder)
+    elif (folder / "result.json").exists() and (folder / "trajectory.npz").exists():
+        paths = run_figures(folder)
+    else:
+        print(f"monoped-opt: error: {folder}: expected a study folder (index.csv) or a run "
+              "folder (result.json, trajectory.npz)", file=sys.stderr)
         return EXIT_USAGE
-    return _not_yet("plot")
+    for p in paths:
+        print(f"written: {p}")
+    return 0
+
+
+def _compare(args: argparse.Namespace) -> int:
+    from monoped.figures import comparison
+
+    folder = args.results
+    if not (folder / "index.csv").exists():
+        print(f"monoped-opt: error: {folder}: expected a study folder (index.csv)",
+              file=sys.stderr)
+        return EXIT_USAGE
+    text = comparison(folder)
+    (folder / "comparison.md").write_text(text + "\n")
+    print(text)
+    print(f"written: {folder / 'comparison.md'}")
+    return 0
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(argv)
-    handler = {"run": _run, "study": _study, "plot": _plot}[args.command]
+    handler = {"run": _run, "study": _study, "plot": _plot, "compare": _compare}[args.command]
     try:
         return handler(args)
     except ConfigError as err:

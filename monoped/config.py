@@ -217,7 +217,10 @@ class StudyConfig:
     configurations: list[Configuration] = field(default_factory=lambda: list(CONFIGURATIONS))
     costs: list[Cost] = field(default_factory=lambda: list(COSTS))
     output: str = "results/study"
-    workers: int = field(default=1, metadata=_bounds(1, 256))
+    # parallel chains on a local process pool; null: the number of cores
+    workers: int | None = field(default=None, metadata=_bounds(1, 256))
+    # Dask distributed scheduler address (tcp://HOST:PORT) instead of the local pool
+    scheduler: str | None = None
 
     def velocity_values(self) -> list[float]:
         if isinstance(self.velocities, VelocityRange):
@@ -400,6 +403,8 @@ def _build_union(tp: Any, value: Any, file: str, path: str, meta: Any) -> Any:
         if shape is list and isinstance(value, list):
             return _build(option, value, file, path)
     scalars = [o for o in options if o in (bool, int, float, str)]
+    if len(scalars) == 1:
+        return _build(scalars[0], value, file, path, meta)  # its own error (bounds, type)
     for option in scalars:
         try:
             return _build(option, value, file, path, meta)

@@ -3,7 +3,8 @@
 descent flight (apex -> touchdown) --impact--> stance --liftoff--> ascent flight (-> apex),
 each phase with a free duration and its own uniform shooting grid:
 
-* start at apex: x(0) = 0, ydot(0) = 0 (apex height y(0) free);
+* start at apex: x(0) = 0, ydot(0) = 0 (apex height y(0) free), body pitch phi(0) = 0
+  (a symmetry direction otherwise; README, departures);
 * switching: touchdown (foot height = 0) at the end of descent, liftoff (lambda_y = 0) at
   the end of stance; the apex at the end of ascent (ydot = 0) is implied by periodicity
   and the start condition, so it is not imposed a second time (it would be degenerate);
@@ -215,6 +216,11 @@ def stride_ocp(model: Monoped, spec: StrideSpec) -> Ocp:
     start_hi = np.full(nx, INF)
     start_lo[kn.Q_X] = start_hi[kn.Q_X] = 0.0
     start_lo[nq + kn.Q_Y] = start_hi[nq + kn.Q_Y] = 0.0
+    # The body pitch enters the dynamics only through gamma = phi + alpha, the hip spring
+    # only through alpha - offset (PEA) or u_alpha - alpha (SEA): shifting phi by c and
+    # alpha by -c is free, and acts like a spring offset of any size. Pinning phi at apex
+    # removes that flat direction and leaves the offset the bounds MODEL.md gives it.
+    start_lo[kn.Q_PHI] = start_hi[kn.Q_PHI] = 0.0
     durations = spec.durations
     phases = [
         OcpPhase(PHASE_NAMES[0], flight, Nd, durations[0], lo, hi, start_lo, start_hi,
@@ -250,15 +256,11 @@ def stride_ocp(model: Monoped, spec: StrideSpec) -> Ocp:
 
 
 def default_parameter_bounds(model: Monoped) -> tuple[np.ndarray, np.ndarray]:
-    """MODEL.md's parameter bounds, with the offsets that cannot matter fixed at 0: a SEA
-    joint's (it has none), and a PEA hip's. The body pitch phi enters the dynamics only
-    through gamma = phi + alpha and the hip spring only through alpha - u_off_alpha, so
-    (phi + c, alpha - c, u_off_alpha - c) is an exact symmetry of the stride: the hip
-    offset is a body-pitch offset, a flat direction of the NLP (README: departures)."""
+    """MODEL.md's parameter bounds; a SEA joint's offset (it has none) is fixed at 0."""
     lo, hi = [], []
     actuator = {"hip": model.hip, "leg": model.leg}
     for fp in FREE_PARAMETERS:
-        if fp.pea_only and (actuator[fp.joint] == "SEA" or fp.joint == "hip"):
+        if fp.pea_only and actuator[fp.joint] == "SEA":
             lo.append(0.0)
             hi.append(0.0)
         else:

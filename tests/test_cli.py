@@ -22,7 +22,7 @@ def cli(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess:
 def test_help_lists_the_subcommands():
     result = cli("--help")
     assert result.returncode == 0
-    for sub in ("run", "study", "plot"):
+    for sub in ("run", "study", "plot", "compare"):
         assert sub in result.stdout
 
 
@@ -83,7 +83,7 @@ def test_bad_warm_start_file_exits_2(tmp_path):
     assert result.returncode == 2 and "result.json" in result.stderr
 
 
-def test_unfinished_subcommands_exit_3(tmp_path):
-    assert cli("study", "configs/default.yaml").returncode == 3
-    assert cli("plot", str(tmp_path)).returncode == 3
+def test_plot_and_compare_need_results(tmp_path):
+    assert cli("plot", str(tmp_path)).returncode == 2
     assert cli("plot", str(tmp_path / "absent")).returncode == 2
+    assert cli("compare", str(tmp_path)).returncode == 2

@@ -1,0 +1,417 @@
+"""`monoped-opt study`: configurations x costs x velocities, resumable, parallel.
+
+The problems of a study come in *chains*, one per (configuration, cost), each a sweep
+along the velocity grid:
+
+1. upward: the lowest speed from the built-in guess (the full homotopy, multi-start); every
+   next speed warm-started (primal and dual, one stage) from its certified neighbour; where
+   the warm start fails, the full homotopy from the built-in guess (a retry, recorded);
+2. downward: every point still without a certified optimum, warm-started from its
+   certified upper neighbour;
+3. across costs (after all chains): the constraints do not depend on the cost, so a speed
+   solved for one cost is feasible for the others; a point still failing is warm-started
+   from another cost's certified solution at that speed (primal only: another NLP's
+   multipliers mean nothing here).
+
+Every attempt of a point is kept in its ``attempts.json``; its best certified optimum
+(lowest COT) is its ``result.json``, written the moment it is known (atomically), and one
+row is appended to ``index.csv``; a point with a ``result.json`` is skipped on resume. A
+killed study (kill -9 included) loses at most the solves in flight: the same command
+resumes. ``index.csv`` is rewritten at the end with exactly one row per problem
+(infeasible ones included, with Ipopt's status and the certificate's reasons).
+
+Chains run in parallel on any ``concurrent.futures.Executor``: a local process pool by
+default (``study.workers``), or Dask distributed (``study.scheduler: tcp://HOST:PORT``, an
+optional dependency). The parent compiles (or loads) every kernel before the pool
+starts, so workers on an empty numba cache never compile concurrently.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import io
+import json
+import os
+import sys
+import time
+from collections.abc import Callable, Iterable
+from concurrent.futures import Executor, Future, ProcessPoolExecutor
+from pathlib import Path
+from typing import Any
+
+from monoped.config import Config, config_from_dict, config_to_dict
+
+Progress = Callable[[str], None]
+
+INDEX_FIELDS = (
+    "configuration", "cost", "velocity", "status", "certified", "cot", "cot_smoothed",
+    "start", "attempts", "reason",
+    "cost_positive_motor_work", "cost_electrical_losses", "cost_positive_electrical_work",
+    "k_alpha", "k_l", "ubar_alpha", "ubar_l", "u_off_alpha", "u_off_l", "apex_height",
+    "T_descent", "T_stance", "T_ascent", "stride_time",
+    "damping_hip", "damping_leg", "negative_work_hip", "negative_work_leg", "collision",
+    "positive_work_hip", "positive_work_leg", "electrical_losses_hip",
+    "electrical_losses_leg", "energy_balance_residual", "resimulation_max_error",
+    "contact_drift", "peak_friction_ratio", "iterations", "seconds", "binding",
+)
+
+
+def point_dir(out: Path, configuration: str, cost: str, v: float) -> Path:
+    hip, leg = configuration.split("/")
+    return out / f"{hip.lower()}_{leg.lower()}_{cost}" / f"v{v:.3f}"
+
+
+def point_config(base: Config, configuration: str, cost: str, v: float) -> Config:
+    hip, leg = configuration.split("/")
+    return dataclasses.replace(
+        base, model=dataclasses.replace(base.model, hip=hip, leg=leg),
+        problem=dataclasses.replace(base.problem, cost=cost, velocity=v))
+
+
+def chains(config: Config) -> list[tuple[str, str, list[float]]]:
+    s = config.study
+    vs = sorted(s.velocity_values())
+    return [(c, k, vs) for c in s.configurations for k in s.costs]
+
+
+def load_result(folder: Path) -> dict[str, Any] | None:
+    path = folder / "result.json"
+    if not path.exists():
+        return None
+    try:
+        return json.loads(path.read_text())
+    except ValueError:
+        return None          # a torn file from a kill: solve the point again
+
+
+# -- one point --------------------------------------------------------------------------
+
+
+def solve_point(config: Config, configuration: str, cost: str, v: float, out: Path,
+                warm: dict[str, Any] | None, label: str) -> dict[str, Any]:
+    """One attempt at one point; the point's result.json is replaced if this attempt is a
+    better certified optimum (or the first result at all). Returns the attempt's record."""
+    from monoped.solve import solve_stride, write_result
+
+    folder = point_dir(out, configuration, cost, v)
+    folder.mkdir(parents=True, exist_ok=True)
+    cfg = point_config(config, configuration, cost, v)
+    t0 = time.perf_counter()
+    try:
+        best, candidates = solve_stride(cfg, warm)
+        rep = best.report
+        record = {"label": label, "status": rep["status"], "certified": rep["certified"],
+                  "cot": rep["cot"], "seconds": time.perf_counter() - t0,
+                  "reasons": rep["certificate"]["reasons"], "start": best.label}
+    except Exception as err:  # noqa: BLE001 - one point's failure must not stop a study
+        return _record_attempt(folder, {"label": label, "status": "error",
+                                        "certified": False, "cot": None,
+                                        "seconds": time.perf_counter() - t0,
+                                        "reasons": [f"{type(err).__name__}: {err}"]})
+    old = load_result(folder)
+    if _better(rep, old):
+        tmp = folder / "new"
+        write_result(tmp, best, candidates, config_to_dict(cfg))
+        doc = json.loads((tmp / "result.json").read_text())
+        doc["start"] = label
+        doc["attempts"] = len(_attempts(folder)) + 1
+        _atomic_write(folder / "result.json", json.dumps(doc, indent=1, allow_nan=True))
+        npz = tmp / "trajectory.npz"
+        if npz.exists():
+            npz.replace(folder / "trajectory.npz")
+        for f in tmp.iterdir():
+            f.unlink()
+        tmp.rmdir()
+        append_index(out, index_row(doc))
+    return _record_attempt(folder, record)
+
+
+def _better(rep: dict[str, Any], old: dict[str, Any] | None) -> bool:
+    if old is None:
+        return True
+    if rep["certified"] != bool(old.get("certified")):
+        return bool(rep["certified"])
+    cot, old_cot = rep.get("cot"), old.get("cot")
+    if cot is None or cot != cot:
+        return False
+    return old_cot is None or old_cot != old_cot or cot < old_cot
+
+
+def _attempts(folder: Path) -> list[dict[str, Any]]:
+    path = folder / "attempts.json"
+    try:
+        return json.loads(path.read_text()) if path.exists() else []
+    except ValueError:
+        return []
+
+
+def _record_attempt(folder: Path, record: dict[str, Any]) -> dict[str, Any]:
+    attempts = _attempts(folder) + [record]
+    _atomic_write(folder / "attempts.json", json.dumps(attempts, indent=1, allow_nan=True))
+    return record
+
+
+def _atomic_write(path: Path, text: str) -> None:
+    tmp = path.with_name(path.name + f".{os.getpid()}.tmp")
+    tmp.write_text(text)
+    tmp.replace(path)
+
+
+def warm_document(doc: dict[str, Any], with_multipliers: bool = True) -> dict[str, Any]:
+    """A result.json as a warm start (primal and dual, or primal only)."""
+    warm = {"solution": dict(doc["solution"]), "n_steps": doc.get("n_steps"),
+            "velocity": doc.get("velocity"), "source": f"{doc.get('cost')} at v = "
+            f"{doc.get('velocity')}"}
+    if not with_multipliers:
+        warm["solution"].pop("multipliers", None)
+    return warm
+
+
+# -- one chain --------------------------------------------------------------------------
+
+
+def run_chain(config_dict: dict[str, Any], source: str, configuration: str, cost: str,
+              velocities: list[float], out: str) -> list[dict[str, Any]]:
+    """The upward and downward sweeps of one (configuration, cost) (module docstring).
+    Arguments are plain data, so the chain can run in another process or on a cluster."""
+    config = config_from_dict(config_dict, source=source)
+    root = Path(out)
+    log = []
+    prev: dict[str, Any] | None = None
+    for v in velocities:
+        folder = point_dir(root, configuration, cost, v)
+        done = load_result(folder)
+        if done is not None:
+            prev = done if done.get("certified") else prev
+            continue
+        rec = None
+        if prev is not None:
+            rec = solve_point(config, configuration, cost, v, root, warm_document(prev),
+                              f"warm from v = {prev['velocity']}")
+            log.append(rec)
+        if rec is None or not rec["certified"]:
+            rec = solve_point(config, configuration, cost, v, root, None,
+                              "built-in guess" if prev is None else "retry: built-in guess")
+            log.append(rec)
+        doc = load_result(folder)
+        prev = doc if doc is not None and doc.get("certified") else prev
+    for i in range(len(velocities) - 2, -1, -1):
+        here = load_result(point_dir(root, configuration, cost, velocities[i]))
+        above = load_result(point_dir(root, configuration, cost, velocities[i + 1]))
+        if above is not None and above.get("certified") and not (here or {}).get("certified"):
+            log.append(solve_point(config, configuration, cost, velocities[i], root,
+                                   warm_document(above),
+                                   f"downward: warm from v = {velocities[i + 1]}"))
+    return log
+
+
+def repair_across_costs(config_dict: dict[str, Any], source: str, configuration: str,
+                        cost: str, v: float, donor_cost: str, out: str) -> dict[str, Any]:
+    config = config_from_dict(config_dict, source=source)
+    donor = load_result(point_dir(Path(out), configuration, donor_cost, v))
+    return solve_point(config, configuration, cost, v, Path(out),
+                       warm_document(donor, with_multipliers=False),
+                       f"from the {donor_cost} solution at this speed")
+
+
+# -- the study --------------------------------------------------------------------------
+
+
+def make_executor(config: Config) -> Executor:
+    scheduler = config.study.scheduler
+    if scheduler:
+        try:
+            from distributed import Client
+        except ImportError:
+            raise RuntimeError("study.scheduler needs Dask distributed: pip install "
+                               "'monoped-opt[cluster]'") from None
+        return Client(scheduler)
+    return ProcessPoolExecutor(config.study.workers or os.cpu_count() or 1)
+
+
+def warm_up(config: Config) -> float:
+    """Compile (or load) every kernel of every configuration of the study in this
+    process, so that workers find a filled cache and never compile at the same time."""
+    from monoped.solve import solve_stride
+
+    t = time.perf_counter()
+    for configuration in config.study.configurations:
+        tiny = point_config(config, configuration, config.study.costs[0], 0.5)
+        tiny = dataclasses.replace(tiny, solver=dataclasses.replace(
+            tiny.solver, starts=tiny.solver.starts[:1],
+            homotopy=[dataclasses.replace(tiny.solver.homotopy[0], max_iterations=1)]),
+            problem=dataclasses.replace(tiny.problem, intervals=dataclasses.replace(
+                tiny.problem.intervals, descent=2, stance=2, ascent=2)))
+        solve_stride(tiny)
+    return time.perf_counter() - t
+
+
+def run_study(config: Config, progress: Progress | None = None,
+              executor: Executor | None = None) -> dict[str, Any]:
+    """Run (or resume) the study of ``config``; returns a summary."""
+    out = Path(config.study.output)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "config.resolved.json").write_text(json.dumps(config_to_dict(config), indent=1))
+    say = progress or (lambda m: None)
+    todo = chains(config)
+    total = sum(len(vs) for _, _, vs in todo)
+    t0 = time.perf_counter()
+    say(f"study: {len(todo)} chains, {total} problems, output {out}")
+    compile_s = warm_up(config)
+    say(f"kernels ready in {compile_s:.1f} s")
+    cd, src = config_to_dict(config), config.source
+    own = executor is None
+    pool = make_executor(config) if own else executor
+    try:
+        futures = [pool.submit(run_chain, cd, src, c, k, vs, str(out)) for c, k, vs in todo]
+        _watch(futures, out, todo, total, t0, say)
+        records = [r for f in futures for r in f.result()]
+        repairs = []
+        for c, k, vs in todo:
+            for v in vs:
+                doc = load_result(point_dir(out, c, k, v))
+                if doc is not None and doc.get("certified"):
+                    continue
+                donor = next((d for d in config.study.costs if d != k and (
+                    load_result(point_dir(out, c, d, v)) or {}).get("certified")), None)
+                if donor is not None:
+                    repairs.append(pool.submit(repair_across_costs, cd, src, c, k, v, donor,
+                                               str(out)))
+        if repairs:
+            say(f"across costs: {len(repairs)} points from another cost's solution")
+        records += [f.result() for f in repairs]
+    finally:
+        if own:
+            pool.shutdown() if hasattr(pool, "shutdown") else pool.close()
+    rows = write_index(out, todo)
+    summary = {"problems": total, "certified": sum(1 for r in rows if r["certified"] == "1"),
+               "seconds": time.perf_counter() - t0, "compile_seconds": compile_s,
+               "solves": len(records),
+               "retries": sum(1 for r in records if r["label"].startswith(("retry",
+                                                                          "downward",
+                                                                          "from the")))}
+    (out / "summary.json").write_text(json.dumps(summary, indent=1))
+    say(f"done: {summary['certified']}/{total} certified in {summary['seconds']:.0f} s "
+        f"({summary['solves']} solves, {summary['retries']} retries)")
+    return summary
+
+
+def _watch(futures: list[Future], out: Path, todo: list, total: int, t0: float,
+           say: Progress) -> None:
+    """Progress from the result files (works for any executor on a shared file system)."""
+    tty = sys.stderr.isatty()
+    seen = -1
+    while True:
+        done = sum(1 for c, k, vs in todo for v in vs
+                   if (point_dir(out, c, k, v) / "result.json").exists())
+        if done != seen:
+            seen = done
+            el = time.perf_counter() - t0
+            eta = el / done * (total - done) if done else float("nan")
+            line = f"{done}/{total} points, {el:.0f} s, ~{eta:.0f} s left"
+            if tty:
+                bar = "#" * int(30 * done / max(total, 1))
+                sys.stderr.write(f"\r[{bar:<30}] {line}   ")
+                sys.stderr.flush()
+            else:
+                say(line)
+        if all(f.done() for f in futures):
+            break
+        time.sleep(1.0)
+    if tty:
+        sys.stderr.write("\n")
+
+
+# -- the index --------------------------------------------------------------------------
+
+
+def index_row(doc: dict[str, Any]) -> dict[str, Any]:
+    conf = doc.get("configuration", {})
+    par = doc.get("parameters", {})
+    dur = doc.get("phase_durations", {})
+    losses = doc.get("losses", {})
+    costs = doc.get("costs", {})
+    reasons = doc.get("certificate", {}).get("reasons", [])
+    row = {
+        "configuration": f"{conf.get('hip')}/{conf.get('leg')}", "cost": doc.get("cost"),
+        "velocity": doc.get("velocity"), "status": doc.get("status"),
+        "certified": int(bool(doc.get("certified"))), "cot": doc.get("cot"),
+        "cot_smoothed": doc.get("cot_smoothed"), "start": doc.get("start"),
+        "attempts": doc.get("attempts"), "reason": " | ".join(reasons),
+        "apex_height": doc.get("apex_height"), "T_descent": dur.get("descent"),
+        "T_stance": dur.get("stance"), "T_ascent": dur.get("ascent"),
+        "stride_time": doc.get("stride_time"),
+        "iterations": doc.get("iterations"), "seconds": doc.get("timing", {}).get("total"),
+        "binding": " ".join(doc.get("binding", [])[:5]),
+    }
+    for k in ("positive_motor_work", "electrical_losses", "positive_electrical_work"):
+        row[f"cost_{k}"] = costs.get(k)
+    for k in ("k_alpha", "k_l", "ubar_alpha", "ubar_l", "u_off_alpha", "u_off_l"):
+        row[k] = par.get(k)
+    for k in ("damping_hip", "damping_leg", "negative_work_hip", "negative_work_leg",
+              "collision"):
+        row[k] = losses.get(k)
+    for part in ("hip", "leg"):
+        row[f"positive_work_{part}"] = doc.get("positive_work", {}).get(part)
+        row[f"electrical_losses_{part}"] = doc.get("electrical_losses", {}).get(part)
+    for k in ("energy_balance_residual", "resimulation_max_error", "contact_drift",
+              "peak_friction_ratio"):
+        row[k] = doc.get(k)
+    return row
+
+
+def _csv_line(row: dict[str, Any]) -> str:
+    buf = io.StringIO()
+    csv.DictWriter(buf, INDEX_FIELDS, extrasaction="ignore", lineterminator="\n").writerow(
+        {k: ("" if row.get(k) is None else row.get(k)) for k in INDEX_FIELDS})
+    return buf.getvalue()
+
+
+def append_index(out: Path, row: dict[str, Any]) -> None:
+    """One row appended with a single write (O_APPEND: whole lines, also from several
+    processes); the header when the file is new."""
+    path = out / "index.csv"
+    line = _csv_line(row)
+    fd = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+    try:
+        if os.fstat(fd).st_size == 0:
+            line = ",".join(INDEX_FIELDS) + "\n" + line
+        os.write(fd, line.encode())
+    finally:
+        os.close(fd)
+
+
+def write_index(out: Path, todo: Iterable[tuple[str, str, list[float]]]) -> list[dict]:
+    """index.csv with exactly one row per problem (never-solved points say so)."""
+    rows = []
+    for c, k, vs in todo:
+        for v in vs:
+            doc = load_result(point_dir(out, c, k, v))
+            if doc is None:
+                row = {"configuration": c, "cost": k, "velocity": v, "status": "not solved",
+                       "certified": 0}
+            else:
+                row = index_row(doc)
+                if not doc.get("certified"):
+                    row["status"] = f"infeasible or failed ({doc.get('status')})"
+            rows.append(row)
+    text = ",".join(INDEX_FIELDS) + "\n" + "".join(_csv_line(r) for r in rows)
+    _atomic_write(out / "index.csv", text)
+    return [{k: str(v) for k, v in r.items()} for r in rows]
+
+
+def read_index(out: Path) -> list[dict[str, str]]:
+    """index.csv rows, the last one per problem (the file may hold appended duplicates)."""
+    path = out / "index.csv"
+    if not path.exists():
+        return []
+    last: dict[tuple, dict[str, str]] = {}
+    with path.open() as fh:
+        for row in csv.DictReader(fh):
+            last[(row["configuration"], row["cost"], float(row["velocity"]))] = row
+    return list(last.values())
+
+
+__all__ = ["INDEX_FIELDS", "chains", "read_index", "run_chain", "run_study", "warm_up",
+           "write_index"]
