@@ -159,7 +159,7 @@ def _default_homotopy() -> list[StageConfig]:
     stages = [StageConfig("settle", objective="effort", parameters="fixed", motor_limits=False,
                           proximal_durations=10.0)]
     stages += [StageConfig(f"limits{r:g}", smoothing=1.0, limit_scale=r)
-               for r in (10.0, 3.0, 1.5, 1.0)]
+               for r in (10.0, 5.0, 3.0, 2.0, 1.5, 1.2, 1.0)]
     stages += [StageConfig("cost0.1", smoothing=0.1),
                StageConfig("cost0.01", smoothing=0.01, integration_tolerance=1e-6),
                StageConfig("cost", smoothing=None, integration_tolerance=1e-7)]
