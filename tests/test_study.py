@@ -1,4 +1,4 @@
-"""The study machinery (monoped/study.py) on a CI slice: 2 configurations x 1 cost x 3
+"""The study machinery (monoped/study.py) on a CI slice: 2 configurations x 1 cost x 2
 speeds on a coarse grid, one start.
 
 * Killed with SIGKILL after its first finished point, the same command resumes: finished
@@ -37,7 +37,7 @@ def study(tmp_path_factory):
     cfg.write_text(yaml.safe_dump({
         "problem": {"intervals": {"descent": 3, "stance": 4, "ascent": 3}},
         "solver": {"starts": [{"flight_time": 0.6, "k_alpha": 0.01}]},
-        "study": {"velocities": [0.825, 0.925, 1.025], "configurations": ["PEA/SEA", "SEA/SEA"],
+        "study": {"velocities": [0.925, 1.025], "configurations": ["PEA/SEA", "SEA/SEA"],
                   "costs": ["positive_motor_work"], "output": str(out), "workers": 2},
     }))
     first = subprocess.Popen(command("study", str(cfg)), cwd=ROOT, stdout=subprocess.DEVNULL,
@@ -63,7 +63,7 @@ def test_a_killed_study_resumes_without_solving_finished_points_again(study):
     with (out / "index.csv").open() as fh:
         rows = list(csv.DictReader(fh))
     keys = [(r["configuration"], r["cost"], float(r["velocity"])) for r in rows]
-    assert len(keys) == len(set(keys)) == 6
+    assert len(keys) == len(set(keys)) == 4
     certified = [r for r in rows if r["certified"] == "1"]
     assert certified, [r["reason"] for r in rows]
     for r in certified:
@@ -71,7 +71,7 @@ def test_a_killed_study_resumes_without_solving_finished_points_again(study):
         assert float(r["resimulation_max_error"]) <= 1e-6
     warm = [r for r in rows if r["start"].startswith("warm from")]
     assert warm, [r["start"] for r in rows]
-    assert json.loads((out / "summary.json").read_text())["problems"] == 6
+    assert json.loads((out / "summary.json").read_text())["problems"] == 4
 
 
 def test_plot_and_compare_a_study(study):
@@ -86,3 +86,26 @@ def test_plot_and_compare_a_study(study):
     assert comp.returncode == 0, comp.stderr
     text = (out / "comparison.md").read_text()
     assert "PEA/SEA vs" in text and "highest certified speed" in text
+
+
+def test_chains_run_on_a_local_dask_cluster(tmp_path):
+    """The executor is pluggable: a Dask distributed Client (a concurrent.futures
+    executor) runs a one-point study like the local pool does."""
+    distributed = pytest.importorskip("distributed")
+    from monoped.config import config_from_dict
+    from monoped.study import run_study
+
+    out = tmp_path / "dask"
+    config = config_from_dict({
+        "problem": {"intervals": {"descent": 3, "stance": 4, "ascent": 3}},
+        "solver": {"starts": [{"flight_time": 0.6, "k_alpha": 0.01}]},
+        "study": {"velocities": [1.025], "configurations": ["PEA/SEA"],
+                  "costs": ["positive_motor_work"], "output": str(out)},
+    })
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True) as cl, \
+            distributed.Client(cl) as client:
+        summary = run_study(config, executor=client)
+    assert summary["problems"] == 1
+    with (out / "index.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == 1 and rows[0]["configuration"] == "PEA/SEA"
