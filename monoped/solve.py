@@ -42,7 +42,7 @@ from shooting.guess import Guess
 from shooting.hybrid import control_at
 from shooting.result import Result
 from shooting.solve import SolverOptions
-from shooting.transcription import ShootingOptions
+from shooting.transcription import EvaluationError, ShootingOptions
 
 Log = Callable[[str], None]
 
@@ -265,7 +265,36 @@ def stride_report(config: Config, model: Monoped, hom: HomotopyResult,
                      for i, name in enumerate(PHASE_NAMES)},
     }
     out.update(_physics(config, model, sol, cert))
+    if cert is None:
+        out["certificate"]["reasons"] = _solver_failure(hom)
     return out
+
+
+def _solver_failure(hom: HomotopyResult, worst: int = 3) -> list[str]:
+    """Why no certificate was attempted: the stage that failed, Ipopt's status and the
+    constraints furthest from feasible at its last iterate (for an infeasible speed, the
+    ones that cannot be met together)."""
+    failed = next((s for s in hom.stages if not s.success), hom.stages[-1] if hom.stages
+                  else None)
+    where = (f"stage {failed.name!r} ({hom.stages.index(failed) + 1} of {len(hom.stages)}) "
+             f"stopped with {failed.status} after {failed.iterations} iterations"
+             if failed is not None else f"Ipopt stopped with {hom.result.status_name}")
+    reasons = [f"the solver did not converge: {where}"]
+    w = hom.result.w
+    if w is None or not np.all(np.isfinite(w)):
+        return reasons
+    try:
+        vg, vx = hom.nlp.violations(w)
+    except EvaluationError as err:
+        return reasons + [f"its last iterate cannot be evaluated: {err}"]
+    order = np.argsort(-vg)[:worst]
+    named = [f"{hom.nlp.row_names[j]} by {vg[j]:.3g}" for j in order if vg[j] > 1e-6]
+    if named:
+        reasons.append("largest constraint violations at the last iterate: " + ", ".join(named))
+    elif hom.result.binding:
+        reasons.append("feasible at the last iterate; binding: " +
+                       ", ".join(hom.result.binding[:worst]))
+    return reasons
 
 
 def _physics(config: Config, model: Monoped, sol: Guess, cert: Result | None) -> dict[str, Any]:

@@ -1,5 +1,5 @@
 """The study machinery (monoped/study.py) on a CI slice: 2 configurations x 1 cost x 2
-speeds on a coarse grid, one start.
+speeds on a coarse grid (4/6/4 intervals), one start.
 
 * Killed with SIGKILL after its first finished point, the same command resumes: finished
   points are not solved again (their attempt logs are unchanged), every problem ends with
@@ -35,9 +35,9 @@ def study(tmp_path_factory):
     out = folder / "out"
     cfg = folder / "study.yaml"
     cfg.write_text(yaml.safe_dump({
-        "problem": {"intervals": {"descent": 3, "stance": 4, "ascent": 3}},
+        "problem": {"intervals": {"descent": 4, "stance": 6, "ascent": 4}},
         "solver": {"starts": [{"flight_time": 0.6, "k_alpha": 0.01}]},
-        "study": {"velocities": [0.925, 1.025], "configurations": ["PEA/SEA", "SEA/SEA"],
+        "study": {"velocities": [0.925, 1.025], "configurations": ["PEA/SEA", "PEA/PEA"],
                   "costs": ["positive_motor_work"], "output": str(out), "workers": 2},
     }))
     first = subprocess.Popen(command("study", str(cfg)), cwd=ROOT, stdout=subprocess.DEVNULL,
@@ -85,7 +85,11 @@ def test_plot_and_compare_a_study(study):
                           text=True, timeout=300)
     assert comp.returncode == 0, comp.stderr
     text = (out / "comparison.md").read_text()
-    assert "PEA/SEA vs" in text and "highest certified speed" in text
+    # both configurations are certified at 1.025 (first test), so the paper's gap is ours too
+    gap = next(line for line in text.splitlines()
+               if line.startswith("| PEA/PEA vs PEA/SEA, positive motor work, v = 1.025"))
+    assert gap.split("|")[3].strip().endswith("%"), gap
+    assert "| PEA/SEA | positive motor work: 1.025;" in text
 
 
 def test_chains_run_on_a_local_dask_cluster(tmp_path):
