@@ -37,21 +37,22 @@ solver:                       # Ipopt, through a staged homotopy (README: Solvin
   hessian_approximation: exact  # exact (block-wise, from the sensitivities) | limited-memory
   print_level: 0              # Ipopt's own output (0: only one line per stage)
   options: {}                 # any further Ipopt option, e.g. {mu_strategy: adaptive}
-  starts:                     # multi-start: the built-in hop guess with these knobs (null: derived)
-  - {k_l: 25.0, flight_time: 0.6, stance_fraction: 0.8, leg_length: 1.0, speed_margin: 1.5, k_alpha: 0.01, ubar_alpha: null, ubar_l: null}
-  - {k_l: 50.0, flight_time: 0.9, stance_fraction: 0.8, leg_length: 1.0, speed_margin: 1.5, k_alpha: 0.01, ubar_alpha: null, ubar_l: null}
+  starts:                     # multi-start: the built-in hop guess with these knobs (null: derived); a fallback start runs only when no start before it is certified
+  - {k_l: 25.0, flight_time: 0.6, stance_fraction: 0.8, leg_length: 1.0, speed_margin: 1.5, k_alpha: 0.01, ubar_alpha: null, ubar_l: null, fallback: false}
+  - {k_l: 50.0, flight_time: 0.9, stance_fraction: 0.8, leg_length: 1.0, speed_margin: 1.5, k_alpha: 0.01, ubar_alpha: null, ubar_l: null, fallback: false}
+  - {k_l: 25.0, flight_time: 0.6, stance_fraction: 0.8, leg_length: 1.0, speed_margin: 1.5, k_alpha: null, ubar_alpha: null, ubar_l: null, fallback: true}
   homotopy:                   # stages, each from the previous one's solution (smoothing null: problem.smoothing)
-  - {name: settle, objective: effort, smoothing: null, parameters: fixed, durations: free, motor_limits: false, limit_scale: 1.0, limit_slack: 0.0, proximal_durations: 10.0, intervals: null, max_iterations: null, integration_tolerance: 1.0e-3}
-  - {name: limits10, objective: cost, smoothing: 1.0, parameters: free, durations: free, motor_limits: true, limit_scale: 10.0, limit_slack: 0.0, proximal_durations: 0.0, intervals: null, max_iterations: null, integration_tolerance: 1.0e-3}
-  - {name: limits5, objective: cost, smoothing: 1.0, parameters: free, durations: free, motor_limits: true, limit_scale: 5.0, limit_slack: 0.0, proximal_durations: 0.0, intervals: null, max_iterations: null, integration_tolerance: 1.0e-3}
-  - {name: limits3, objective: cost, smoothing: 1.0, parameters: free, durations: free, motor_limits: true, limit_scale: 3.0, limit_slack: 0.0, proximal_durations: 0.0, intervals: null, max_iterations: null, integration_tolerance: 1.0e-3}
-  - {name: limits2, objective: cost, smoothing: 1.0, parameters: free, durations: free, motor_limits: true, limit_scale: 2.0, limit_slack: 0.0, proximal_durations: 0.0, intervals: null, max_iterations: null, integration_tolerance: 1.0e-3}
-  - {name: limits1.5, objective: cost, smoothing: 1.0, parameters: free, durations: free, motor_limits: true, limit_scale: 1.5, limit_slack: 0.0, proximal_durations: 0.0, intervals: null, max_iterations: null, integration_tolerance: 1.0e-3}
-  - {name: limits1.2, objective: cost, smoothing: 1.0, parameters: free, durations: free, motor_limits: true, limit_scale: 1.2, limit_slack: 0.0, proximal_durations: 0.0, intervals: null, max_iterations: null, integration_tolerance: 1.0e-3}
-  - {name: limits1, objective: cost, smoothing: 1.0, parameters: free, durations: free, motor_limits: true, limit_scale: 1.0, limit_slack: 0.0, proximal_durations: 0.0, intervals: null, max_iterations: null, integration_tolerance: 1.0e-3}
-  - {name: cost0.1, objective: cost, smoothing: 0.1, parameters: free, durations: free, motor_limits: true, limit_scale: 1.0, limit_slack: 0.0, proximal_durations: 0.0, intervals: null, max_iterations: null, integration_tolerance: 1.0e-3}
-  - {name: cost0.01, objective: cost, smoothing: 0.01, parameters: free, durations: free, motor_limits: true, limit_scale: 1.0, limit_slack: 0.0, proximal_durations: 0.0, intervals: null, max_iterations: null, integration_tolerance: 1.0e-6}
-  - {name: cost, objective: cost, smoothing: null, parameters: free, durations: free, motor_limits: true, limit_scale: 1.0, limit_slack: 0.0, proximal_durations: 0.0, intervals: null, max_iterations: null, integration_tolerance: 1.0e-7}
+  - {name: settle, objective: effort, smoothing: null, parameters: fixed, durations: free, motor_limits: false, limit_scale: 1.0, limit_slack: 0.0, proximal_durations: 10.0, intervals: null, max_iterations: null, integration_tolerance: 1.0e-3, restart: false}
+  - {name: limits10, objective: cost, smoothing: 1.0, parameters: free, durations: free, motor_limits: true, limit_scale: 10.0, limit_slack: 0.0, proximal_durations: 0.0, intervals: null, max_iterations: null, integration_tolerance: 1.0e-3, restart: false}
+  - {name: limits5, objective: cost, smoothing: 1.0, parameters: free, durations: free, motor_limits: true, limit_scale: 5.0, limit_slack: 0.0, proximal_durations: 0.0, intervals: null, max_iterations: null, integration_tolerance: 1.0e-3, restart: false}
+  - {name: limits3, objective: cost, smoothing: 1.0, parameters: free, durations: free, motor_limits: true, limit_scale: 3.0, limit_slack: 0.0, proximal_durations: 0.0, intervals: null, max_iterations: null, integration_tolerance: 1.0e-3, restart: false}
+  - {name: limits2, objective: cost, smoothing: 1.0, parameters: free, durations: free, motor_limits: true, limit_scale: 2.0, limit_slack: 0.0, proximal_durations: 0.0, intervals: null, max_iterations: null, integration_tolerance: 1.0e-3, restart: false}
+  - {name: limits1.5, objective: cost, smoothing: 1.0, parameters: free, durations: free, motor_limits: true, limit_scale: 1.5, limit_slack: 0.0, proximal_durations: 0.0, intervals: null, max_iterations: null, integration_tolerance: 1.0e-3, restart: false}
+  - {name: limits1.2, objective: cost, smoothing: 1.0, parameters: free, durations: free, motor_limits: true, limit_scale: 1.2, limit_slack: 0.0, proximal_durations: 0.0, intervals: null, max_iterations: null, integration_tolerance: 1.0e-3, restart: false}
+  - {name: limits1, objective: cost, smoothing: 1.0, parameters: free, durations: free, motor_limits: true, limit_scale: 1.0, limit_slack: 0.0, proximal_durations: 0.0, intervals: null, max_iterations: null, integration_tolerance: 1.0e-3, restart: false}
+  - {name: cost0.1, objective: cost, smoothing: 0.1, parameters: free, durations: free, motor_limits: true, limit_scale: 1.0, limit_slack: 0.0, proximal_durations: 0.0, intervals: null, max_iterations: null, integration_tolerance: 1.0e-3, restart: false}
+  - {name: cost0.01, objective: cost, smoothing: 0.01, parameters: free, durations: free, motor_limits: true, limit_scale: 1.0, limit_slack: 0.0, proximal_durations: 0.0, intervals: null, max_iterations: null, integration_tolerance: 1.0e-6, restart: false}
+  - {name: cost, objective: cost, smoothing: null, parameters: free, durations: free, motor_limits: true, limit_scale: 1.0, limit_slack: 0.0, proximal_durations: 0.0, intervals: null, max_iterations: null, integration_tolerance: 1.0e-7, restart: false}
 
 certificate:                  # re-simulation with events of every optimum (README: Certificate)
   state_tolerance: 1.0e-6     # node states vs the re-simulation (state-scale units)

@@ -79,9 +79,11 @@ def describe_problem(config: Config) -> str:
                             "friction_cone") if getattr(c, k)]
     lines.append(f"constraints   {', '.join(switches)}; swing clearance {c.swing_clearance}")
     s = config.solver
+    n_fallback = sum(st.fallback for st in s.starts)
+    fallbacks = f" ({n_fallback} fallback)" if n_fallback else ""
     lines.append(f"solver        Ipopt, tol {s.tolerance:g}, max_iter {s.max_iterations} per "
-                 f"stage, hessian {s.hessian_approximation}; {len(s.starts)} start(s) x "
-                 f"{len(s.homotopy)} homotopy stages")
+                 f"stage, hessian {s.hessian_approximation}; {len(s.starts)} start(s)"
+                 f"{fallbacks} x {len(s.homotopy)} homotopy stages")
     return "\n".join(lines)
 
 

@@ -133,6 +133,8 @@ class StageConfig:
     # the integration error its solution must meet (state-scale units); .inf: unchecked
     integration_tolerance: float = field(default=1e-3, metadata=_bounds(0.0, math.inf,
                                                                          open_lo=True))
+    # Ipopt starts afresh (its default barrier, no multipliers) instead of warm
+    restart: bool = False
 
 
 @dataclass(frozen=True)
@@ -147,11 +149,17 @@ class StartConfig:
     k_alpha: float | None = field(default=None, metadata=_bounds(1e-4, 1000.0))
     ubar_alpha: float | None = field(default=None, metadata=_bounds(1e-4, 10.0))
     ubar_l: float | None = field(default=None, metadata=_bounds(1e-4, 10.0))
+    # tried only when no start before it returned a certified optimum
+    fallback: bool = False
 
 
 def _default_starts() -> list[StartConfig]:
+    # A weak hip spring (k_alpha 0.01) is the better basin for most configurations; with
+    # a series hip it can leave the first stage infeasible (the motor holds still, so the
+    # swing must come from the spring): then the spring tuned to the flight time.
     return [StartConfig(flight_time=0.6, k_alpha=0.01),
-            StartConfig(flight_time=0.9, k_l=50.0, k_alpha=0.01)]
+            StartConfig(flight_time=0.9, k_l=50.0, k_alpha=0.01),
+            StartConfig(flight_time=0.6, fallback=True)]
 
 
 def _default_homotopy() -> list[StageConfig]:

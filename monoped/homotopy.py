@@ -42,7 +42,8 @@ class Stage:
     "free" or "fixed" (at the stage's start values); ``intervals`` re-grids first;
     ``integration_tolerance`` is what the stage's solution must meet (the integration
     error estimate of :mod:`shooting.refine`, state-scale units), strict only where an
-    optimum is handed out, loose where a stage only finds the way."""
+    optimum is handed out, loose where a stage only finds the way; ``restart`` starts
+    Ipopt afresh (default barrier, no multipliers) rather than warm from the last stage."""
 
     name: str
     objective: str = "cost"
@@ -56,6 +57,7 @@ class Stage:
     intervals: tuple[int, int, int] | None = None
     max_iterations: int | None = None
     integration_tolerance: float = float("inf")
+    restart: bool = False
 
 
 def default_homotopy(smoothing: float, final_tolerance: float = 1e-8) -> tuple[Stage, ...]:
@@ -154,6 +156,9 @@ def run_homotopy(model: Monoped, base: StrideSpec, guess: Guess, stages: Sequenc
         if stage.intervals is not None and tuple(stage.intervals) != guess.intervals:
             guess = resample(guess, stage.intervals)
         spec = stage_spec(base, stage, guess)
+        if stage.restart:
+            guess = guess.copy()
+            guess.multipliers, guess.layout = None, ""
         ts = time.perf_counter()
         iterations, resolves = 0, 0
         timing = {"first_evaluation": 0.0, "evaluation": 0.0, "ipopt": 0.0}

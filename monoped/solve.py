@@ -86,7 +86,7 @@ def stages_of(config: Config) -> tuple[Stage, ...]:
                                                s.intervals.ascent)
         return Stage(s.name, s.objective, s.smoothing, s.parameters, s.durations,
                      s.motor_limits, s.limit_scale, s.limit_slack, s.proximal_durations, iv,
-                     s.max_iterations, s.integration_tolerance)
+                     s.max_iterations, s.integration_tolerance, s.restart)
 
     return tuple(one(s) for s in config.solver.homotopy)
 
@@ -159,9 +159,12 @@ def solve_stride(config: Config, warm_start: dict[str, Any] | None = None,
         for i, start in enumerate(config.solver.starts):
             knobs = start_knobs(start, model, config)
             guess = hop_guess(model, spec.velocity, spec.intervals, knobs)
-            jobs.append((f"start {i + 1}", guess, shooting_options(config), stages))
-    for label, guess, shoot, job_stages in jobs:
-        log(f"{label}:")
+            jobs.append((f"start {i + 1}", guess, shooting_options(config), stages,
+                         start.fallback))
+    for label, guess, shoot, job_stages, fallback in jobs:
+        if fallback and any(c.certified for c in candidates):
+            continue
+        log(f"{label}{' (fallback: no start so far is certified)' if fallback else ''}:")
         hom = run_homotopy(model, spec, guess, job_stages, solver, shoot, log=log)
         cert = _certify(config, hom)
         history = []
