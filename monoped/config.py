@@ -170,7 +170,10 @@ def _default_homotopy() -> list[StageConfig]:
                for r in (10.0, 5.0, 3.0, 2.0, 1.5, 1.2, 1.0)]
     stages += [StageConfig("cost0.1", smoothing=0.1),
                StageConfig("cost0.01", smoothing=0.01, integration_tolerance=1e-6),
-               StageConfig("cost", smoothing=None, integration_tolerance=1e-7)]
+               # afresh: warm from eps = 0.01, Ipopt stays in the basin it was in (PEA/SEA at
+               # 1.025: COT 0.2097, soft leg); restarted it finds 0.1902 (stiff leg), the
+               # CasADi collocation peer's optimum
+               StageConfig("cost", smoothing=None, integration_tolerance=1e-7, restart=True)]
     return stages
 
 

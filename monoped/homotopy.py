@@ -60,20 +60,6 @@ class Stage:
     restart: bool = False
 
 
-def default_homotopy(smoothing: float, final_tolerance: float = 1e-8) -> tuple[Stage, ...]:
-    """The built-in stages (module docstring) for the problem's final smoothing."""
-    stages = [Stage("settle", objective="effort", parameters="fixed", motor_limits=False,
-                    proximal_durations=10.0)]
-    stages += [Stage(f"limits{r:g}", objective="effort", limit_scale=r)
-               for r in (10.0, 3.0, 1.5, 1.0)]
-    eps = 0.1
-    while eps > smoothing * 1.0001:
-        stages.append(Stage(f"cost{eps:g}", smoothing=eps))
-        eps *= 0.1
-    stages.append(Stage("cost", smoothing=smoothing, integration_tolerance=final_tolerance))
-    return tuple(stages)
-
-
 @dataclass
 class StageRecord:
     """What one stage did."""
@@ -201,6 +187,6 @@ def run_homotopy(model: Monoped, base: StrideSpec, guess: Guess, stages: Sequenc
     return HomotopyResult(result, nlp, spec, records, time.perf_counter() - t0)
 
 
-__all__ = ["HomotopyResult", "Stage", "StageRecord", "default_homotopy", "run_homotopy",
+__all__ = ["HomotopyResult", "Stage", "StageRecord", "run_homotopy",
            "stage_spec"]
 

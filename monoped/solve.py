@@ -150,7 +150,8 @@ def solve_stride(config: Config, warm_start: dict[str, Any] | None = None,
         guess = Guess.from_dict(warm_start["solution"], PHASE_NAMES)
         steps = tuple(warm_start.get("n_steps") or [config.problem.integrator.steps_per_interval]
                       * 3)
-        final = stages[-1] if stages else Stage("cost")
+        # warm: the multipliers are the point of it, so the last stage does not restart
+        final = replace(stages[-1], restart=False) if stages else Stage("cost")
         log(f"warm start from {warm_start.get('source', 'a result')} "
             f"(v = {warm_start.get('velocity')}), one stage")
         jobs = [("warm start", guess, shooting_options(config, steps), (final,))]

@@ -20,6 +20,8 @@ from pathlib import Path
 import pytest
 import yaml
 
+from monoped.config import config_from_dict, config_to_dict
+
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = Path(sys.executable).with_name("monoped-opt")
 
@@ -34,9 +36,13 @@ def study(tmp_path_factory):
     folder = tmp_path_factory.mktemp("study")
     out = folder / "out"
     cfg = folder / "study.yaml"
+    # the machinery, not the optimum, is under test: the last stage stays warm (a restart
+    # doubles the time of a solve; test_stride_solve.py solves with the default stages)
+    stages = config_to_dict(config_from_dict({}))["solver"]["homotopy"]
+    stages[-1]["restart"] = False
     cfg.write_text(yaml.safe_dump({
         "problem": {"intervals": {"descent": 4, "stance": 6, "ascent": 4}},
-        "solver": {"starts": [{"flight_time": 0.6, "k_alpha": 0.01}]},
+        "solver": {"starts": [{"flight_time": 0.6, "k_alpha": 0.01}], "homotopy": stages},
         "study": {"velocities": [0.925, 1.025], "configurations": ["PEA/SEA", "PEA/PEA"],
                   "costs": ["positive_motor_work"], "output": str(out), "workers": 2},
     }))
