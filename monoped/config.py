@@ -133,7 +133,8 @@ class StageConfig:
     # the integration error its solution must meet (state-scale units); .inf: unchecked
     integration_tolerance: float = field(default=1e-3, metadata=_bounds(0.0, math.inf,
                                                                          open_lo=True))
-    # Ipopt starts afresh (its default barrier, no multipliers) instead of warm
+    # also solved afresh (Ipopt's default barrier, no multipliers) beside the warm solve;
+    # the homotopy goes on from the better of the two
     restart: bool = False
 
 
@@ -170,9 +171,9 @@ def _default_homotopy() -> list[StageConfig]:
                for r in (10.0, 5.0, 3.0, 2.0, 1.5, 1.2, 1.0)]
     stages += [StageConfig("cost0.1", smoothing=0.1),
                StageConfig("cost0.01", smoothing=0.01, integration_tolerance=1e-6),
-               # afresh: warm from eps = 0.01, Ipopt stays in the basin it was in (PEA/SEA at
-               # 1.025: COT 0.2097, soft leg); restarted it finds 0.1902 (stiff leg), the
-               # CasADi collocation peer's optimum
+               # warm from eps = 0.01, Ipopt stays in the basin it was in (PEA/SEA at 1.025:
+               # COT 0.2097, soft leg); afresh it finds 0.1902 (stiff leg), the CasADi
+               # collocation peer's optimum, but elsewhere a worse one: both, the better
                StageConfig("cost", smoothing=None, integration_tolerance=1e-7, restart=True)]
     return stages
 

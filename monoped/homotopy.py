@@ -22,9 +22,10 @@ Why these stages (measured on PEA/SEA, v = 1.025; see the README):
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 from monoped.model import Monoped
@@ -42,8 +43,9 @@ class Stage:
     "free" or "fixed" (at the stage's start values); ``intervals`` re-grids first;
     ``integration_tolerance`` is what the stage's solution must meet (the integration
     error estimate of :mod:`shooting.refine`, state-scale units), strict only where an
-    optimum is handed out, loose where a stage only finds the way; ``restart`` starts
-    Ipopt afresh (default barrier, no multipliers) rather than warm from the last stage."""
+    optimum is handed out, loose where a stage only finds the way; ``restart`` also solves
+    the stage afresh (default barrier, no multipliers) beside the warm solve and goes on
+    from the better (the warm solve tends to stay in the previous stage's basin)."""
 
     name: str
     objective: str = "cost"
@@ -77,6 +79,8 @@ class StageRecord:
     first_evaluation: float = 0.0
     evaluation: float = 0.0
     ipopt: float = 0.0
+    attempts: list[dict[str, Any]] = field(default_factory=list)   # restart stages
+    chosen: str = "warm"
 
     def to_dict(self) -> dict[str, Any]:
         return dict(self.__dict__, n_steps=list(self.n_steps))
@@ -130,10 +134,73 @@ def stage_spec(base: StrideSpec, stage: Stage, guess: Guess) -> StrideSpec:
     return spec
 
 
+@dataclass
+class _Attempt:
+    """One solve of a stage (with its accuracy re-solves)."""
+
+    label: str
+    result: OcpResult
+    nlp: MultipleShooting
+    shoot: ShootingOptions
+    iterations: int
+    resolves: int
+    error: float
+    timing: dict[str, float]
+    seconds: float
+
+    def summary(self) -> dict[str, Any]:
+        return {"start": self.label, "status": self.result.status_name,
+                "objective": float(self.result.objective), "iterations": self.iterations,
+                "seconds": self.seconds}
+
+
+def _solve_stage(model: Monoped, spec: StrideSpec, stage: Stage, guess: Guess,
+                 solver: SolverOptions, shoot: ShootingOptions, max_resolves: int,
+                 label: str) -> _Attempt:
+    """Solve one stage from ``guess``; re-solve on more steps until its integration error
+    meets the stage's tolerance (multipliers carried over by constraint name)."""
+    ts = time.perf_counter()
+    iterations, resolves = 0, 0
+    timing = {"first_evaluation": 0.0, "evaluation": 0.0, "ipopt": 0.0}
+    previous = None
+    while True:
+        nlp = MultipleShooting(stride_ocp(model, spec), shoot)
+        if previous is not None:
+            guess = nlp.transfer(previous, guess)
+        if stage.proximal_durations > 0.0:
+            nlp.set_proximal(guess, durations=stage.proximal_durations)
+        opts = solver if stage.max_iterations is None else \
+            replace(solver, max_iterations=stage.max_iterations)
+        result = solve(nlp, guess, opts)
+        iterations += result.iterations
+        for key in timing:
+            timing[key] += result.timing[key]
+        if not result.success:
+            err = float("nan")
+            break
+        errors = integration_error(nlp, result.solution)
+        err = max(errors)
+        if err <= stage.integration_tolerance or resolves >= max_resolves:
+            break
+        shoot = replace(shoot, n_steps=steps_for_tolerance(nlp, errors,
+                                                           stage.integration_tolerance))
+        guess, previous = result.solution, nlp
+        resolves += 1
+    return _Attempt(label, result, nlp, shoot, iterations, resolves, err, timing,
+                    time.perf_counter() - ts)
+
+
+def _better(a: _Attempt) -> tuple[bool, float]:
+    obj = float(a.result.objective)
+    return (not a.result.success, obj if math.isfinite(obj) else math.inf)
+
+
 def run_homotopy(model: Monoped, base: StrideSpec, guess: Guess, stages: Sequence[Stage],
                  solver: SolverOptions, shooting: ShootingOptions, max_resolves: int = 3,
                  log: Callable[[str], None] | None = None) -> HomotopyResult:
-    """Run ``stages`` from ``guess``; stops at the first stage that fails."""
+    """Run ``stages`` from ``guess``; stops at the first stage that fails. A ``restart``
+    stage is solved twice, warm from the previous stage and afresh (Ipopt's default
+    barrier, no multipliers), and the homotopy goes on from the better of the two."""
     t0 = time.perf_counter()
     records: list[StageRecord] = []
     shoot = shooting
@@ -142,42 +209,29 @@ def run_homotopy(model: Monoped, base: StrideSpec, guess: Guess, stages: Sequenc
         if stage.intervals is not None and tuple(stage.intervals) != guess.intervals:
             guess = resample(guess, stage.intervals)
         spec = stage_spec(base, stage, guess)
+        attempts = [_solve_stage(model, spec, stage, guess, solver, shoot, max_resolves,
+                                 "warm")]
         if stage.restart:
-            guess = guess.copy()
-            guess.multipliers, guess.layout = None, ""
-        ts = time.perf_counter()
-        iterations, resolves = 0, 0
-        timing = {"first_evaluation": 0.0, "evaluation": 0.0, "ipopt": 0.0}
-        previous = None
-        while True:
-            nlp = MultipleShooting(stride_ocp(model, spec), shoot)
-            if previous is not None:
-                guess = nlp.transfer(previous, guess)
-            if stage.proximal_durations > 0.0:
-                nlp.set_proximal(guess, durations=stage.proximal_durations)
-            opts = solver if stage.max_iterations is None else \
-                replace(solver, max_iterations=stage.max_iterations)
-            result = solve(nlp, guess, opts)
-            iterations += result.iterations
-            for key in timing:
-                timing[key] += result.timing[key]
-            if not result.success:
-                err = float("nan")
-                break
-            errors = integration_error(nlp, result.solution)
-            err = max(errors)
-            if err <= stage.integration_tolerance or resolves >= max_resolves:
-                break
-            shoot = replace(shoot, n_steps=steps_for_tolerance(nlp, errors,
-                                                               stage.integration_tolerance))
-            guess, previous = result.solution, nlp
-            resolves += 1
+            cold = guess.copy()
+            cold.multipliers, cold.layout = None, ""
+            attempts.append(_solve_stage(model, spec, stage, cold, solver, shoot,
+                                         max_resolves, "restart"))
+        best = min(attempts, key=_better)
+        result, nlp, shoot = best.result, best.nlp, best.shoot
         n_steps = tuple(lay.n_steps or 0 for lay in nlp.layouts)
-        rec = StageRecord(stage.name, result.status_name, bool(result.success), iterations,
-                          float(result.objective), time.perf_counter() - ts, n_steps, err,
-                          resolves, stage.objective, **timing)
+        timing = {k: sum(a.timing[k] for a in attempts) for k in best.timing}
+        rec = StageRecord(stage.name, result.status_name, bool(result.success),
+                          sum(a.iterations for a in attempts), float(result.objective),
+                          sum(a.seconds for a in attempts), n_steps, best.error,
+                          best.resolves, stage.objective, **timing,
+                          attempts=[a.summary() for a in attempts] if stage.restart else [],
+                          chosen=best.label)
         records.append(rec)
         if log is not None:
+            if stage.restart:
+                log("  " + "; ".join(f"{a.label}: {a.result.status_name}, f = "
+                                     f"{a.result.objective:.6g}, {a.iterations} it"
+                                     for a in attempts) + f" -> {best.label}")
             log(f"  stage {rec.name:<12} {rec.status:<28} {rec.iterations:5d} it  "
                 f"f = {rec.objective:.6g}  {rec.seconds:6.2f} s  steps {list(n_steps)}"
                 f"  int.err {rec.integration_error:.1e}")

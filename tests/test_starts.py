@@ -1,5 +1,6 @@
 """The multi-start policy of `solve_stride`: every regular start runs; a fallback start runs
-only when no start before it returned a certified optimum; the best certified one wins.
+only when no start before it returned a certified optimum; the best certified one wins;
+a restart stage is solved warm and afresh, and the homotopy goes on from the better.
 
 The homotopy and the certificate are replaced by stand-ins that report a prescribed
 outcome per start (the solver itself is tested in test_stride_solve.py)."""
@@ -8,6 +9,7 @@ from __future__ import annotations
 
 from types import SimpleNamespace
 
+import numpy as np
 import pytest
 
 import monoped.solve as ms
@@ -69,3 +71,50 @@ def test_a_fallback_start_runs_when_no_start_is_certified_and_can_win(scripted):
     best, candidates = ms.solve_stride(cfg)
     assert ran == f       # the fallback ran (start 1 failed); start 3 is a regular start
     assert best.label == "start 2" and best.report["cot"] == 0.2
+
+
+def _stand_in_attempts(monkeypatch, outcomes):
+    """`_solve_stage` replaced: the warm / restart solve of a stage ends with the given
+    (success, objective); records which guesses it was handed."""
+    import monoped.homotopy as mh
+
+    seen = []
+
+    def solve_stage(model, spec, stage, guess, solver, shoot, max_resolves, label):
+        seen.append((label, guess.multipliers is None))
+        ok, obj = outcomes[label]
+        result = SimpleNamespace(success=ok, objective=obj, status_name="Solve_Succeeded"
+                                 if ok else "Infeasible_Problem_Detected",
+                                 solution=guess)
+        nlp = SimpleNamespace(layouts=[SimpleNamespace(n_steps=4)] * 3)
+        return mh._Attempt(label, result, nlp, shoot, 10, 0, 0.0,
+                           {"first_evaluation": 0.0, "evaluation": 0.0, "ipopt": 0.0}, 0.1)
+
+    monkeypatch.setattr(mh, "_solve_stage", solve_stage)
+    monkeypatch.setattr(mh, "stage_spec", lambda base, stage, guess: base)
+    return seen
+
+
+@pytest.mark.parametrize("outcomes, chosen", [
+    ({"warm": (True, 0.21), "restart": (True, 0.19)}, "restart"),
+    ({"warm": (True, 0.19), "restart": (True, 0.21)}, "warm"),
+    ({"warm": (False, 0.10), "restart": (True, 0.30)}, "restart"),
+])
+def test_a_restart_stage_goes_on_from_the_better_of_warm_and_afresh(monkeypatch, outcomes,
+                                                                     chosen):
+    import monoped.homotopy as mh
+    from shooting.guess import Multipliers
+
+    seen = _stand_in_attempts(monkeypatch, outcomes)
+    cfg = config_from_dict({})
+    model = ms.build_model(cfg)
+    spec = ms.base_spec(cfg, model)
+    guess = ms.hop_guess(model, spec.velocity, spec.intervals)
+    guess.multipliers = Multipliers(np.zeros(1), np.zeros(1), np.zeros(1), 1e-9)
+    hom = mh.run_homotopy(model, spec, guess, (mh.Stage("cost", restart=True),),
+                          ms.solver_options(cfg), ms.shooting_options(cfg))
+    assert seen == [("warm", False), ("restart", True)]   # afresh: no multipliers
+    rec = hom.stages[-1]
+    assert rec.chosen == chosen and rec.success
+    assert rec.objective == outcomes[chosen][1] and rec.iterations == 20
+    assert [a["start"] for a in rec.attempts] == ["warm", "restart"]
