@@ -154,7 +154,7 @@ def solve_stride(config: Config, warm_start: dict[str, Any] | None = None,
         final = replace(stages[-1], restart=False) if stages else Stage("cost")
         log(f"warm start from {warm_start.get('source', 'a result')} "
             f"(v = {warm_start.get('velocity')}), one stage")
-        jobs = [("warm start", guess, shooting_options(config, steps), (final,))]
+        jobs = [("warm start", guess, shooting_options(config, steps), (final,), False)]
     else:
         jobs = []
         for i, start in enumerate(config.solver.starts):

@@ -20,11 +20,13 @@ from monoped.config import config_from_dict
 def scripted(monkeypatch):
     """Start i (by its flight_time knob) is certified with COT cots[i], or not (None)."""
     ran: list[float] = []
+    stages_seen: list[tuple] = []
     outcome: dict[float, float | None] = {}
 
     def run_homotopy(model, spec, guess, stages, solver, shoot, log=None):
         ft = round(float(guess.durations[0] + guess.durations[2]), 6)
         ran.append(ft)
+        stages_seen.append(tuple(stages))
         return SimpleNamespace(result=SimpleNamespace(success=True), nlp=None, stages=[],
                                seconds=0.0, success=True, flight=ft)
 
@@ -36,7 +38,23 @@ def scripted(monkeypatch):
     monkeypatch.setattr(ms, "run_homotopy", run_homotopy)
     monkeypatch.setattr(ms, "_certify", lambda config, hom: None)
     monkeypatch.setattr(ms, "stride_report", stride_report)
-    return ran, outcome
+    return ran, outcome, stages_seen
+
+
+def test_a_warm_start_solves_the_last_stage_warm_once(scripted):
+    ran, outcome, stages_seen = scripted
+    cfg = config((0.6, False), (0.7, True))
+    model = ms.build_model(cfg)
+    spec = ms.base_spec(cfg, model)
+    guess = ms.hop_guess(model, spec.velocity, spec.intervals)
+    outcome[round(float(guess.durations[0] + guess.durations[2]), 6)] = 0.2
+    doc = {"solution": guess.to_dict(ms.PHASE_NAMES), "velocity": 0.925}
+    best, candidates = ms.solve_stride(cfg, warm_start=doc)
+    assert len(ran) == 1 and best.label == "warm start" and best.report["cot"] == 0.2
+    (stages,) = stages_seen
+    last = ms.stages_of(cfg)[-1]
+    assert last.restart and len(stages) == 1
+    assert stages[0].name == last.name and not stages[0].restart
 
 
 def config(*flight_times_and_fallback):
@@ -54,7 +72,7 @@ def flight(cfg, i):
 
 
 def test_a_fallback_start_is_skipped_once_a_start_is_certified(scripted):
-    ran, outcome = scripted
+    ran, outcome, _ = scripted
     cfg = config((0.6, False), (0.9, False), (0.7, True))
     f = [flight(cfg, i) for i in range(3)]
     outcome.update({f[0]: None, f[1]: 0.3, f[2]: 0.1})
@@ -64,7 +82,7 @@ def test_a_fallback_start_is_skipped_once_a_start_is_certified(scripted):
 
 
 def test_a_fallback_start_runs_when_no_start_is_certified_and_can_win(scripted):
-    ran, outcome = scripted
+    ran, outcome, _ = scripted
     cfg = config((0.6, False), (0.7, True), (0.9, False))
     f = [flight(cfg, i) for i in range(3)]
     outcome.update({f[0]: None, f[1]: 0.2, f[2]: 0.25})
