@@ -182,7 +182,9 @@ def solve_stride(config: Config, warm_start: dict[str, Any] | None = None,
                 steps[PHASE_NAMES.index(name)] *= 2
             log(f"  certificate failed on the discretization ({'; '.join(cert.reasons)}):"
                 f" steps {steps}, re-solving the last stage")
-            tighter = replace(final, integration_tolerance=final.integration_tolerance / 10)
+            # a re-solve from the optimum on more steps: warm only
+            tighter = replace(final, integration_tolerance=final.integration_tolerance / 10,
+                              restart=False)
             more = run_homotopy(model, spec, hom.result.solution, (tighter,), solver,
                                 replace(hom.nlp.options, n_steps=tuple(steps)), log=log)
             more.stages = hom.stages + more.stages

@@ -13,18 +13,8 @@ from __future__ import annotations
 
 from numba import njit, types
 
-from shooting._core import _march, _workspace
+from shooting._core import _b, _f, _i, _im, _iv, _m, _march, _t3, _t4, _v, _workspace
 from shooting.contract import as_kernel
-
-_f = types.float64
-_i = types.int64
-_b = types.boolean
-_v = types.float64[::1]
-_m = types.float64[:, ::1]
-_t3 = types.float64[:, :, ::1]
-_t4 = types.float64[:, :, :, ::1]
-_iv = types.int64[::1]
-_im = types.int64[:, ::1]
 
 _SIG = types.void(
     _iv, _m, _v, _v, _v, _m,
