@@ -282,7 +282,7 @@ def _solver_failure(hom: HomotopyResult, worst: int = 3) -> list[str]:
     ones that cannot be met together)."""
     failed = next((s for s in hom.stages if not s.success), hom.stages[-1] if hom.stages
                   else None)
-    where = (f"stage {failed.name!r} ({hom.stages.index(failed) + 1} of {len(hom.stages)}) "
+    where = (f"homotopy stage {hom.stages.index(failed) + 1} ({failed.name!r}) "
              f"stopped with {failed.status} after {failed.iterations} iterations"
              if failed is not None else f"Ipopt stopped with {hom.result.status_name}")
     reasons = [f"the solver did not converge: {where}"]
