@@ -53,20 +53,25 @@ def run_one(name: str, cfg: Path, v: float, out: Path) -> dict:
 
 
 def table(rows: list[dict]) -> str:
-    head = "| run | COT | status | certified | parameters | iterations | wall s | note |"
-    lines = [head, "|---|---|---|---|---|---|---|---|"]
+    head = ("| run | COT | status | certified | parameters | iterations | wall s | "
+            "winner | starts (COT) | note |")
+    lines = [head, "|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         if "status" not in r:
-            lines.append(f"| {r['name']} | | no result | | | | | |")
+            lines.append(f"| {r['name']} | | no result | | | | | | | |")
             continue
+        last = (r.get("stages") or [{}])[-1]
+        winner = f"{r.get('chosen_start', '')}, last stage {last.get('chosen', 'warm')}"
+        starts = ", ".join(f"{s['label']} " + (f"{s['cot']:.4g}" if s["certified"] else "-")
+                           for s in r.get("starts", []))
         par = ", ".join(f"{SHORT[k]} {v:.4g}" for k, v in r["parameters"].items())
-        note = "" if r["certified"] else "; ".join(r["certificate"]["reasons"])[:120]
+        note = "" if r["certified"] else "; ".join(r["certificate"]["reasons"])[:240]
         cot = r["cot"]
         lines.append(f"| {r['name']} | {cot:.5g} | {r['status']} | "
                      f"{'yes' if r['certified'] else 'no'} | {par} | {r['iterations']} | "
-                     f"{r['wall']:.1f} | {note} |" if cot is not None else
-                     f"| {r['name']} | - | {r['status']} | no | {par} | {r['iterations']} | "
-                     f"{r['wall']:.1f} | {note} |")
+                     f"{r['wall']:.1f} | {winner} | {starts} | {note} |" if cot is not None
+                     else f"| {r['name']} | - | {r['status']} | no | {par} | "
+                     f"{r['iterations']} | {r['wall']:.1f} | {winner} | {starts} | {note} |")
     return "\n".join(lines)
 
 
