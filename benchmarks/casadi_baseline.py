@@ -15,8 +15,7 @@ built-in hop (the first of `solver.starts`), handed to both:
 
 Printed and written (--json): ``ours_wall_s``, ``casadi_wall_s``, ``ratio`` (ours /
 CasADi), ``ours_cot`` (exact, re-simulated), ``casadi_cot`` (its transcription's exact
-quadrature), both statuses, iterations, and the peer's COT re-simulated with our events
-where that succeeds. CasADi is the optional `benchmark` extra.
+quadrature), both statuses and iterations. CasADi is the optional `benchmark` extra.
 """
 
 from __future__ import annotations

@@ -110,9 +110,10 @@ def _run(args: argparse.Namespace) -> int:
     resolved = config_to_dict(config)
     (out / "config.resolved.yaml").write_text(yaml.safe_dump(resolved, sort_keys=False))
     best, candidates = solve_stride(config, warm, log=lambda m: print(m, flush=True))
-    path = write_result(out, best, candidates, resolved)
+    write_result(out, best, candidates, resolved)
     print(summary(best.report))
-    print(f"written: {path}, {out / 'trajectory.npz'}")
+    written = [p for p in (out / "result.json", out / "trajectory.npz") if p.exists()]
+    print("written: " + ", ".join(map(str, written)))
     return 0 if best.certified else EXIT_NOT_CERTIFIED
 
 

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
@@ -225,11 +226,17 @@ def _discretization_failures(cert: Result | None) -> list[str]:
     return sorted(p for p in phases if p in PHASE_NAMES)
 
 
+def report_rank(report: dict[str, Any]) -> tuple[bool, float]:
+    """Certified first, then the lowest exact COT (none or NaN last); smaller is better."""
+    cot = report.get("cot")
+    cot = math.inf if cot is None or not math.isfinite(cot) else cot
+    return (not report.get("certified"), cot)
+
+
 def _rank(c: Candidate) -> tuple:
     """Certified optima first, then converged ones, lowest cost of transport first."""
-    cot = c.report.get("cot")
-    cot = math.inf if cot is None or not math.isfinite(cot) else cot
-    return (not c.certified, not c.homotopy.success, cot)
+    uncertified, cot = report_rank(c.report)
+    return (uncertified, not c.homotopy.success, cot)
 
 
 # -- the report -----------------------------------------------------------------------------
@@ -311,7 +318,7 @@ def _physics(config: Config, model: Monoped, sol: Guess, cert: Result | None) ->
              "resimulation_max_error": nan, "contact_drift": nan, "peak_friction_ratio": nan,
              "certified": False,
              "certificate": {"success": False, "checks": {},
-                             "reasons": ["the solver did not converge"]}}
+                             "reasons": []}}   # no certificate: stride_report says why
     if cert is None:
         return empty
     sim = cert.simulation
@@ -397,11 +404,40 @@ def _plain(obj: Any) -> Any:
 # -- files ----------------------------------------------------------------------------------
 
 
+def write_text_atomic(path: Path, text: str) -> None:
+    """Replace ``path`` in one step: readers (and a resume after kill -9) see the old file
+    or the new one, never a torn one."""
+    tmp = path.with_name(f"{path.name}.{os.getpid()}.tmp")
+    tmp.write_text(text)
+    tmp.replace(path)
+
+
 def write_result(out: Path, best: Candidate, candidates: list[Candidate],
-                 config_dict: dict[str, Any]) -> Path:
-    """``out/result.json`` (atomically) and ``out/trajectory.npz``; returns the json path."""
+                 config_dict: dict[str, Any],
+                 extra: dict[str, Any] | None = None) -> dict[str, Any]:
+    """``out/trajectory.npz``, then ``out/result.json`` (each replaced atomically; the json,
+    written last, marks a finished result); ``extra`` fields join the json. Returns the
+    json's document."""
     out.mkdir(parents=True, exist_ok=True)
     sol = best.homotopy.result.solution
+    npz = out / "trajectory.npz"
+    if best.certificate is not None:
+        sim = best.certificate.simulation
+        u = []
+        for ph in sim.phases:
+            grid = _grid(sol, ph.index)
+            u.append(np.array([control_at(grid, t - ph.t0, 2) for t in ph.t_steps]))
+        tmp = npz.with_name(f"{npz.name}.{os.getpid()}.tmp")
+        with tmp.open("wb") as fh:
+            np.savez(fh, t=sim.t, x=np.asarray(sim.x), phase=sim.phase,
+                     u=np.concatenate(u), t_events=sim.t_events,
+                     coordinates=np.array(best.report["coordinates"]),
+                     **{f"nodes_{n}": s for n, s in zip(PHASE_NAMES, sol.states, strict=True)},
+                     **{f"controls_{n}": c for n, c in zip(PHASE_NAMES, sol.controls,
+                                                           strict=True)})
+        tmp.replace(npz)
+    else:
+        npz.unlink(missing_ok=True)     # no motion to show; never an older result's
     doc = dict(best.report)
     doc["starts"] = [{"label": c.label, "status": c.report["status"], "cot": c.report["cot"],
                       "certified": c.certified, "parameters": c.report["parameters"],
@@ -410,24 +446,12 @@ def write_result(out: Path, best: Candidate, candidates: list[Candidate],
     doc["solution"] = sol.to_dict(PHASE_NAMES)
     doc["config"] = config_dict
     doc["written"] = time.strftime("%Y-%m-%dT%H:%M:%S%z")
-    path = out / "result.json"
-    tmp = out / "result.json.tmp"
-    tmp.write_text(json.dumps(_plain(doc), indent=1, allow_nan=True))
-    tmp.replace(path)
-    if best.certificate is not None:
-        sim = best.certificate.simulation
-        u = []
-        for ph in sim.phases:
-            grid = _grid(sol, ph.index)
-            u.append(np.array([control_at(grid, t - ph.t0, 2) for t in ph.t_steps]))
-        np.savez(out / "trajectory.npz", t=sim.t, x=np.asarray(sim.x), phase=sim.phase,
-                 u=np.concatenate(u), t_events=sim.t_events,
-                 coordinates=np.array(best.report["coordinates"]),
-                 **{f"nodes_{n}": s for n, s in zip(PHASE_NAMES, sol.states, strict=True)},
-                 **{f"controls_{n}": c for n, c in zip(PHASE_NAMES, sol.controls, strict=True)})
-    return path
+    doc.update(extra or {})
+    doc = _plain(doc)
+    write_text_atomic(out / "result.json", json.dumps(doc, indent=1, allow_nan=True))
+    return doc
 
 
 __all__ = ["Candidate", "base_spec", "build_model", "solve_stride", "stride_report",
-           "write_result"]
+           "report_rank", "write_result", "write_text_atomic"]
 

@@ -41,6 +41,7 @@ from pathlib import Path
 from typing import Any
 
 from monoped.config import Config, config_from_dict, config_to_dict
+from monoped.solve import report_rank, solve_stride, write_result, write_text_atomic
 
 Progress = Callable[[str], None]
 
@@ -92,8 +93,6 @@ def solve_point(config: Config, configuration: str, cost: str, v: float, out: Pa
                 warm: dict[str, Any] | None, label: str) -> dict[str, Any]:
     """One attempt at one point; the point's result.json is replaced if this attempt is a
     better certified optimum (or the first result at all). Returns the attempt's record."""
-    from monoped.solve import solve_stride, write_result
-
     folder = point_dir(out, configuration, cost, v)
     folder.mkdir(parents=True, exist_ok=True)
     cfg = point_config(config, configuration, cost, v)
@@ -110,32 +109,11 @@ def solve_point(config: Config, configuration: str, cost: str, v: float, out: Pa
                                         "seconds": time.perf_counter() - t0,
                                         "reasons": [f"{type(err).__name__}: {err}"]})
     old = load_result(folder)
-    if _better(rep, old):
-        tmp = folder / "new"
-        write_result(tmp, best, candidates, config_to_dict(cfg))
-        doc = json.loads((tmp / "result.json").read_text())
-        doc["start"] = label
-        doc["attempts"] = len(_attempts(folder)) + 1
-        _atomic_write(folder / "result.json", json.dumps(doc, indent=1, allow_nan=True))
-        npz = tmp / "trajectory.npz"
-        if npz.exists():
-            npz.replace(folder / "trajectory.npz")
-        for f in tmp.iterdir():
-            f.unlink()
-        tmp.rmdir()
+    if old is None or report_rank(rep) < report_rank(old):
+        doc = write_result(folder, best, candidates, config_to_dict(cfg),
+                           extra={"start": label, "attempts": len(_attempts(folder)) + 1})
         append_index(out, index_row(doc))
     return _record_attempt(folder, record)
-
-
-def _better(rep: dict[str, Any], old: dict[str, Any] | None) -> bool:
-    if old is None:
-        return True
-    if rep["certified"] != bool(old.get("certified")):
-        return bool(rep["certified"])
-    cot, old_cot = rep.get("cot"), old.get("cot")
-    if cot is None or cot != cot:
-        return False
-    return old_cot is None or old_cot != old_cot or cot < old_cot
 
 
 def _attempts(folder: Path) -> list[dict[str, Any]]:
@@ -148,14 +126,8 @@ def _attempts(folder: Path) -> list[dict[str, Any]]:
 
 def _record_attempt(folder: Path, record: dict[str, Any]) -> dict[str, Any]:
     attempts = _attempts(folder) + [record]
-    _atomic_write(folder / "attempts.json", json.dumps(attempts, indent=1, allow_nan=True))
+    write_text_atomic(folder / "attempts.json", json.dumps(attempts, indent=1, allow_nan=True))
     return record
-
-
-def _atomic_write(path: Path, text: str) -> None:
-    tmp = path.with_name(path.name + f".{os.getpid()}.tmp")
-    tmp.write_text(text)
-    tmp.replace(path)
 
 
 def warm_document(doc: dict[str, Any], with_multipliers: bool = True) -> dict[str, Any]:
@@ -233,8 +205,6 @@ def make_executor(config: Config) -> Executor:
 def warm_up(config: Config) -> float:
     """Compile (or load) every kernel of every configuration of the study in this
     process, so that workers find a filled cache and never compile at the same time."""
-    from monoped.solve import solve_stride
-
     t = time.perf_counter()
     for configuration in config.study.configurations:
         tiny = point_config(config, configuration, config.study.costs[0], 0.5)
@@ -397,7 +367,7 @@ def write_index(out: Path, todo: Iterable[tuple[str, str, list[float]]]) -> list
                     row["status"] = f"infeasible or failed ({doc.get('status')})"
             rows.append(row)
     text = ",".join(INDEX_FIELDS) + "\n" + "".join(_csv_line(r) for r in rows)
-    _atomic_write(out / "index.csv", text)
+    write_text_atomic(out / "index.csv", text)
     return [{k: str(v) for k, v in r.items()} for r in rows]
 
 
