@@ -23,6 +23,7 @@ problem:
     swing_clearance: 0.01     # flight: y_f - r_foot >= c s(tau), cubic taper at contact, 0 disables
     friction_cone: false      # stance |lambda_x| <= mu lambda_y (off, as in the paper)
     friction_coefficient: 1.0
+    samples_per_interval: 3   # interior points per interval where bounds, clearance and lambda_y >= 0 hold between nodes (null: every integrator step)
   smoothing: 0.001            # width of the smooth max(., 0) used while solving
   integrator:
     scheme: rk4               # rk4 | rkf45 | dopri5
@@ -68,6 +69,7 @@ study:                        # used by `monoped-opt study`
   output: results/study
   workers: null               # parallel chains (local processes); null: the number of cores
   scheduler: null             # or a Dask scheduler, tcp://HOST:PORT (pip install 'monoped-opt[cluster]')
+  give_up_after: 3            # the upward sweep stops after this many failed speeds in a row (null: never)
 
 output:                       # used by `monoped-opt run`
   directory: results/run

@@ -94,6 +94,9 @@ class ConstraintsConfig:
     swing_clearance: float = field(default=0.01, metadata=_bounds(0.0, 1.0))
     friction_cone: bool = False
     friction_coefficient: float = field(default=1.0, metadata=_bounds(0.0, open_lo=True))
+    # Interior points per interval where the bounds, clearance and lambda_y >= 0 hold
+    # between nodes (null: every integrator step).
+    samples_per_interval: int | None = field(default=3, metadata=_bounds(1, 10000))
 
 
 @dataclass(frozen=True)
@@ -233,6 +236,9 @@ class StudyConfig:
     workers: int | None = field(default=None, metadata=_bounds(1, 256))
     # Dask distributed scheduler address (tcp://HOST:PORT) instead of the local pool
     scheduler: str | None = None
+    # the upward sweep stops after this many failed speeds in a row (the rest are reported
+    # as not attempted, and still get the downward and cross-cost attempts); null: never
+    give_up_after: int | None = field(default=3, metadata=_bounds(1, 1000))
 
     def velocity_values(self) -> list[float]:
         if isinstance(self.velocities, VelocityRange):

@@ -31,7 +31,7 @@ from typing import Any
 from monoped.model import Monoped
 from monoped.ocp import EFFORT, StrideSpec, stride_ocp
 from shooting.guess import Guess, resample
-from shooting.refine import integration_error, steps_for_tolerance
+from shooting.refine import integration_error, largest, steps_for_tolerance
 from shooting.solve import OcpResult, SolverOptions, solve
 from shooting.transcription import MultipleShooting, ShootingOptions
 
@@ -72,7 +72,7 @@ class StageRecord:
     iterations: int
     objective: float
     seconds: float
-    n_steps: tuple[int, ...]
+    n_steps: tuple[int | tuple[int, ...], ...]   # per phase: one count, or one per interval
     integration_error: float
     resolves: int
     objective_kind: str = "cost"
@@ -83,7 +83,8 @@ class StageRecord:
     chosen: str = "warm"
 
     def to_dict(self) -> dict[str, Any]:
-        return dict(self.__dict__, n_steps=list(self.n_steps))
+        return dict(self.__dict__, n_steps=[n if isinstance(n, int) else list(n)
+                                            for n in self.n_steps])
 
 
 @dataclass
@@ -179,7 +180,7 @@ def _solve_stage(model: Monoped, spec: StrideSpec, stage: Stage, guess: Guess,
             err = float("nan")
             break
         errors = integration_error(nlp, result.solution)
-        err = max(errors)
+        err = largest(errors)
         if err <= stage.integration_tolerance or resolves >= max_resolves:
             break
         shoot = replace(shoot, n_steps=steps_for_tolerance(nlp, errors,
@@ -233,7 +234,7 @@ def run_homotopy(model: Monoped, base: StrideSpec, guess: Guess, stages: Sequenc
                                      f"{a.result.objective:.6g}, {a.iterations} it"
                                      for a in attempts) + f" -> {best.label}")
             log(f"  stage {rec.name:<12} {rec.status:<28} {rec.iterations:5d} it  "
-                f"f = {rec.objective:.6g}  {rec.seconds:6.2f} s  steps {list(n_steps)}"
+                f"f = {rec.objective:.6g}  {rec.seconds:6.2f} s  steps {steps_text(n_steps)}"
                 f"  int.err {rec.integration_error:.1e}")
         if not result.success:
             break
@@ -241,6 +242,12 @@ def run_homotopy(model: Monoped, base: StrideSpec, guess: Guess, stages: Sequenc
     return HomotopyResult(result, nlp, spec, records, time.perf_counter() - t0)
 
 
-__all__ = ["HomotopyResult", "Stage", "StageRecord", "run_homotopy",
+def steps_text(n_steps: Sequence[int | Sequence[int]]) -> str:
+    """Per phase the step count, or its range over the intervals: ``[4, 4-17, 6]``."""
+    parts = [str(n) if isinstance(n, int) else f"{min(n)}-{max(n)}" for n in n_steps]
+    return "[" + ", ".join(parts) + "]"
+
+
+__all__ = ["HomotopyResult", "Stage", "StageRecord", "run_homotopy", "steps_text",
            "stage_spec"]
 

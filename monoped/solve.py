@@ -33,7 +33,7 @@ import numpy as np
 from monoped import kernels as kn
 from monoped.config import Config, StageConfig, StartConfig
 from monoped.guess import HopGuess, hop_guess
-from monoped.homotopy import HomotopyResult, Stage, run_homotopy
+from monoped.homotopy import HomotopyResult, Stage, run_homotopy, steps_text
 from monoped.model import COST_NAMES, Monoped
 from monoped.ocp import StrideSpec
 from monoped.parameters import FREE_PARAMETER_NAMES, active_free_parameters
@@ -43,7 +43,7 @@ from shooting.guess import Guess
 from shooting.hybrid import control_at
 from shooting.result import Result
 from shooting.solve import SolverOptions
-from shooting.transcription import EvaluationError, ShootingOptions
+from shooting.transcription import EvaluationError, MultipleShooting, ShootingOptions
 
 Log = Callable[[str], None]
 
@@ -105,7 +105,8 @@ def shooting_options(config: Config, n_steps: Any = None) -> ShootingOptions:
     steps = i.steps_per_interval if n_steps is None else n_steps
     if i.scheme != "rk4" and n_steps is None:
         steps = i.steps_per_interval
-    return ShootingOptions(method=i.scheme, n_steps=steps, rtol=i.rtol, atol=i.atol)
+    return ShootingOptions(method=i.scheme, n_steps=steps, rtol=i.rtol, atol=i.atol,
+                           path_samples=config.problem.constraints.samples_per_interval)
 
 
 def certificate_options(config: Config) -> CertificateOptions:
@@ -172,22 +173,18 @@ def solve_stride(config: Config, warm_start: dict[str, Any] | None = None,
         history = []
         final = job_stages[-1]
         for _ in range(config.certificate.refinements):
-            phases = _discretization_failures(cert)
-            if not phases:
+            finer = _refined(hom.nlp, cert)
+            if finer is None:
                 break
             history.append(_plain({k: v for k, v in cert.items() if k != "simulation"}))
-            steps = list(hom.nlp.options.n_steps) if isinstance(hom.nlp.options.n_steps,
-                                                                tuple) else \
-                [hom.nlp.layouts[i].n_steps for i in range(3)]
-            for name in phases:
-                steps[PHASE_NAMES.index(name)] *= 2
             log(f"  certificate failed on the discretization ({'; '.join(cert.reasons)}):"
-                f" steps {steps}, re-solving the last stage")
+                f" steps {steps_text(finer.n_steps)}, constraint samples "
+                f"{list(finer.path_samples or [])}, re-solving the last stage")
             # a re-solve from the optimum on more steps: warm only
             tighter = replace(final, integration_tolerance=final.integration_tolerance / 10,
                               restart=False)
-            more = run_homotopy(model, spec, hom.result.solution, (tighter,), solver,
-                                replace(hom.nlp.options, n_steps=tuple(steps)), log=log)
+            more = run_homotopy(model, spec, hom.result.solution, (tighter,), solver, finer,
+                                log=log)
             more.stages = hom.stages + more.stages
             more.seconds += hom.seconds
             hom = more
@@ -211,19 +208,44 @@ def _certify(config: Config, hom: HomotopyResult) -> Result | None:
                    quad=kn.accounting_quad, nquad=kn.N_ACCOUNTING)
 
 
-def _discretization_failures(cert: Result | None) -> list[str]:
-    """Phases to refine when the certificate failed only where a finer integration (more
-    steps, hence more samples of the path constraints) can help; [] otherwise."""
+_REFINABLE = ("node_states", "path_constraints", "switching_times")
+
+
+def _refined(nlp: MultipleShooting, cert: Result | None) -> ShootingOptions | None:
+    """The shooting options of a re-solve when the certificate failed only where a finer
+    discretization can help, else None: twice the steps in a phase whose nodes or
+    switching time the re-simulation misses, twice the constraint samples in a phase whose
+    path constraints fail between the samples."""
     if cert is None or cert.success:
-        return []
+        return None
     checks = cert.checks
-    refinable = ("node_states", "path_constraints", "switching_times")
-    if any(not c["passed"] for k, c in checks.items() if k not in refinable):
-        return []
-    phases = {c.get("phase") for k, c in checks.items() if k in refinable and not c["passed"]}
-    if "switching_times" in checks and not checks["switching_times"]["passed"]:
-        phases |= set(PHASE_NAMES)
-    return sorted(p for p in phases if p in PHASE_NAMES)
+    if any(not c["passed"] for k, c in checks.items() if k not in _REFINABLE):
+        return None
+    failed = {k: c.get("phase") for k, c in checks.items() if not c["passed"]}
+    lays = nlp.layouts
+    if any(lay.steps is None for lay in lays):       # error-controlled: nothing to refine
+        return None
+    steps = [lay.steps.copy() for lay in lays]
+    samples = None if nlp.options.path_samples is None else \
+        [max(1, lay.sample_steps.shape[1]) for lay in lays]
+    if "switching_times" in failed:
+        steps = [2 * n for n in steps]
+    elif "node_states" in failed and failed["node_states"] in PHASE_NAMES:
+        steps[PHASE_NAMES.index(failed["node_states"])] *= 2
+    path_phase = failed.get("path_constraints")
+    if path_phase in PHASE_NAMES:
+        i = PHASE_NAMES.index(path_phase)
+        if samples is None:
+            steps[i] *= 2
+        else:
+            samples[i] *= 2
+            steps[i] = np.maximum(steps[i], samples[i] + 1)
+    if all(np.array_equal(n, lay.steps) for n, lay in zip(steps, lays, strict=True)) and (
+            samples is None or samples == [lay.sample_steps.shape[1] for lay in lays]):
+        return None
+    return replace(nlp.options, n_steps=tuple(int(n[0]) if np.all(n == n[0]) else
+                                              tuple(int(k) for k in n) for n in steps),
+                   path_samples=None if samples is None else tuple(samples))
 
 
 def report_rank(report: dict[str, Any]) -> tuple[bool, float]:

@@ -151,11 +151,22 @@ def run_chain(config_dict: dict[str, Any], source: str, configuration: str, cost
     root = Path(out)
     log = []
     prev: dict[str, Any] | None = None
+    limit = config.study.give_up_after
+    failures = 0                        # failed speeds in a row, below this one
     for v in velocities:
         folder = point_dir(root, configuration, cost, v)
         done = load_result(folder)
         if done is not None:
             prev = done if done.get("certified") else prev
+            failures = 0 if done.get("certified") else failures + 1
+            continue
+        if limit is not None and failures >= limit:
+            folder.mkdir(parents=True, exist_ok=True)
+            log.append(_record_attempt(folder, {
+                "label": "not attempted", "status": "not attempted", "certified": False,
+                "cot": None, "seconds": 0.0,
+                "reasons": [f"upward sweep stopped: the {failures} speeds below failed in a "
+                            "row (study.give_up_after)"]}))
             continue
         rec = None
         if prev is not None:
@@ -167,7 +178,9 @@ def run_chain(config_dict: dict[str, Any], source: str, configuration: str, cost
                               "built-in guess" if prev is None else "retry: built-in guess")
             log.append(rec)
         doc = load_result(folder)
-        prev = doc if doc is not None and doc.get("certified") else prev
+        certified = doc is not None and bool(doc.get("certified"))
+        prev = doc if certified else prev
+        failures = 0 if certified else failures + 1
     for i in range(len(velocities) - 2, -1, -1):
         here = load_result(point_dir(root, configuration, cost, velocities[i]))
         above = load_result(point_dir(root, configuration, cost, velocities[i + 1]))
@@ -359,8 +372,10 @@ def write_index(out: Path, todo: Iterable[tuple[str, str, list[float]]]) -> list
         for v in vs:
             doc = load_result(point_dir(out, c, k, v))
             if doc is None:
+                tried = _attempts(point_dir(out, c, k, v))
                 row = {"configuration": c, "cost": k, "velocity": v, "status": "not solved",
-                       "certified": 0}
+                       "certified": 0, "attempts": len(tried),
+                       "reason": "; ".join(tried[-1]["reasons"]) if tried else ""}
             else:
                 row = index_row(doc)
                 if not doc.get("certified"):

@@ -186,7 +186,8 @@ class BlockHessian:
         i_u0, i_u1, i_p = nx, nx + nu, nx + 2 * nu
         r = integrate_intervals(lay.system, Zc[:, :nx], Zc[:, i_u0:i_u1], Zc[:, i_u1:i_p],
                                 Zc[:, i_p:i_p + npar], Zc[:, -2], Zc[:, -1], method=opt.method,
-                                n_steps=lay.n_steps, rtol=opt.rtol, atol=opt.atol,
+                                n_steps=None if lay.steps is None else
+                                np.repeat(lay.steps, na + 1), rtol=opt.rtol, atol=opt.atol,
                                 max_steps=opt.max_steps, sensitivities=True,
                                 step_sensitivities=bool(steps))
         self.stats["integrations"] += 1
@@ -199,9 +200,10 @@ class BlockHessian:
         if lay.system.nquad:
             G += omega * r.jac_q[:, 0, :]
         for c, blk_s in steps:
-            nin = lay.n_steps - 1
+            nin = lay.sample_steps.shape[1]
             _, R = nlp.step_values(lay, c, r, Zc[:, i_u0:i_u1], Zc[:, i_u1:i_p],
-                                   np.ascontiguousarray(Zc[:, i_p:i_p + npar]), True)
+                                   np.ascontiguousarray(Zc[:, i_p:i_p + npar]), True,
+                                   intervals=np.repeat(np.arange(N), na + 1))
             lam_s = np.repeat(lam[blk_s.rows].reshape(N, nin * c.m), copies, axis=0)
             G += np.einsum("mr,mrz->mz", lam_s.reshape(M, nin * c.m),
                            R.reshape(M, nin * c.m, nz))

@@ -296,7 +296,7 @@ def integrate_interval(system: OdeSystem, x0: Any, u0: Any, u1: Any, p: Any, h: 
 
 
 def integrate_phase(system: OdeSystem, X0: Any, U: Any, p: Any, H: Any, T0: Any, *,
-                    method: str | Tableau = "dopri5", n_steps: int | None = None,
+                    method: str | Tableau = "dopri5", n_steps: int | Any | None = None,
                     grids: list | None = None, rtol: float = 1e-8, atol: float = 1e-10,
                     first_step: float = 0.0, max_steps: int = 2000,
                     sensitivities: bool = True, event: Guard | None = None,
@@ -304,7 +304,8 @@ def integrate_phase(system: OdeSystem, X0: Any, U: Any, p: Any, H: Any, T0: Any,
     """All N shooting intervals of one phase in one jitted call (for the OCP transcription).
 
     ``X0`` (N, nx) interval start states, ``U`` (N + 1, nu) control node values, ``H`` (N,)
-    durations, ``T0`` (N,) start times. Returns stacked ``x`` (N, nx), ``q`` (N, nq),
+    durations, ``T0`` (N,) start times; ``n_steps`` fixed steps per interval, one count for
+    all or one per interval (N,). Returns stacked ``x`` (N, nx), ``q`` (N, nq),
     ``jac`` (N, nx, nz), ``jac_q`` (N, nq, nz), end times ``t`` (N,) (with a terminal
     ``event``: ``t_dz`` (N, nz) where it fired, NaN elsewhere), per-interval step data
     (``n_steps`` (N,);
@@ -329,7 +330,7 @@ def integrate_phase(system: OdeSystem, X0: Any, U: Any, p: Any, H: Any, T0: Any,
 
 
 def integrate_intervals(system: OdeSystem, X0: Any, U0: Any, U1: Any, P: Any, H: Any, T0: Any,
-                        *, method: str | Tableau = "dopri5", n_steps: int | None = None,
+                        *, method: str | Tableau = "dopri5", n_steps: int | Any | None = None,
                         grids: list | None = None, rtol: float = 1e-8, atol: float = 1e-10,
                         first_step: float = 0.0, max_steps: int = 2000,
                         sensitivities: bool = True, event: Guard | None = None,
@@ -356,7 +357,7 @@ def integrate_intervals(system: OdeSystem, X0: Any, U0: Any, U1: Any, P: Any, H:
 
 
 def _batch(core: Any, system: OdeSystem, X0_: np.ndarray, nu: int, npar: int, H: Any, T0: Any,
-           method: str | Tableau, n_steps: int | None, grids: list | None, rtol: float,
+           method: str | Tableau, n_steps: Any, grids: list | None, rtol: float,
            atol: float, first_step: float, max_steps: int, sensitivities: bool,
            event: Guard | None, step_sensitivities: bool) -> Result:
     """The Python layer shared by :func:`integrate_phase` and :func:`integrate_intervals`:
@@ -408,16 +409,22 @@ def _batch(core: Any, system: OdeSystem, X0_: np.ndarray, nu: int, npar: int, H:
 _PHASE_GRIDS: dict[tuple, tuple[np.ndarray, np.ndarray, int]] = {}
 
 
-def _phase_grids(sch: _Scheme, n_steps: int | None, grids: list | None, N: int,
+def _phase_grids(sch: _Scheme, n_steps: Any, grids: list | None, N: int,
                  max_steps: int) -> tuple[np.ndarray, np.ndarray, int]:
     """Concatenated grids, their offsets and the step capacity (uniform ones memoized)."""
-    if grids is None:
+    per_interval = n_steps is not None and not isinstance(n_steps, int | np.integer)
+    if grids is None and not per_interval:
         key = (n_steps, N, sch.adaptive, int(max_steps) if sch.adaptive else 0)
         hit = _PHASE_GRIDS.get(key)
         if hit is not None:
             return hit
     if grids is not None:
         gl = [_grid(None, g) for g in grids]
+    elif per_interval:
+        counts = np.asarray(n_steps).reshape(-1)
+        if counts.shape[0] != N:
+            raise ValueError(f"n_steps: one count per interval ({N}), got {counts.shape[0]}")
+        gl = [_grid(int(n), None) for n in counts]
     else:
         gl = [_grid(n_steps, None)] * N
     if len(gl) != N:
@@ -426,7 +433,7 @@ def _phase_grids(sch: _Scheme, n_steps: int | None, grids: list | None, N: int,
     ptr[1:] = np.cumsum([g.shape[0] for g in gl])
     flat = np.ascontiguousarray(np.concatenate(gl))
     cap = int(max_steps) if sch.adaptive else max(g.shape[0] for g in gl) - 1
-    if grids is None and len(_PHASE_GRIDS) < 256:
+    if grids is None and not per_interval and len(_PHASE_GRIDS) < 256:
         # Only ever read by the core, never handed out.
         _PHASE_GRIDS[key] = (flat, ptr, cap)
     return flat, ptr, cap

@@ -12,8 +12,6 @@ the tolerance.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from shooting.guess import Guess
@@ -22,52 +20,62 @@ from shooting.tableaus import get_tableau
 from shooting.transcription import MultipleShooting, _row_bound
 
 
-def integration_error(nlp: MultipleShooting, solution: Guess) -> list[float]:
-    """Estimated largest end-state error of an interval, per phase (state-scale units)."""
+def integration_error(nlp: MultipleShooting, solution: Guess) -> list[np.ndarray]:
+    """Estimated end-state error of every interval (N,), per phase (state-scale units;
+    zeros for an error-controlled phase, inf where an integration fails)."""
     opt = nlp.options
     q = get_tableau(opt.method).order
     T = solution.durations
     t_start = np.concatenate([[0.0], np.cumsum(T)[:-1]])
     out = []
     for lay, S, U in zip(nlp.layouts, solution.states, solution.controls, strict=True):
-        n = lay.n_steps
-        if n is None:
-            out.append(0.0)
-            continue
         N = lay.N
+        if lay.steps is None:
+            out.append(np.zeros(N))
+            continue
         h = T[lay.index] / N
         H = np.full(N, h)
         T0 = t_start[lay.index] + h * np.arange(N)
         ends = []
-        for steps in (n, 2 * n):
+        for steps in (lay.steps, 2 * lay.steps):
             r = integrate_phase(lay.system, S[:-1], U, solution.parameters, H, T0,
                                 method=opt.method, n_steps=steps, sensitivities=False)
-            if not r.success:
-                ends = None
-                break
-            ends.append(r.x)
-        if ends is None:
-            out.append(math.inf)
-            continue
+            ends.append(np.where(r.status[:, None] >= 0, r.x, np.inf))
         scale = _row_bound(lay.phase.state_scale, lay.nx, "state_scale")
         rich = 2.0**q / (2.0**q - 1.0)
-        out.append(float(np.max(np.abs(ends[0] - ends[1]) / scale) * rich))
+        err = np.max(np.abs(ends[0] - ends[1]) / scale, axis=1) * rich
+        out.append(np.where(np.isfinite(err), err, np.inf))
     return out
 
 
-def steps_for_tolerance(nlp: MultipleShooting, errors: list[float], tolerance: float,
-                        safety: float = 2.0, max_steps: int = 256) -> tuple[int, ...]:
-    """Per phase, the step count n' = n (safety err / tol)^(1/q) (never fewer than now)."""
+def largest(errors: list[np.ndarray]) -> float:
+    """The largest of :func:`integration_error`'s estimates."""
+    return max((float(e.max()) for e in errors if e.size), default=0.0)
+
+
+def steps_for_tolerance(nlp: MultipleShooting, errors: list[np.ndarray], tolerance: float,
+                        safety: float = 2.0,
+                        max_steps: int = 256) -> tuple[int | tuple[int, ...], ...]:
+    """Per phase, the step counts n' = n (safety err / tol)^(1/q) (never fewer than now,
+    at least 1.5 n where the tolerance is missed): per interval, unless path constraints
+    hold on every step (``ShootingOptions.path_samples`` None), then the phase's largest."""
     q = get_tableau(nlp.options.method).order
-    steps = []
+    # constraints on every step need the same steps in every interval of a phase
+    per_interval = nlp.options.path_samples is not None or not any(
+        c.steps for lay in nlp.layouts for c in lay.phase.path)
+    out: list[int | tuple[int, ...]] = []
     for lay, err in zip(nlp.layouts, errors, strict=True):
-        n = lay.n_steps or 1
-        if not err > tolerance:
-            steps.append(n)
-            continue
-        factor = (safety * err / tolerance) ** (1.0 / q) if math.isfinite(err) else 4.0
-        steps.append(int(min(max_steps, math.ceil(n * max(factor, 1.5)))))
-    return tuple(steps)
+        n = lay.steps if lay.steps is not None else np.ones(lay.N, dtype=np.int64)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            factor = np.where(np.isfinite(err), (safety * err / tolerance) ** (1.0 / q), 4.0)
+        new = np.where(err > tolerance,
+                       np.minimum(max_steps, np.ceil(n * np.maximum(factor, 1.5))), n)
+        new = np.maximum(new, n).astype(np.int64)
+        if not per_interval or np.all(new == new[0]):
+            out.append(int(new.max()))
+        else:
+            out.append(tuple(int(k) for k in new))
+    return tuple(out)
 
 
-__all__ = ["integration_error", "steps_for_tolerance"]
+__all__ = ["integration_error", "largest", "steps_for_tolerance"]

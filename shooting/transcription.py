@@ -53,19 +53,31 @@ class EvaluationError(ArithmeticError):
 class ShootingOptions:
     """How the shooting intervals are integrated.
 
-    ``n_steps`` fixed steps of ``method`` per interval, one number for every phase or one
-    per phase (the default, and required for path constraints on the integrator's steps;
-    :mod:`shooting.refine` chooses them from an error estimate), or ``n_steps=None`` for
-    the scheme's error control (``rtol``, ``atol``; derivatives then freeze the step
-    sequence).
+    ``n_steps`` fixed steps of ``method`` per interval: one number for every phase, or per
+    phase a number or a tuple with one count per interval (fixed steps are the default,
+    and required for path constraints on the integrator's steps; :mod:`shooting.refine`
+    chooses them from an error estimate); or ``n_steps=None`` for the scheme's error
+    control (``rtol``, ``atol``; derivatives then freeze the step sequence).
+
+    ``path_samples`` interior points per interval where the path constraints with
+    ``steps=True`` hold, chosen evenly among the integrator's steps (one number, or one
+    per phase; None: every step). A refined integration then adds no constraints: the
+    accuracy of the integration and the density of the constraint samples are separate
+    choices (the certificate checks between the samples).
     """
 
     method: str = "rk4"
-    n_steps: int | tuple[int, ...] | None = 4
+    n_steps: int | tuple[int | tuple[int, ...], ...] | None = 4
+    path_samples: int | tuple[int, ...] | None = None
     rtol: float = 1e-8
     atol: float = 1e-10
     max_steps: int = 2000
     eager_derivatives: bool = True
+
+    def __post_init__(self) -> None:
+        # read back from JSON, the counts come as lists: one hashable, comparable form
+        object.__setattr__(self, "n_steps", _as_counts(self.n_steps))
+        object.__setattr__(self, "path_samples", _as_counts(self.path_samples))
 
 
 @dataclass
@@ -93,13 +105,24 @@ class _PhaseLayout:
     node_tcoef: np.ndarray          # (N + 1, i + 1) d t_k / d T_j
     interval_tcoef: np.ndarray      # (N, 2, i + 1) d (h, t0_k) / d T_j
     path_nodes: list[np.ndarray] = field(default_factory=list)
-    n_steps: int | None = None      # fixed steps per interval (None: error-controlled)
+    steps: np.ndarray | None = None  # (N,) fixed steps of each interval (None: error-controlled)
+    sample_steps: np.ndarray = field(default_factory=lambda: np.zeros((0, 0), dtype=np.int64))
     # filled by the constraint layout
     matching: _Block | None = None
     matching_dense: int = 0
     linkage: _Block | None = None
     switching: _Block | None = None
     path_blocks: list[tuple] = field(default_factory=list)
+
+    @property
+    def n_steps(self) -> int | tuple[int, ...] | None:
+        """The phase's ``ShootingOptions.n_steps`` entry: a number when every interval has
+        the same count, else one per interval."""
+        if self.steps is None:
+            return None
+        if np.all(self.steps == self.steps[0]):
+            return int(self.steps[0])
+        return tuple(int(n) for n in self.steps)
 
 
 @dataclass
@@ -197,7 +220,9 @@ class MultipleShooting:
                                name=ph.name, autonomous=ph.system.autonomous)
             lay = _PhaseLayout(i, ph, system, N, ph.nx, x_blocks[i], gidx[i], ucols,
                                node_cols, interval_cols, node_tcoef, itc,
-                               n_steps=self.phase_steps(i))
+                               steps=_interval_steps(self.phase_steps(i), N, ph.name))
+            lay.sample_steps = _sample_steps(lay.steps, self._per_phase(
+                self.options.path_samples, i, "path_samples"), ph.name)
             for c in ph.path:
                 nodes = range(N + 1) if c.nodes is None else c.nodes
                 sel = sorted({int(k_) % (N + 1) if -(N + 1) <= int(k_) <= N else
@@ -207,14 +232,17 @@ class MultipleShooting:
         self.lower, self.upper = self._variable_bounds()
         self.x_scaling = 1.0 / self._variable_scale()
 
-    def phase_steps(self, i: int) -> int | None:
-        """Fixed integrator steps per interval of phase i (None: error-controlled)."""
-        ns = self.options.n_steps
-        if ns is None or isinstance(ns, int):
-            return ns
-        if len(ns) != self.nph:
-            raise ValueError(f"n_steps has {len(ns)} entries, the Ocp {self.nph} phases")
-        return int(ns[i])
+    def phase_steps(self, i: int) -> int | tuple[int, ...] | None:
+        """Fixed integrator steps of phase i: one count, or one per interval (None:
+        error-controlled)."""
+        return self._per_phase(self.options.n_steps, i, "n_steps")
+
+    def _per_phase(self, value: Any, i: int, name: str) -> Any:
+        if value is None or isinstance(value, int | np.integer):
+            return value
+        if len(value) != self.nph:
+            raise ValueError(f"{name} has {len(value)} entries, the Ocp {self.nph} phases")
+        return value[i]
 
     def _variable_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         ocp = self.ocp
@@ -379,16 +407,18 @@ class MultipleShooting:
                 else:
                     blk_n = None
                 blk_s = None
-                if c.steps and lay.n_steps > 1:
-                    ns = lay.n_steps
-                    nin = ns - 1
+                if c.steps and lay.sample_steps.size:
+                    nin = lay.sample_steps.shape[1]
                     items = np.repeat(lay.interval_cols, nin, axis=0)
                     r, cc = dense(N * nin, m, items)
-                    taus = [(k + j / ns) / N for k in range(N) for j in range(1, ns)]
+                    taus = [(k + j / lay.steps[k]) / N for k in range(N)
+                            for j in lay.sample_steps[k]]
                     lo = np.concatenate([bound_at(c.lower, t, m, c.name) for t in taus])
                     hi = np.concatenate([bound_at(c.upper, t, m, c.name) for t in taus])
+                    # named by the sample's ordinal: a refined integration keeps the
+                    # names, so the multipliers carry over
                     names = [f"{ph.name}.{n}@step{k}.{j}" for k in range(N)
-                             for j in range(1, ns) for n in rn]
+                             for j in range(1, nin + 1) for n in rn]
                     blk_s = add(f"{ph.name}.{c.name}@steps", N * nin * m, r, cc, lo, hi,
                                 np.tile(scale, N * nin), names, (N * nin, m, items.shape[1]))
                 lay.path_blocks.append((c, nodes, blk_n, blk_s))
@@ -668,36 +698,40 @@ class MultipleShooting:
     def _step_constraint(self, lay: _PhaseLayout, c: PathConstraint, r: Any, U: np.ndarray,
                          p: np.ndarray, want: bool, g: np.ndarray, jac: np.ndarray | None,
                          blk: Any) -> None:
-        """A path constraint at the interior steps s_j = j / n_steps of every interval."""
+        """A path constraint at the sampled interior steps of every interval."""
         out, R = self.step_values(lay, c, r, U[:-1], U[1:], p, want)
         g[blk.rows] = out.ravel()
         if want:
             jac[blk.jac] = self._interval_local(lay, R).ravel()
 
     def step_values(self, lay: _PhaseLayout, c: PathConstraint, r: Any, U0: np.ndarray,
-                    U1: np.ndarray, p: np.ndarray,
-                    want: bool) -> tuple[np.ndarray, np.ndarray | None]:
-        """Path constraint c at the interior steps of n intervals (an integration result
-        ``r`` with step sensitivities when ``want``), each with its control going U0 -> U1
-        and parameters p (np,) or (n, np): values (n * (n_steps - 1), m) and their
-        derivatives w.r.t. the intervals' z = [x0 | u0 | u1 | p | h | t0]."""
-        ns = lay.n_steps
-        nx, nu = lay.nx, self.nu
+                    U1: np.ndarray, p: np.ndarray, want: bool,
+                    intervals: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray | None]:
+        """Path constraint c at the sampled interior steps (``lay.sample_steps``, k per
+        interval) of n integrations (a result ``r`` with step sensitivities when ``want``;
+        row i integrates the phase's interval ``intervals[i]``, by default row i), each
+        with its control going U0 -> U1 and parameters p (np,) or (n, np): values (n k, m)
+        and their derivatives w.r.t. the intervals' z = [x0 | u0 | u1 | p | h | t0]."""
         n = U0.shape[0]
-        s = np.arange(1, ns) / ns
-        X = r.x_steps[:, 1:ns, :].reshape(-1, nx)
-        t = r.t_steps[:, 1:ns].reshape(-1)
-        Uk = (1.0 - s)[None, :, None] * U0[:, None, :] + s[None, :, None] * U1[:, None, :]
-        P = np.repeat(p, ns - 1, axis=0) if p.ndim == 2 else p
+        which = np.arange(n) if intervals is None else intervals
+        idx = lay.sample_steps[which]                                # (n, k)
+        k = idx.shape[1]
+        nx, nu = lay.nx, self.nu
+        s = idx / lay.steps[which][:, None]
+        rows = np.arange(n)[:, None]
+        X = r.x_steps[rows, idx, :].reshape(-1, nx)
+        t = r.t_steps[rows, idx].reshape(-1)
+        Uk = (1.0 - s)[:, :, None] * U0[:, None, :] + s[:, :, None] * U1[:, None, :]
+        P = np.repeat(p, k, axis=0) if p.ndim == 2 else p
         out, J = self._points(c.kernel, c.n_out, t, X, Uk.reshape(-1, nu), P, lay.system.data,
                               want)
         if not want:
             return out[:, c.rows], None
-        J = J[:, c.rows, :]                                      # (n * (ns - 1), m, ncolk)
-        Sx = r.jac_steps[:, 1:ns].reshape(n * (ns - 1), nx, -1)  # (.., nx, nz)
+        J = J[:, c.rows, :]                                      # (n k, m, ncolk)
+        Sx = r.jac_steps[rows, idx].reshape(n * k, nx, -1)         # (.., nx, nz)
         R = np.einsum("nmx,nxz->nmz", J[:, :, :nx], Sx)
         npar = P.shape[-1]
-        ss = np.tile(s, n)[:, None]
+        ss = s.reshape(-1, 1)
         Ju = J[:, :, nx:nx + nu]
         R[:, :, nx:nx + nu] += (1.0 - ss)[:, :, None] * Ju
         R[:, :, nx + nu:nx + 2 * nu] += ss[:, :, None] * Ju
@@ -742,6 +776,42 @@ class MultipleShooting:
         if multipliers is not None:
             idx = idx[np.argsort(-np.abs(multipliers[idx]))]
         return [self.row_names[j] for j in idx]
+
+
+def _as_counts(value: Any) -> Any:
+    if value is None or isinstance(value, int | np.integer):
+        return None if value is None else int(value)
+    return tuple(_as_counts(v) for v in value)
+
+
+def _interval_steps(n_steps: int | tuple[int, ...] | None, N: int,
+                    phase: str) -> np.ndarray | None:
+    if n_steps is None:
+        return None
+    steps = np.full(N, n_steps, dtype=np.int64) if isinstance(n_steps, int) else \
+        np.asarray(n_steps, dtype=np.int64)
+    if steps.shape != (N,) or np.any(steps < 1):
+        raise ValueError(f"n_steps of phase {phase}: one count >= 1 or {N} of them, "
+                         f"got {n_steps}")
+    return steps
+
+
+def _sample_steps(steps: np.ndarray | None, samples: int | None, phase: str) -> np.ndarray:
+    """Per interval, the interior step indices (N, k) where step constraints hold: every
+    step (the steps must then be the same in every interval), or ``samples`` of them
+    spread evenly (nearest steps; fewer when an interval has fewer interior steps)."""
+    if steps is None or steps.min() < 2:
+        return np.zeros((0 if steps is None else steps.size, 0), dtype=np.int64)
+    if samples is None:
+        if np.any(steps != steps[0]):
+            raise ValueError(f"phase {phase}: path constraints on every step need the same "
+                             "steps in every interval; set ShootingOptions.path_samples")
+        return np.tile(np.arange(1, steps[0], dtype=np.int64), (steps.size, 1))
+    if samples < 1:
+        raise ValueError(f"path_samples must be at least 1, got {samples}")
+    k = min(samples, int(steps.min()) - 1)
+    j = np.arange(1, k + 1)
+    return np.rint(j[None, :] * steps[:, None] / (k + 1)).astype(np.int64)
 
 
 def _bad_node(ph: OcpPhase, c: PathConstraint, k: Any) -> int:

@@ -26,11 +26,12 @@ from shooting.transcription import MultipleShooting, ShootingOptions
 SMALL = (3, 4, 3)
 
 
-def stride_point(hip, leg, friction=0.0, seed=0):
+def stride_point(hip, leg, friction=0.0, seed=0, n_steps=3, path_samples=None):
     model = Monoped(hip, leg)
     spec = StrideSpec(velocity=0.8, intervals=SMALL, smoothing=0.05, friction=friction,
                       objective="positive_electrical_work")
-    nlp = MultipleShooting(stride_ocp(model, spec), ShootingOptions("rk4", 3))
+    nlp = MultipleShooting(stride_ocp(model, spec),
+                           ShootingOptions("rk4", n_steps, path_samples=path_samples))
     guess = hop_guess(model, 0.8, SMALL, HopGuess(flight_time=0.5, k_alpha=3.0))
     rng = np.random.default_rng(seed)
     w = nlp.pack(guess)
@@ -56,8 +57,9 @@ def test_stride_jacobian_and_gradient_match_finite_differences(hip, leg, frictio
     np.testing.assert_allclose(ev.grad, fd_f, rtol=1e-6, atol=1e-8)
 
 
-def test_stride_hessian_matches_finite_differences_of_the_gradient():
-    model, nlp, w = stride_point("SEA", "SEA", seed=2)
+@pytest.mark.parametrize(("n_steps", "samples"), [(3, None), ((3, (3, 5, 4, 7), 4), 2)])
+def test_stride_hessian_matches_finite_differences_of_the_gradient(n_steps, samples):
+    model, nlp, w = stride_point("SEA", "SEA", seed=2, n_steps=n_steps, path_samples=samples)
     rng = np.random.default_rng(5)
     lam = rng.normal(size=nlp.m)
     sigma = 0.8

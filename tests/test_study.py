@@ -119,3 +119,41 @@ def test_chains_run_on_a_local_dask_cluster(tmp_path):
     with (out / "index.csv").open() as fh:
         rows = list(csv.DictReader(fh))
     assert len(rows) == 1 and rows[0]["configuration"] == "PEA/SEA"
+
+
+def test_upward_sweep_gives_up_after_failures_in_a_row(tmp_path, monkeypatch):
+    """A stand-in solver certifies only v <= 0.2: after `give_up_after` = 2 failed speeds
+    the upward sweep stops; the rest are reported, with the reason, never dropped."""
+    from monoped import study as st
+
+    calls = []
+
+    def fake_point(config, configuration, cost, v, out, warm, label):
+        calls.append((v, label))
+        folder = st.point_dir(out, configuration, cost, v)
+        folder.mkdir(parents=True, exist_ok=True)
+        ok = v <= 0.2 + 1e-9
+        doc = {"configuration": {"hip": "PEA", "leg": "SEA"}, "cost": cost, "velocity": v,
+               "status": "Solve_Succeeded" if ok else "Infeasible_Problem_Detected",
+               "certified": ok, "cot": 0.2 if ok else None, "solution": {}}
+        (folder / "result.json").write_text(json.dumps(doc))
+        return st._record_attempt(folder, {"label": label, "certified": ok, "reasons": []})
+
+    monkeypatch.setattr(st, "solve_point", fake_point)
+    vs = [0.1, 0.2, 0.3, 0.4, 0.5, 0.6]
+    cd = config_to_dict(config_from_dict({"study": {"give_up_after": 2}}))
+    st.run_chain(cd, "test", "PEA/SEA", "positive_motor_work", vs, str(tmp_path))
+    tried = sorted({v for v, _ in calls})
+    assert tried == [0.1, 0.2, 0.3, 0.4]
+    # 0.3 and 0.4: warm from 0.2, then a fresh retry each
+    assert [lab for v, lab in calls if v == 0.4] == ["warm from v = 0.2",
+                                                     "retry: built-in guess"]
+    rows = {float(r["velocity"]): r for r in st.write_index(
+        tmp_path, [("PEA/SEA", "positive_motor_work", vs)])}
+    for v in (0.5, 0.6):
+        assert rows[v]["status"] == "not solved"
+        assert "2 speeds below failed in a row" in rows[v]["reason"]
+    # resumed: the finished points are skipped and the sweep stops at the same place
+    calls.clear()
+    st.run_chain(cd, "test", "PEA/SEA", "positive_motor_work", vs, str(tmp_path))
+    assert calls == []
