@@ -208,14 +208,14 @@ def _certify(config: Config, hom: HomotopyResult) -> Result | None:
                    quad=kn.accounting_quad, nquad=kn.N_ACCOUNTING)
 
 
-_REFINABLE = ("node_states", "path_constraints", "switching_times")
+_REFINABLE = ("node_states", "path_constraints", "state_bounds", "switching_times")
 
 
 def _refined(nlp: MultipleShooting, cert: Result | None) -> ShootingOptions | None:
     """The shooting options of a re-solve when the certificate failed only where a finer
     discretization can help, else None: twice the steps in a phase whose nodes or
     switching time the re-simulation misses, twice the constraint samples in a phase whose
-    path constraints fail between the samples."""
+    path constraints or state bounds fail between the samples."""
     if cert is None or cert.success:
         return None
     checks = cert.checks
@@ -232,9 +232,8 @@ def _refined(nlp: MultipleShooting, cert: Result | None) -> ShootingOptions | No
         steps = [2 * n for n in steps]
     elif "node_states" in failed and failed["node_states"] in PHASE_NAMES:
         steps[PHASE_NAMES.index(failed["node_states"])] *= 2
-    path_phase = failed.get("path_constraints")
-    if path_phase in PHASE_NAMES:
-        i = PHASE_NAMES.index(path_phase)
+    between = {failed.get("path_constraints"), failed.get("state_bounds")}
+    for i in (PHASE_NAMES.index(ph) for ph in sorted(between & set(PHASE_NAMES))):
         if samples is None:
             steps[i] *= 2
         else:

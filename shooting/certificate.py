@@ -111,7 +111,8 @@ def certify(nlp: MultipleShooting, solution: Guess, options: CertificateOptions 
     if not checks["path_constraints"]["passed"]:
         reasons.append(f"path constraint {worst_path[0]} is violated by {worst_path[1][0]:.3g}"
                        f" at {worst_path[1][1]} between the nodes")
-    checks["state_bounds"] = _check(bounds[0], opt.constraint_tolerance, where=bounds[1])
+    checks["state_bounds"] = _check(bounds[0], opt.constraint_tolerance, where=bounds[1],
+                                    phase=bounds[2])
     if not checks["state_bounds"]["passed"]:
         reasons.append(f"a state bound is violated by {bounds[0]:.3g} at {bounds[1]}")
     success = all(c["passed"] for c in checks.values())
@@ -141,9 +142,10 @@ def _node_deviation(nlp: MultipleShooting, solution: Guess, sim: Result,
 
 
 def _constraint_violations(nlp: MultipleShooting, solution: Guess, sim: Result,
-                           n: int) -> tuple[dict[str, tuple[float, str]], tuple[float, str]]:
+                           n: int) -> tuple[dict[str, tuple[float, str]],
+                                            tuple[float, str, str | None]]:
     path: dict[str, tuple[float, str]] = {}
-    bound_worst, bound_where = 0.0, ""
+    bound_worst, bound_where, bound_phase = 0.0, "", None
     p = solution.parameters
     for i in range(n):
         lay = nlp.layouts[i]
@@ -162,6 +164,7 @@ def _constraint_violations(nlp: MultipleShooting, solution: Guess, sim: Result,
             k, j = np.unravel_index(int(np.argmax(viol)), viol.shape)
             bound_worst = float(viol[k, j])
             bound_where = f"phase {oph.name}, t = {t[k]:.6g}, state {j}"
+            bound_phase = oph.name
         for c in oph.path:
             out, _ = nlp._points(c.kernel, c.n_out, t, X, U, p, lay.system.data, False)
             g = out[:, c.rows]
@@ -174,7 +177,7 @@ def _constraint_violations(nlp: MultipleShooting, solution: Guess, sim: Result,
             if v[k, j] >= prev[0]:
                 path[name] = (float(v[k, j]), f"phase {oph.name}, t = {t[k]:.6g} (tau = "
                               f"{tau[k]:.4f})")
-    return path, (bound_worst, bound_where)
+    return path, (bound_worst, bound_where, bound_phase)
 
 
 __all__ = ["CertificateOptions", "certify"]

@@ -98,3 +98,26 @@ def test_built_in_guess_is_a_periodic_rolling_hop(hip, leg):
         np.testing.assert_allclose(model.contact_constraints(x[:nq], c), 0.0, atol=1e-12)
         np.testing.assert_allclose(model.contact_jacobian(x[:nq]) @ x[nq:], 0.0, atol=1e-12)
     assert start[nq + kn.Q_Y] == 0.0 and start[kn.Q_X] == 0.0
+
+
+def test_a_certificate_failure_refines_only_what_can_help():
+    """Nodes missed: twice the steps there; a constraint or bound failing between the
+    samples: twice the samples there; anything else (the energy balance): no re-solve."""
+    from monoped.solve import _refined
+    from shooting.result import Result
+
+    _, nlp, _ = stride_point("PEA", "SEA", n_steps=(4, 4, (4, 9, 4)), path_samples=3)
+
+    def cert(**failed):
+        checks = {"energy_balance": {"passed": "energy" not in failed}}
+        checks.update({k: {"passed": False, "phase": ph} for k, ph in failed.items()
+                       if k != "energy"})
+        return Result(success=False, checks=checks, reasons=[])
+
+    finer = _refined(nlp, cert(node_states="descent"))
+    assert finer.n_steps == (8, 4, (4, 9, 4)) and finer.path_samples == (3, 3, 3)
+    finer = _refined(nlp, cert(state_bounds="ascent"))
+    assert finer.n_steps == (4, 4, (7, 9, 7)) and finer.path_samples == (3, 3, 6)
+    finer = _refined(nlp, cert(path_constraints="stance", node_states="ascent"))
+    assert finer.n_steps == (4, 7, (8, 18, 8)) and finer.path_samples == (3, 6, 3)
+    assert _refined(nlp, cert(energy=True, node_states="descent")) is None
