@@ -30,6 +30,7 @@ problem:
     steps_per_interval: 4     # fixed-step schemes: initial count, raised per phase to meet the stages' integration tolerance
     rtol: 1.0e-8              # error-controlled schemes
     atol: 1.0e-10
+  transcription: lifted       # lifted (node states are variables, block-sparse) | condensed (eliminated per phase)
 
 solver:                       # Ipopt, through a staged homotopy (README: Solving)
   tolerance: 1.0e-6

@@ -32,6 +32,7 @@ Cost = Literal["positive_motor_work", "electrical_losses", "positive_electrical_
 Configuration = Literal["PEA/PEA", "PEA/SEA", "SEA/PEA", "SEA/SEA"]  # hip/leg
 Scheme = Literal["rk4", "rkf45", "dopri5"]
 Hessian = Literal["limited-memory", "exact"]
+Transcription = Literal["lifted", "condensed"]
 
 ACTUATORS: tuple[str, ...] = typing.get_args(Actuator)
 COSTS: tuple[str, ...] = typing.get_args(Cost)
@@ -116,6 +117,9 @@ class ProblemConfig:
     # Width of the smooth max(., 0) used by the solver; reported COTs use the exact max.
     smoothing: float = field(default=1e-3, metadata=_bounds(0.0, 1.0, open_lo=True))
     integrator: IntegratorConfig = field(default_factory=IntegratorConfig)
+    # lifted: every node state an NLP variable (block-sparse); condensed: the node states
+    # inside a phase eliminated by forward simulation (README: Solving)
+    transcription: Transcription = "lifted"
 
 
 @dataclass(frozen=True)

@@ -30,6 +30,7 @@ from typing import Any
 
 from monoped.model import Monoped
 from monoped.ocp import EFFORT, StrideSpec, stride_ocp
+from shooting.condensing import transcribe
 from shooting.guess import Guess, resample
 from shooting.refine import integration_error, largest, steps_for_tolerance
 from shooting.solve import OcpResult, SolverOptions, solve
@@ -165,7 +166,7 @@ def _solve_stage(model: Monoped, spec: StrideSpec, stage: Stage, guess: Guess,
     timing = {"first_evaluation": 0.0, "evaluation": 0.0, "ipopt": 0.0}
     previous = None
     while True:
-        nlp = MultipleShooting(stride_ocp(model, spec), shoot)
+        nlp = transcribe(stride_ocp(model, spec), shoot)
         if previous is not None:
             guess = nlp.transfer(previous, guess)
         if stage.proximal_durations > 0.0:

@@ -106,7 +106,8 @@ def shooting_options(config: Config, n_steps: Any = None) -> ShootingOptions:
     if i.scheme != "rk4" and n_steps is None:
         steps = i.steps_per_interval
     return ShootingOptions(method=i.scheme, n_steps=steps, rtol=i.rtol, atol=i.atol,
-                           path_samples=config.problem.constraints.samples_per_interval)
+                           path_samples=config.problem.constraints.samples_per_interval,
+                           transcription=config.problem.transcription)
 
 
 def certificate_options(config: Config) -> CertificateOptions:

@@ -106,7 +106,9 @@ class ExactHessianProblem(IpoptProblem):
         from shooting.hessian import BlockHessian
 
         super().__init__(nlp, on_iteration)
-        self.block_hessian = BlockHessian(nlp)
+        # a transcription with its own exact Hessian (condensing) provides it
+        own = getattr(nlp, "exact_hessian", None)
+        self.block_hessian = own() if own is not None else BlockHessian(nlp)
         self.hessian_time = 0.0
 
     def hessianstructure(self) -> tuple[np.ndarray, np.ndarray]:

@@ -73,6 +73,7 @@ class ShootingOptions:
     atol: float = 1e-10
     max_steps: int = 2000
     eager_derivatives: bool = True
+    transcription: str = "lifted"   # or "condensed" (shooting.condensing.transcribe)
 
     def __post_init__(self) -> None:
         # read back from JSON, the counts come as lists: one hashable, comparable form

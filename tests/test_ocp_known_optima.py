@@ -13,6 +13,9 @@ Double integrator s'' = u (x = [s, v]):
 * periodic up to a shift: a cart with linear drag, v' = u - c v, x(T) = x(0) + (V T, 0),
   periodic controls; by Cauchy-Schwarz int u^2 >= (int u)^2 / T = c^2 V^2 T, attained by
   the constant u = c V.
+
+Each is solved on both transcriptions, lifted and condensed (shooting.condensing): the
+same optimum.
 """
 
 import numpy as np
@@ -21,6 +24,7 @@ from scipy.optimize import minimize
 
 from shooting import OdeSystem
 from shooting.certificate import certify
+from shooting.condensing import transcribe
 from shooting.events import Guard, Jump
 from shooting.examples import (
     effort_quad,
@@ -33,9 +37,14 @@ from shooting.examples import (
 from shooting.guess import Guess
 from shooting.ocp import Ocp, OcpPhase
 from shooting.solve import SolverOptions, solve
-from shooting.transcription import MultipleShooting, ShootingOptions
+from shooting.transcription import ShootingOptions
 
 TIGHT = SolverOptions(tolerance=1e-11, constraint_tolerance=1e-11)
+TRANSCRIPTIONS = pytest.mark.parametrize("transcription", ["lifted", "condensed"])
+
+
+def shooting_nlp(ocp, transcription, method="rk4", n_steps=4):
+    return transcribe(ocp, ShootingOptions(method, n_steps, transcription=transcription))
 
 
 def double_integrator(npar: int = 0, drag: float = 0.0) -> OdeSystem:
@@ -55,13 +64,14 @@ def transfer_cost(s0, v0, s1, v1, T):
     return 4 * (v0**2 + v0 * v1 + v1**2) / T - 12 * ds * (v0 + v1) / T**2 + 12 * ds**2 / T**3
 
 
+@TRANSCRIPTIONS
 @pytest.mark.parametrize("intervals", [1, 7])
-def test_rest_to_rest_min_energy_is_analytic(intervals):
+def test_rest_to_rest_min_energy_is_analytic(intervals, transcription):
     d = 1.5
     phase = OcpPhase("move", double_integrator(), intervals, (1.0, 1.0),
                      initial_lower=[0, 0], initial_upper=[0, 0], final_lower=[d, 0],
                      final_upper=[d, 0], lagrange=effort_quad)
-    nlp = MultipleShooting(Ocp([phase], nu=1, np=0), ShootingOptions("rk4", 3))
+    nlp = shooting_nlp(Ocp([phase], nu=1, np=0), transcription, "rk4", 3)
     r = solve(nlp, zero_guess([intervals], [1.0]), TIGHT)
     assert r.success, r.message
     assert r.objective == pytest.approx(12 * d**2, rel=1e-10)
@@ -71,12 +81,13 @@ def test_rest_to_rest_min_energy_is_analytic(intervals):
     assert cert.success, cert.reasons
 
 
-def test_free_final_time_is_analytic():
+@TRANSCRIPTIONS
+def test_free_final_time_is_analytic(transcription):
     d = 1.5
     phase = OcpPhase("move", double_integrator(), 10, (0.1, 10.0), initial_lower=[0, 0],
                      initial_upper=[0, 0], final_lower=[d, 0], final_upper=[d, 0],
                      lagrange=time_effort_quad)
-    nlp = MultipleShooting(Ocp([phase], nu=1, np=0))
+    nlp = shooting_nlp(Ocp([phase], nu=1, np=0), transcription)
     r = solve(nlp, zero_guess([10], [1.0]), TIGHT)
     assert r.success, r.message
     T_star = (36 * d**2) ** 0.25
@@ -84,7 +95,8 @@ def test_free_final_time_is_analytic():
     assert r.objective == pytest.approx(T_star + 12 * d**2 / T_star**3, rel=1e-10)
 
 
-def test_two_phases_with_a_jump_match_the_reference_optimum():
+@TRANSCRIPTIONS
+def test_two_phases_with_a_jump_match_the_reference_optimum(transcription):
     d1, d, ratio = 0.6, 1.5, 0.5
     sys_ = double_integrator(npar=2)
     hit = Guard(position_guard, direction=1, name="reach d1")
@@ -95,7 +107,7 @@ def test_two_phases_with_a_jump_match_the_reference_optimum():
                  lagrange=time_effort_quad)
     ocp = Ocp([a, b], nu=1, np=2, parameter_lower=[d1, ratio], parameter_upper=[d1, ratio],
               continuous_controls=False)
-    nlp = MultipleShooting(ocp)
+    nlp = shooting_nlp(ocp, transcription)
     guess = zero_guess([8, 8], [1.0, 1.0], 2)
     guess.parameters[:] = [d1, ratio]
     r = solve(nlp, guess, TIGHT)
@@ -115,13 +127,14 @@ def test_two_phases_with_a_jump_match_the_reference_optimum():
     assert cert.success, cert.reasons
 
 
-def test_periodic_with_a_shift_is_analytic():
+@TRANSCRIPTIONS
+def test_periodic_with_a_shift_is_analytic(transcription):
     c, V, T = 0.7, 1.3, 2.0
     phase = OcpPhase("cruise", double_integrator(drag=c), 6, (T, T), initial_lower=[0, -np.inf],
                      initial_upper=[0, np.inf], lagrange=effort_quad)
     ocp = Ocp([phase], nu=1, np=0, periodic=True, periodic_shift=[V, 0.0],
               periodic_controls=True)
-    nlp = MultipleShooting(ocp, ShootingOptions("rk4", 8))
+    nlp = shooting_nlp(ocp, transcription, "rk4", 8)
     r = solve(nlp, zero_guess([6], [T]), TIGHT)
     assert r.success, r.message
     assert r.objective == pytest.approx(c**2 * V**2 * T, rel=1e-9)

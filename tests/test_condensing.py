@@ -1,0 +1,78 @@
+"""The condensed transcription (shooting.condensing) on the monoped stride.
+
+* Its Jacobian, objective gradient and Hessian of the Lagrangian (condensed through the
+  lifted block-wise exact Hessian and the matching conditions' adjoint) equal central
+  finite differences of its own values, with steps per interval and sampled step
+  constraints.
+* At the point it stands for, the lifted NLP's matching conditions hold to round-off and
+  its other constraints and objective are the condensed ones.
+"""
+
+import numpy as np
+from finite_differences import central_fd
+from test_stride_ocp import SMALL, stride_point
+
+from monoped import Monoped
+from monoped.ocp import StrideSpec, stride_ocp
+from shooting.condensing import CondensedShooting, transcribe
+from shooting.transcription import ShootingOptions
+
+STEPS = (3, (3, 5, 4, 7), 4)
+
+
+def condensed_point():
+    _, lifted, w = stride_point("SEA", "SEA", seed=2, n_steps=STEPS, path_samples=2)
+    spec = StrideSpec(velocity=0.8, intervals=SMALL, smoothing=0.05,
+                      objective="positive_electrical_work")
+    nlp = transcribe(stride_ocp(Monoped("SEA", "SEA"), spec),
+                     ShootingOptions("rk4", STEPS, path_samples=2, transcription="condensed"))
+    assert isinstance(nlp, CondensedShooting)
+    return lifted, nlp, w[nlp.keep]
+
+
+def dense_jacobian(nlp, ev):
+    J = np.zeros((nlp.m, nlp.n))
+    r, c = nlp.jacobian_structure()
+    J[r, c] = ev.jac
+    return J
+
+
+def test_condensed_derivatives_match_finite_differences():
+    _, nlp, wc = condensed_point()
+    # node states 1..N of every phase eliminated
+    assert nlp.n == nlp.lifted.n - sum(lay.N * lay.nx for lay in nlp.lifted.layouts)
+    ev = nlp.evaluate(wc)
+    J = dense_jacobian(nlp, ev)
+    fd = central_fd(lambda z: nlp.evaluate(z, derivatives=False).g, wc)
+    assert np.abs(J - fd).max() <= 1e-7 * max(1.0, np.abs(fd).max())
+    fd_f = central_fd(lambda z: np.array([nlp.evaluate(z, derivatives=False).f]), wc)[0]
+    np.testing.assert_allclose(ev.grad, fd_f, rtol=1e-6, atol=1e-8)
+
+    rng = np.random.default_rng(1)
+    lam, sigma = rng.normal(size=nlp.m), 0.8
+    hess = nlp.exact_hessian()
+    H = np.zeros((nlp.n, nlp.n))
+    r, c = hess.structure()
+    H[r, c] = hess.values(wc, lam, sigma)
+    H = H + np.tril(H, -1).T
+
+    def lagrangian_gradient(z):
+        e = nlp.evaluate(z, True)
+        return sigma * e.grad + dense_jacobian(nlp, e).T @ lam
+
+    fd_h = central_fd(lagrangian_gradient, wc, rel=1e-5)
+    fd_h = 0.5 * (fd_h + fd_h.T)
+    free = np.ix_(nlp.lower < nlp.upper, nlp.lower < nlp.upper)
+    assert np.abs(H[free] - fd_h[free]).max() <= 1e-5 * np.abs(fd_h[free]).max()
+
+
+def test_condensed_point_is_a_consistent_lifted_point():
+    lifted, nlp, wc = condensed_point()
+    w = nlp.lifted_point(wc)
+    ev_l = lifted.evaluate(w, derivatives=False)
+    ev_c = nlp.evaluate(wc, derivatives=False)
+    assert np.abs(ev_l.g[nlp.match]).max() <= 1e-13
+    np.testing.assert_allclose(ev_c.g[:nlp.other.size], ev_l.g[nlp.other], rtol=0, atol=0)
+    np.testing.assert_allclose(ev_c.g[nlp.other.size:], w[nlp.elim[nlp.bounded]])
+    assert ev_c.f == ev_l.f
+    assert nlp.row_names[:nlp.other.size] == [lifted.row_names[i] for i in nlp.other]
