@@ -231,6 +231,15 @@ def _refined(nlp: MultipleShooting, cert: Result | None) -> ShootingOptions | No
         [max(1, lay.sample_steps.shape[1]) for lay in lays]
     if "switching_times" in failed:
         steps = [2 * n for n in steps]
+        # the first phase to end off time ended by a guard between samples (lambda_y or
+        # the foot's clearance grazing zero): sample its constraints more densely
+        sw = checks["switching_times"]
+        off = [i for i, (a, b) in enumerate(zip(sw.get("simulated", []), sw.get("nlp", []),
+                                                strict=False))
+               if abs(a - b) > sw["tolerance"]]
+        if off and samples is not None and off[0] < len(samples):
+            samples[off[0]] *= 2
+            steps[off[0]] = np.maximum(steps[off[0]], samples[off[0]] + 1)
     elif "node_states" in failed and failed["node_states"] in PHASE_NAMES:
         steps[PHASE_NAMES.index(failed["node_states"])] *= 2
     between = {failed.get("path_constraints"), failed.get("state_bounds")}

@@ -121,3 +121,9 @@ def test_a_certificate_failure_refines_only_what_can_help():
     finer = _refined(nlp, cert(path_constraints="stance", node_states="ascent"))
     assert finer.n_steps == (4, 7, (8, 18, 8)) and finer.path_samples == (3, 6, 3)
     assert _refined(nlp, cert(energy=True, node_states="descent")) is None
+    # stance ended early in the re-simulation: everything finer, stance's samples too
+    early = cert(switching_times=None)
+    early.checks["switching_times"].update(simulated=[0.3, 0.5], nlp=[0.3, 0.9],
+                                           tolerance=1e-6)
+    finer = _refined(nlp, early)
+    assert finer.n_steps == (8, 8, (8, 18, 8)) and finer.path_samples == (3, 6, 3)
