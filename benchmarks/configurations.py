@@ -3,6 +3,7 @@ pipeline (built-in guess, multi-start, homotopy, certificate): one row per run.
 
     python benchmarks/configurations.py [--velocities 0.525 1.025] [--jobs 2]
                                         [--out results/configurations] [--json PATH]
+                                        [--set problem.transcription=condensed ...]
 
 Each run is a separate process (`monoped-opt run CONFIG --set problem.velocity=V`), `--jobs`
 at a time, writing its result.json under --out; the table is built from those files (so
@@ -33,7 +34,7 @@ def runs(velocities: list[float]) -> list[tuple[str, Path, float]]:
     return out
 
 
-def run_one(name: str, cfg: Path, v: float, out: Path) -> dict:
+def run_one(name: str, cfg: Path, v: float, out: Path, overrides: tuple[str, ...] = ()) -> dict:
     folder = out / name
     result = folder / "result.json"
     if not result.exists():
@@ -41,9 +42,9 @@ def run_one(name: str, cfg: Path, v: float, out: Path) -> dict:
         t = time.perf_counter()
         exe = Path(sys.executable).with_name("monoped-opt")
         with open(folder / "run.log", "w") as log:
-            subprocess.run([str(exe), "run", str(cfg), "--out", str(folder), "--set",
-                            f"problem.velocity={v}"], stdout=log, stderr=subprocess.STDOUT,
-                           cwd=ROOT, check=False)
+            sets = [a for kv in (f"problem.velocity={v}", *overrides) for a in ("--set", kv)]
+            subprocess.run([str(exe), "run", str(cfg), "--out", str(folder), *sets],
+                           stdout=log, stderr=subprocess.STDOUT, cwd=ROOT, check=False)
         (folder / "wall.txt").write_text(f"{time.perf_counter() - t:.2f}\n")
     doc = json.loads(result.read_text()) if result.exists() else {}
     wall = folder / "wall.txt"
@@ -81,10 +82,12 @@ def main() -> None:
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--out", type=Path, default=ROOT / "results" / "configurations")
     ap.add_argument("--json", type=Path, default=None)
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="a config override for every run (as monoped-opt run --set)")
     a = ap.parse_args()
     todo = runs(a.velocities)
     with ThreadPoolExecutor(a.jobs) as pool:
-        rows = list(pool.map(lambda r: run_one(*r, a.out), todo))
+        rows = list(pool.map(lambda r: run_one(*r, a.out, tuple(a.set)), todo))
     print(table(rows))
     if a.json:
         keep = ("name", "cot", "status", "certified", "parameters", "iterations", "wall",

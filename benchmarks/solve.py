@@ -86,7 +86,9 @@ def main() -> None:
         start = pre.result.solution.copy()
         start.multipliers = None
         t = time.perf_counter()
-        h = run_homotopy(model, spec, start, stages[-1:], opts,
+        # one solve per Hessian: the last stage without its warm/afresh pair
+        h = run_homotopy(model, spec, start, [dataclasses.replace(stages[-1], restart=False)],
+                         opts,
                          shooting_options(config, tuple(rep["n_steps"])), max_resolves=0)
         dt = time.perf_counter() - t
         r = h.result

@@ -232,7 +232,9 @@ class CondensedHessian:
         D = np.zeros((n, nlp.n))
         D[nlp.keep, np.arange(nlp.n)] = 1.0
         D[nlp.elim] = Z
-        Hc = D.T @ (H @ D)
+        # einsum, not BLAS: at these sizes (n_c ~ 50) OpenBLAS's threads cost more than
+        # they save, three times the whole projection on a loaded 2-core machine
+        Hc = np.einsum("ij,ik->jk", D, H @ D)
         return Hc[self.rows, self.cols]
 
 
