@@ -215,8 +215,8 @@ _REFINABLE = ("node_states", "path_constraints", "state_bounds", "switching_time
 def _refined(nlp: MultipleShooting, cert: Result | None) -> ShootingOptions | None:
     """The shooting options of a re-solve when the certificate failed only where a finer
     discretization can help, else None: twice the steps in a phase whose nodes or
-    switching time the re-simulation misses, twice the constraint samples in a phase whose
-    path constraints or state bounds fail between the samples."""
+    switching time the re-simulation misses, twice the constraint samples everywhere when
+    a path constraint or state bound fails between the samples."""
     if cert is None or cert.success:
         return None
     checks = cert.checks
@@ -242,13 +242,16 @@ def _refined(nlp: MultipleShooting, cert: Result | None) -> ShootingOptions | No
             steps[off[0]] = np.maximum(steps[off[0]], samples[off[0]] + 1)
     elif "node_states" in failed and failed["node_states"] in PHASE_NAMES:
         steps[PHASE_NAMES.index(failed["node_states"])] *= 2
-    between = {failed.get("path_constraints"), failed.get("state_bounds")}
-    for i in (PHASE_NAMES.index(ph) for ph in sorted(between & set(PHASE_NAMES))):
-        if samples is None:
-            steps[i] *= 2
-        else:
-            samples[i] *= 2
-            steps[i] = np.maximum(steps[i], samples[i] + 1)
+    # a constraint failing between the samples: every phase sampled twice as densely
+    # (a re-solve moves the worst violation to another phase as often as not; samples
+    # cost constraint rows only)
+    if {"path_constraints", "state_bounds"} & failed.keys():
+        for i in range(len(lays)):
+            if samples is None:
+                steps[i] *= 2
+            else:
+                samples[i] *= 2
+                steps[i] = np.maximum(steps[i], samples[i] + 1)
     if all(np.array_equal(n, lay.steps) for n, lay in zip(steps, lays, strict=True)) and (
             samples is None or samples == [lay.sample_steps.shape[1] for lay in lays]):
         return None

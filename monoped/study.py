@@ -152,13 +152,17 @@ def run_chain(config_dict: dict[str, Any], source: str, configuration: str, cost
     log = []
     prev: dict[str, Any] | None = None
     limit = config.study.give_up_after
-    failures = 0                        # failed speeds in a row, below this one
+    # failed speeds in a row since the chain's first certified one: past its reach (below
+    # it, the lowest speeds may fail and a higher one still succeed)
+    failures = 0
+    reached = False
     for v in velocities:
         folder = point_dir(root, configuration, cost, v)
         done = load_result(folder)
         if done is not None:
             prev = done if done.get("certified") else prev
-            failures = 0 if done.get("certified") else failures + 1
+            reached |= bool(done.get("certified"))
+            failures = 0 if done.get("certified") else failures + reached
             continue
         if limit is not None and failures >= limit:
             folder.mkdir(parents=True, exist_ok=True)
@@ -180,11 +184,15 @@ def run_chain(config_dict: dict[str, Any], source: str, configuration: str, cost
         doc = load_result(folder)
         certified = doc is not None and bool(doc.get("certified"))
         prev = doc if certified else prev
-        failures = 0 if certified else failures + 1
+        reached |= certified
+        failures = 0 if certified else failures + reached
     for i in range(len(velocities) - 2, -1, -1):
         here = load_result(point_dir(root, configuration, cost, velocities[i]))
         above = load_result(point_dir(root, configuration, cost, velocities[i + 1]))
-        if above is not None and above.get("certified") and not (here or {}).get("certified"):
+        folder = point_dir(root, configuration, cost, velocities[i])
+        tried = any(a["label"].startswith("downward") for a in _attempts(folder))
+        if above is not None and above.get("certified") and not (here or {}).get("certified") \
+                and not tried:                     # on resume: not again
             log.append(solve_point(config, configuration, cost, velocities[i], root,
                                    warm_document(above),
                                    f"downward: warm from v = {velocities[i + 1]}"))

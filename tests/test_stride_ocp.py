@@ -102,7 +102,8 @@ def test_built_in_guess_is_a_periodic_rolling_hop(hip, leg):
 
 def test_a_certificate_failure_refines_only_what_can_help():
     """Nodes missed: twice the steps there; a constraint or bound failing between the
-    samples: twice the samples there; anything else (the energy balance): no re-solve."""
+    samples: twice the samples everywhere; anything else (the energy balance): no
+    re-solve."""
     from monoped.solve import _refined
     from shooting.result import Result
 
@@ -117,9 +118,9 @@ def test_a_certificate_failure_refines_only_what_can_help():
     finer = _refined(nlp, cert(node_states="descent"))
     assert finer.n_steps == (8, 4, (4, 9, 4)) and finer.path_samples == (3, 3, 3)
     finer = _refined(nlp, cert(state_bounds="ascent"))
-    assert finer.n_steps == (4, 4, (7, 9, 7)) and finer.path_samples == (3, 3, 6)
+    assert finer.n_steps == (7, 7, (7, 9, 7)) and finer.path_samples == (6, 6, 6)
     finer = _refined(nlp, cert(path_constraints="stance", node_states="ascent"))
-    assert finer.n_steps == (4, 7, (8, 18, 8)) and finer.path_samples == (3, 6, 3)
+    assert finer.n_steps == (7, 7, (8, 18, 8)) and finer.path_samples == (6, 6, 6)
     assert _refined(nlp, cert(energy=True, node_states="descent")) is None
     # stance ended early in the re-simulation: everything finer, stance's samples too
     early = cert(switching_times=None)

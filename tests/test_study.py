@@ -122,8 +122,9 @@ def test_chains_run_on_a_local_dask_cluster(tmp_path):
 
 
 def test_upward_sweep_gives_up_after_failures_in_a_row(tmp_path, monkeypatch):
-    """A stand-in solver certifies only v <= 0.2: after `give_up_after` = 2 failed speeds
-    the upward sweep stops; the rest are reported, with the reason, never dropped."""
+    """A stand-in solver certifies only v = 0.2 and 0.3: the failure at 0.1, below the
+    chain's reach, does not count; after `give_up_after` = 2 failed speeds above it the
+    upward sweep stops, and the rest are reported, with the reason, never dropped."""
     from monoped import study as st
 
     calls = []
@@ -132,7 +133,7 @@ def test_upward_sweep_gives_up_after_failures_in_a_row(tmp_path, monkeypatch):
         calls.append((v, label))
         folder = st.point_dir(out, configuration, cost, v)
         folder.mkdir(parents=True, exist_ok=True)
-        ok = v <= 0.2 + 1e-9
+        ok = 0.15 < v < 0.35
         doc = {"configuration": {"hip": "PEA", "leg": "SEA"}, "cost": cost, "velocity": v,
                "status": "Solve_Succeeded" if ok else "Infeasible_Problem_Detected",
                "certified": ok, "cot": 0.2 if ok else None, "solution": {}}
@@ -140,20 +141,21 @@ def test_upward_sweep_gives_up_after_failures_in_a_row(tmp_path, monkeypatch):
         return st._record_attempt(folder, {"label": label, "certified": ok, "reasons": []})
 
     monkeypatch.setattr(st, "solve_point", fake_point)
-    vs = [0.1, 0.2, 0.3, 0.4, 0.5, 0.6]
+    vs = [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7]
     cd = config_to_dict(config_from_dict({"study": {"give_up_after": 2}}))
     st.run_chain(cd, "test", "PEA/SEA", "positive_motor_work", vs, str(tmp_path))
-    tried = sorted({v for v, _ in calls})
-    assert tried == [0.1, 0.2, 0.3, 0.4]
-    # 0.3 and 0.4: warm from 0.2, then a fresh retry each
-    assert [lab for v, lab in calls if v == 0.4] == ["warm from v = 0.2",
+    assert sorted({v for v, _ in calls}) == [0.1, 0.2, 0.3, 0.4, 0.5]
+    # 0.4 and 0.5: warm from 0.3, then a fresh retry each; 0.1 again, downward from 0.2
+    assert [lab for v, lab in calls if v == 0.5] == ["warm from v = 0.3",
                                                      "retry: built-in guess"]
+    assert [lab for v, lab in calls if v == 0.1] == ["built-in guess",
+                                                     "downward: warm from v = 0.2"]
     rows = {float(r["velocity"]): r for r in st.write_index(
         tmp_path, [("PEA/SEA", "positive_motor_work", vs)])}
-    for v in (0.5, 0.6):
+    for v in (0.6, 0.7):
         assert rows[v]["status"] == "not solved"
         assert "2 speeds below failed in a row" in rows[v]["reason"]
-    # resumed: the finished points are skipped and the sweep stops at the same place
+    # resumed: nothing is solved again, and the sweep stops at the same place
     calls.clear()
     st.run_chain(cd, "test", "PEA/SEA", "positive_motor_work", vs, str(tmp_path))
     assert calls == []
