@@ -16,7 +16,7 @@ function theorem on its matching conditions ``G(w_s, w_c) = 0``:
   lambda_bounds)``: the lifted block-wise exact Hessian carries the curvature of the
   elimination.
 
-The result is a small dense NLP (PEA/SEA on 8/12/8: 45 variables instead of 437) with
+The result is a small dense NLP (PEA/SEA on 8/12/8: 101 variables instead of 437) with
 the lifted one's constraints, names and certificate; what it trades is the conditioning
 of single shooting within each phase (a guess whose node states disagree with its
 controls is replaced by the simulation of those controls).
