@@ -70,7 +70,8 @@ study:                        # used by `monoped-opt study`
   output: results/study
   workers: null               # parallel chains (local processes); null: the number of cores
   scheduler: null             # or a Dask scheduler, tcp://HOST:PORT (pip install 'monoped-opt[cluster]')
-  give_up_after: 3            # the upward sweep stops after this many failed speeds in a row (null: never)
+  give_up_after: 3            # a sweep stops after this many failed speeds in a row (null: never)
+  start_velocity: 1.025       # each chain starts at the grid speed nearest this, sweeps up, then down (null: the lowest, up)
 
 output:                       # used by `monoped-opt run`
   directory: results/run

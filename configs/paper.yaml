@@ -9,3 +9,4 @@ study:
   output: results/paper
   workers: null
   give_up_after: 3
+  start_velocity: 1.025

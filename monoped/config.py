@@ -243,6 +243,9 @@ class StudyConfig:
     # the upward sweep stops after this many failed speeds in a row (the rest are reported
     # as not attempted, and still get the downward and cross-cost attempts); null: never
     give_up_after: int | None = field(default=3, metadata=_bounds(1, 1000))
+    # each chain starts at the grid speed nearest this one, sweeps up, then down from it
+    # (null: from the lowest speed up)
+    start_velocity: float | None = field(default=1.025, metadata=_bounds(0.0, 10.0))
 
     def velocity_values(self) -> list[float]:
         if isinstance(self.velocities, VelocityRange):

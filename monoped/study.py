@@ -3,12 +3,16 @@
 The problems of a study come in *chains*, one per (configuration, cost), each a sweep
 along the velocity grid:
 
-1. upward: the lowest speed from the built-in guess (the full homotopy, multi-start); every
-   next speed warm-started (primal and dual, one stage) from its certified neighbour; where
-   the warm start fails, the full homotopy from the built-in guess (a retry, recorded);
-2. downward: every point still without a certified optimum, warm-started from its
-   certified upper neighbour;
-3. across costs (after all chains): the constraints do not depend on the cost, so a speed
+1. upward from ``study.start_velocity`` (the grid speed nearest it; null: the lowest),
+   solved from the built-in guess (the full homotopy, multi-start); every next speed
+   warm-started (primal and dual, one stage) from the last certified one; where the warm
+   start fails, the full homotopy from the built-in guess (a retry, recorded); after
+   ``study.give_up_after`` failed speeds in a row past the first certified one, the rest
+   are reported as not attempted;
+2. downward from the start the same way, warm from the start's optimum;
+3. a second pass: every point still without a certified optimum, warm-started from a
+   certified neighbour it was not tried from;
+4. across costs (after all chains): the constraints do not depend on the cost, so a speed
    solved for one cost is feasible for the others; a point still failing is warm-started
    from another cost's certified solution at that speed (primal only: another NLP's
    multipliers mean nothing here).
@@ -145,32 +149,59 @@ def warm_document(doc: dict[str, Any], with_multipliers: bool = True) -> dict[st
 
 def run_chain(config_dict: dict[str, Any], source: str, configuration: str, cost: str,
               velocities: list[float], out: str) -> list[dict[str, Any]]:
-    """The upward and downward sweeps of one (configuration, cost) (module docstring).
-    Arguments are plain data, so the chain can run in another process or on a cluster."""
+    """The sweeps of one (configuration, cost) (module docstring). Arguments are plain
+    data, so the chain can run in another process or on a cluster."""
     config = config_from_dict(config_dict, source=source)
     root = Path(out)
-    log = []
-    prev: dict[str, Any] | None = None
+    vs = sorted(velocities)
+    target = config.study.start_velocity
+    first = 0 if target is None else min(range(len(vs)), key=lambda i: abs(vs[i] - target))
+    log: list[dict[str, Any]] = []
+    _sweep(config, configuration, cost, vs[first:], root, log, None)
+    seed = load_result(point_dir(root, configuration, cost, vs[first]))
+    _sweep(config, configuration, cost, vs[:first][::-1], root, log,
+           seed if seed is not None and seed.get("certified") else None)
+    # a point still failing: warm from a certified neighbour it was not tried from
+    for i, v in enumerate(vs):
+        folder = point_dir(root, configuration, cost, v)
+        for j in (i + 1, i - 1):
+            if not 0 <= j < len(vs) or (load_result(folder) or {}).get("certified"):
+                continue
+            nb = load_result(point_dir(root, configuration, cost, vs[j]))
+            label = f"second pass: warm from v = {vs[j]}"
+            if nb is not None and nb.get("certified") and \
+                    not any(at["label"] == label for at in _attempts(folder)):
+                log.append(solve_point(config, configuration, cost, v, root,
+                                       warm_document(nb), label))
+    return log
+
+
+def _sweep(config: Config, configuration: str, cost: str, speeds: list[float], root: Path,
+           log: list[dict[str, Any]], prev: dict[str, Any] | None) -> None:
+    """Solve ``speeds`` in order, each warm from the last certified one (``prev`` before
+    the first), with a fresh retry where that fails; after ``study.give_up_after``
+    failures in a row past the sweep's first certified speed, the rest are not attempted."""
     limit = config.study.give_up_after
-    # failed speeds in a row since the chain's first certified one: past its reach (below
-    # it, the lowest speeds may fail and a higher one still succeed)
+    # below the chain's reach a speed may fail and the next one succeed: failures count
+    # from the first certified speed on
+    reached = prev is not None
     failures = 0
-    reached = False
-    for v in velocities:
+    for v in speeds:
         folder = point_dir(root, configuration, cost, v)
         done = load_result(folder)
         if done is not None:
-            prev = done if done.get("certified") else prev
-            reached |= bool(done.get("certified"))
-            failures = 0 if done.get("certified") else failures + reached
+            certified = bool(done.get("certified"))
+            prev = done if certified else prev
+            reached |= certified
+            failures = 0 if certified else failures + reached
             continue
         if limit is not None and failures >= limit:
             folder.mkdir(parents=True, exist_ok=True)
             log.append(_record_attempt(folder, {
                 "label": "not attempted", "status": "not attempted", "certified": False,
                 "cot": None, "seconds": 0.0,
-                "reasons": [f"upward sweep stopped: the {failures} speeds below failed in a "
-                            "row (study.give_up_after)"]}))
+                "reasons": [f"sweep stopped: the {failures} speeds before failed in a row "
+                            "(study.give_up_after)"]}))
             continue
         rec = None
         if prev is not None:
@@ -186,17 +217,6 @@ def run_chain(config_dict: dict[str, Any], source: str, configuration: str, cost
         prev = doc if certified else prev
         reached |= certified
         failures = 0 if certified else failures + reached
-    for i in range(len(velocities) - 2, -1, -1):
-        here = load_result(point_dir(root, configuration, cost, velocities[i]))
-        above = load_result(point_dir(root, configuration, cost, velocities[i + 1]))
-        folder = point_dir(root, configuration, cost, velocities[i])
-        tried = any(a["label"].startswith("downward") for a in _attempts(folder))
-        if above is not None and above.get("certified") and not (here or {}).get("certified") \
-                and not tried:                     # on resume: not again
-            log.append(solve_point(config, configuration, cost, velocities[i], root,
-                                   warm_document(above),
-                                   f"downward: warm from v = {velocities[i + 1]}"))
-    return log
 
 
 def repair_across_costs(config_dict: dict[str, Any], source: str, configuration: str,

@@ -142,20 +142,43 @@ def test_upward_sweep_gives_up_after_failures_in_a_row(tmp_path, monkeypatch):
 
     monkeypatch.setattr(st, "solve_point", fake_point)
     vs = [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7]
-    cd = config_to_dict(config_from_dict({"study": {"give_up_after": 2}}))
+    cd = config_to_dict(config_from_dict({"study": {"give_up_after": 2,
+                                                    "start_velocity": None}}))
     st.run_chain(cd, "test", "PEA/SEA", "positive_motor_work", vs, str(tmp_path))
     assert sorted({v for v, _ in calls}) == [0.1, 0.2, 0.3, 0.4, 0.5]
     # 0.4 and 0.5: warm from 0.3, then a fresh retry each; 0.1 again, downward from 0.2
     assert [lab for v, lab in calls if v == 0.5] == ["warm from v = 0.3",
                                                      "retry: built-in guess"]
     assert [lab for v, lab in calls if v == 0.1] == ["built-in guess",
-                                                     "downward: warm from v = 0.2"]
+                                                     "second pass: warm from v = 0.2"]
     rows = {float(r["velocity"]): r for r in st.write_index(
         tmp_path, [("PEA/SEA", "positive_motor_work", vs)])}
     for v in (0.6, 0.7):
         assert rows[v]["status"] == "not solved"
-        assert "2 speeds below failed in a row" in rows[v]["reason"]
+        assert "2 speeds before failed in a row" in rows[v]["reason"]
     # resumed: nothing is solved again, and the sweep stops at the same place
     calls.clear()
     st.run_chain(cd, "test", "PEA/SEA", "positive_motor_work", vs, str(tmp_path))
     assert calls == []
+
+
+def test_a_chain_starts_at_start_velocity_and_sweeps_up_then_down(tmp_path, monkeypatch):
+    from monoped import study as st
+
+    calls = []
+
+    def fake_point(config, configuration, cost, v, out, warm, label):
+        calls.append((v, label))
+        folder = st.point_dir(out, configuration, cost, v)
+        folder.mkdir(parents=True, exist_ok=True)
+        (folder / "result.json").write_text(json.dumps(
+            {"velocity": v, "certified": True, "cot": 0.2, "solution": {}}))
+        return st._record_attempt(folder, {"label": label, "certified": True, "reasons": []})
+
+    monkeypatch.setattr(st, "solve_point", fake_point)
+    cd = config_to_dict(config_from_dict({"study": {"start_velocity": 0.33}}))
+    st.run_chain(cd, "test", "PEA/SEA", "positive_motor_work", [0.5, 0.1, 0.3, 0.2, 0.4],
+                 str(tmp_path))
+    assert calls == [(0.3, "built-in guess"), (0.4, "warm from v = 0.3"),
+                     (0.5, "warm from v = 0.4"), (0.2, "warm from v = 0.3"),
+                     (0.1, "warm from v = 0.2")]
