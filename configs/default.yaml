@@ -23,11 +23,13 @@ problem:
     swing_clearance: 0.01     # flight: y_f - r_foot >= c s(tau), cubic taper at contact, 0 disables
     friction_cone: false      # stance |lambda_x| <= mu lambda_y (off, as in the paper)
     friction_coefficient: 1.0
-    samples_per_interval: 3   # interior points per interval where bounds, clearance and lambda_y >= 0 hold between nodes (null: every integrator step)
+    samples_per_interval: 3   # bounds, clearance and lambda_y >= 0 between nodes: at least this many integrator steps per interval (null: every step)
+    sample_stride: 2          # ... and at least one every this many steps (null: no such floor)
   smoothing: 0.001            # width of the smooth max(., 0) used while solving
   integrator:
     scheme: rk4               # rk4 | rkf45 | dopri5
-    steps_per_interval: 4     # fixed-step schemes: initial count, raised per phase to meet the stages' integration tolerance
+    steps_per_interval: 4     # fixed-step schemes: initial count, raised to meet the stages' integration tolerance
+    refine: phase             # raise the steps per phase (the same in all its intervals) | per interval
     rtol: 1.0e-8              # error-controlled schemes
     atol: 1.0e-10
   transcription: lifted       # lifted (node states are variables, block-sparse) | condensed (eliminated per phase)

@@ -95,15 +95,20 @@ class ConstraintsConfig:
     swing_clearance: float = field(default=0.01, metadata=_bounds(0.0, 1.0))
     friction_cone: bool = False
     friction_coefficient: float = field(default=1.0, metadata=_bounds(0.0, open_lo=True))
-    # Interior points per interval where the bounds, clearance and lambda_y >= 0 hold
-    # between nodes (null: every integrator step).
+    # Interior integrator steps per interval where the bounds, clearance and lambda_y >= 0
+    # hold between nodes: at least samples_per_interval (null: every step) and at least
+    # one every sample_stride steps (null: no such floor).
     samples_per_interval: int | None = field(default=3, metadata=_bounds(1, 10000))
+    sample_stride: int | None = field(default=2, metadata=_bounds(1, 10000))
 
 
 @dataclass(frozen=True)
 class IntegratorConfig:
     scheme: Scheme = "rk4"
     steps_per_interval: int = field(default=4, metadata=_bounds(1, 10000))  # fixed-step schemes
+    # raised where the integration error exceeds a stage's tolerance: per interval, or the
+    # same for every interval of a phase
+    refine: Literal["interval", "phase"] = "phase"
     rtol: float = field(default=1e-8, metadata=_bounds(0.0, 1.0, open_lo=True))
     atol: float = field(default=1e-10, metadata=_bounds(0.0, 1.0, open_lo=True))
 

@@ -233,11 +233,7 @@ def stride_ocp(model: Monoped, spec: StrideSpec) -> Ocp:
                  entry_data=contact_at_entry, state_scale=scale),
         OcpPhase(PHASE_NAMES[2], flight, Na, durations[2], lo, hi,
                  path=limit_rows("flight", range(1, Na)) + bounds_on_steps("flight")
-                 + [clearance(PHASE_NAMES[2], range(1, Na)),
-                    # the ascent ends at the apex, the body's first ydot = 0 after
-                    # liftoff: a leg thrust in flight must not make it fall and rise again
-                    PathConstraint(apex_guard, 1, lower=0.0, nodes=range(1, Na),
-                                   steps=True, name="rising", row_names=("ydot",))],
+                 + [clearance(PHASE_NAMES[2], range(1, Na))],
                  lagrange=lagrange, guard=Guard(apex_guard, -1, name="apex"), switching=False,
                  state_scale=scale),
     ]

@@ -107,6 +107,8 @@ def shooting_options(config: Config, n_steps: Any = None) -> ShootingOptions:
         steps = i.steps_per_interval
     return ShootingOptions(method=i.scheme, n_steps=steps, rtol=i.rtol, atol=i.atol,
                            path_samples=config.problem.constraints.samples_per_interval,
+                           path_stride=config.problem.constraints.sample_stride,
+                           refine_per_interval=i.refine == "interval",
                            transcription=config.problem.transcription)
 
 
@@ -227,8 +229,10 @@ def _refined(nlp: MultipleShooting, cert: Result | None) -> ShootingOptions | No
     if any(lay.steps is None for lay in lays):       # error-controlled: nothing to refine
         return None
     steps = [lay.steps.copy() for lay in lays]
-    samples = None if nlp.options.path_samples is None else \
-        [max(1, lay.sample_steps.shape[1]) for lay in lays]
+    opt = nlp.options
+    samples = None if opt.path_samples is None else \
+        [int(nlp._per_phase(opt.path_samples, i, "path_samples")) for i in range(len(lays))]
+    stride = opt.path_stride
     if "switching_times" in failed:
         steps = [2 * n for n in steps]
         # the first phase to end off time ended by a guard between samples (lambda_y or
@@ -246,18 +250,18 @@ def _refined(nlp: MultipleShooting, cert: Result | None) -> ShootingOptions | No
     # (a re-solve moves the worst violation to another phase as often as not; samples
     # cost constraint rows only)
     if {"path_constraints", "state_bounds"} & failed.keys():
+        stride = None if stride is None else max(1, stride // 2)
         for i in range(len(lays)):
             if samples is None:
                 steps[i] *= 2
             else:
                 samples[i] *= 2
                 steps[i] = np.maximum(steps[i], samples[i] + 1)
-    if all(np.array_equal(n, lay.steps) for n, lay in zip(steps, lays, strict=True)) and (
-            samples is None or samples == [lay.sample_steps.shape[1] for lay in lays]):
-        return None
-    return replace(nlp.options, n_steps=tuple(int(n[0]) if np.all(n == n[0]) else
-                                              tuple(int(k) for k in n) for n in steps),
-                   path_samples=None if samples is None else tuple(samples))
+    finer = replace(opt, n_steps=tuple(int(n[0]) if np.all(n == n[0]) else
+                                       tuple(int(k) for k in n) for n in steps),
+                    path_samples=None if samples is None else tuple(samples),
+                    path_stride=stride)
+    return None if finer == opt else finer
 
 
 def report_rank(report: dict[str, Any]) -> tuple[bool, float]:

@@ -86,7 +86,9 @@ def certify(nlp: MultipleShooting, solution: Guess, options: CertificateOptions 
     t_sim = np.array([ph.t1 for ph in sim.phases])
     n = min(len(t_sim), len(t_nlp))
     dt = np.abs(t_sim[:n] - t_nlp[:n])
-    worst = int(np.argmax(dt)) if n else 0
+    # the first phase to end off time names the cause (those after it inherit its error)
+    late = np.flatnonzero(dt > opt.time_tolerance)
+    worst = int(late[0]) if late.size else (int(np.argmax(dt)) if n else 0)
     checks["switching_times"] = _check(dt.max(initial=0.0) if complete else np.inf,
                                        opt.time_tolerance, simulated=t_sim.tolist(),
                                        nlp=t_nlp.tolist())

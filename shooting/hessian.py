@@ -193,20 +193,19 @@ class BlockHessian:
         self.stats["integrations"] += 1
         if not r.success:
             raise EvaluationError(f"Hessian of phase {lay.phase.name}: {r.message}")
-        M = Zc.shape[0]
         copies = na + 1
         lam_m = np.repeat(lam[lay.matching.rows].reshape(N, nx), copies, axis=0)  # (M, nx)
         G = np.einsum("mx,mxz->mz", lam_m, r.jac)
         if lay.system.nquad:
             G += omega * r.jac_q[:, 0, :]
+        which = np.repeat(np.arange(N), copies)
         for c, blk_s in steps:
-            nin = lay.sample_steps.shape[1]
             _, R = nlp.step_values(lay, c, r, Zc[:, i_u0:i_u1], Zc[:, i_u1:i_p],
                                    np.ascontiguousarray(Zc[:, i_p:i_p + npar]), True,
-                                   intervals=np.repeat(np.arange(N), na + 1))
-            lam_s = np.repeat(lam[blk_s.rows].reshape(N, nin * c.m), copies, axis=0)
-            G += np.einsum("mr,mrz->mz", lam_s.reshape(M, nin * c.m),
-                           R.reshape(M, nin * c.m, nz))
+                                   intervals=which)
+            rows, _, pos = lay.samples.flat(which)
+            lam_s = lam[blk_s.rows].reshape(-1, c.m)[pos]              # (K', m)
+            np.add.at(G, rows, np.einsum("km,kmz->kz", lam_s, R))
         G = G.reshape(N, copies, nz)
         Hz = np.zeros((N, nz, nz))
         Hz[:, active, :] = (G[:, 1:, :] - G[:, :1, :]) / delta[active][None, :, None]

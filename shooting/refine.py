@@ -56,13 +56,11 @@ def largest(errors: list[np.ndarray]) -> float:
 def steps_for_tolerance(nlp: MultipleShooting, errors: list[np.ndarray], tolerance: float,
                         safety: float = 2.0,
                         max_steps: int = 256) -> tuple[int | tuple[int, ...], ...]:
-    """Per phase, the step counts n' = n (safety err / tol)^(1/q) (never fewer than now,
-    at least 1.5 n where the tolerance is missed): per interval, unless path constraints
-    hold on every step (``ShootingOptions.path_samples`` None), then the phase's largest."""
+    """Per interval, the step counts n' = n (safety err / tol)^(1/q) (never fewer than
+    now, at least 1.5 n where the tolerance is missed); one number for a phase whose
+    intervals all get the same, or for every phase without
+    ``ShootingOptions.refine_per_interval`` (the largest of its intervals')."""
     q = get_tableau(nlp.options.method).order
-    # constraints on every step need the same steps in every interval of a phase
-    per_interval = nlp.options.path_samples is not None or not any(
-        c.steps for lay in nlp.layouts for c in lay.phase.path)
     out: list[int | tuple[int, ...]] = []
     for lay, err in zip(nlp.layouts, errors, strict=True):
         n = lay.steps if lay.steps is not None else np.ones(lay.N, dtype=np.int64)
@@ -71,7 +69,9 @@ def steps_for_tolerance(nlp: MultipleShooting, errors: list[np.ndarray], toleran
         new = np.where(err > tolerance,
                        np.minimum(max_steps, np.ceil(n * np.maximum(factor, 1.5))), n)
         new = np.maximum(new, n).astype(np.int64)
-        if not per_interval or np.all(new == new[0]):
+        if not nlp.options.refine_per_interval:
+            new[:] = new.max()
+        if np.all(new == new[0]):
             out.append(int(new.max()))
         else:
             out.append(tuple(int(k) for k in new))

@@ -59,16 +59,19 @@ class ShootingOptions:
     chooses them from an error estimate); or ``n_steps=None`` for the scheme's error
     control (``rtol``, ``atol``; derivatives then freeze the step sequence).
 
-    ``path_samples`` interior points per interval where the path constraints with
-    ``steps=True`` hold, chosen evenly among the integrator's steps (one number, or one
-    per phase; None: every step). A refined integration then adds no constraints: the
-    accuracy of the integration and the density of the constraint samples are separate
-    choices (the certificate checks between the samples).
+    ``path_samples`` and ``path_stride``: the path constraints with ``steps=True`` hold at
+    interior integrator steps of every interval, at least ``path_samples`` of them (one
+    number, or one per phase; None: every step) and at least one every ``path_stride``
+    steps (None: no such floor), spread evenly. The accuracy of the integration and the
+    density of the constraint samples are then separate choices: a stiff interval's 150
+    steps need not be 150 constraint samples (the certificate checks between them).
     """
 
     method: str = "rk4"
     n_steps: int | tuple[int | tuple[int, ...], ...] | None = 4
     path_samples: int | tuple[int, ...] | None = None
+    path_stride: int | None = None
+    refine_per_interval: bool = True  # shooting.refine: step counts per interval, or per phase
     rtol: float = 1e-8
     atol: float = 1e-10
     max_steps: int = 2000
@@ -107,7 +110,7 @@ class _PhaseLayout:
     interval_tcoef: np.ndarray      # (N, 2, i + 1) d (h, t0_k) / d T_j
     path_nodes: list[np.ndarray] = field(default_factory=list)
     steps: np.ndarray | None = None  # (N,) fixed steps of each interval (None: error-controlled)
-    sample_steps: np.ndarray = field(default_factory=lambda: np.zeros((0, 0), dtype=np.int64))
+    samples: _Samples | None = None   # where the constraints on the steps hold
     # filled by the constraint layout
     matching: _Block | None = None
     matching_dense: int = 0
@@ -222,8 +225,8 @@ class MultipleShooting:
             lay = _PhaseLayout(i, ph, system, N, ph.nx, x_blocks[i], gidx[i], ucols,
                                node_cols, interval_cols, node_tcoef, itc,
                                steps=_interval_steps(self.phase_steps(i), N, ph.name))
-            lay.sample_steps = _sample_steps(lay.steps, self._per_phase(
-                self.options.path_samples, i, "path_samples"), ph.name)
+            lay.samples = _Samples.of(lay.steps, self._per_phase(
+                self.options.path_samples, i, "path_samples"), self.options.path_stride)
             for c in ph.path:
                 nodes = range(N + 1) if c.nodes is None else c.nodes
                 sel = sorted({int(k_) % (N + 1) if -(N + 1) <= int(k_) <= N else
@@ -408,20 +411,21 @@ class MultipleShooting:
                 else:
                     blk_n = None
                 blk_s = None
-                if c.steps and lay.sample_steps.size:
-                    nin = lay.sample_steps.shape[1]
-                    items = np.repeat(lay.interval_cols, nin, axis=0)
-                    r, cc = dense(N * nin, m, items)
-                    taus = [(k + j / lay.steps[k]) / N for k in range(N)
-                            for j in lay.sample_steps[k]]
+                sm = lay.samples
+                if c.steps and sm is not None and sm.size:
+                    K = sm.size
+                    items = lay.interval_cols[sm.interval]
+                    r, cc = dense(K, m, items)
+                    taus = (sm.interval + sm.step / lay.steps[sm.interval]) / N
                     lo = np.concatenate([bound_at(c.lower, t, m, c.name) for t in taus])
                     hi = np.concatenate([bound_at(c.upper, t, m, c.name) for t in taus])
                     # named by the sample's ordinal: a refined integration keeps the
                     # names, so the multipliers carry over
-                    names = [f"{ph.name}.{n}@step{k}.{j}" for k in range(N)
-                             for j in range(1, nin + 1) for n in rn]
-                    blk_s = add(f"{ph.name}.{c.name}@steps", N * nin * m, r, cc, lo, hi,
-                                np.tile(scale, N * nin), names, (N * nin, m, items.shape[1]))
+                    names = [f"{ph.name}.{n}@step{k}.{j}" for k, j in
+                             zip(sm.interval.tolist(), sm.ordinal.tolist(), strict=True)
+                             for n in rn]
+                    blk_s = add(f"{ph.name}.{c.name}@steps", K * m, r, cc, lo, hi,
+                                np.tile(scale, K), names, (K, m, items.shape[1]))
                 lay.path_blocks.append((c, nodes, blk_n, blk_s))
         self.point_blocks = []
         for pc in self.ocp.point:
@@ -681,13 +685,13 @@ class MultipleShooting:
         grad[self.tcols] -= f / total
         return f, grad
 
-    def _interval_local(self, lay: _PhaseLayout, R: np.ndarray) -> np.ndarray:
-        """d/dz blocks (n, m, nz), z = [x0 | u0 | u1 | p | h | t0], on an interval's NLP
-        columns (n, m, nx + 2 nu + np + i + 1): h and t0 through the phase durations."""
-        n = R.shape[0]
+    def _interval_local(self, lay: _PhaseLayout, R: np.ndarray,
+                        intervals: np.ndarray | None = None) -> np.ndarray:
+        """d/dz blocks (n, m, nz), z = [x0 | u0 | u1 | p | h | t0], of the intervals
+        ``intervals`` (default: each of the phase's, in order) on their NLP columns (n, m,
+        nx + 2 nu + np + i + 1): h and t0 through the phase durations."""
         k = R.shape[2] - 2
-        tc = lay.interval_tcoef if n == lay.N else np.repeat(lay.interval_tcoef,
-                                                              n // lay.N, axis=0)
+        tc = lay.interval_tcoef if intervals is None else lay.interval_tcoef[intervals]
         return np.concatenate([R[:, :, :k], np.einsum("nmc,ncj->nmj", R[:, :, k:], tc)],
                               axis=2)
 
@@ -703,36 +707,35 @@ class MultipleShooting:
         out, R = self.step_values(lay, c, r, U[:-1], U[1:], p, want)
         g[blk.rows] = out.ravel()
         if want:
-            jac[blk.jac] = self._interval_local(lay, R).ravel()
+            jac[blk.jac] = self._interval_local(lay, R, lay.samples.interval).ravel()
 
     def step_values(self, lay: _PhaseLayout, c: PathConstraint, r: Any, U0: np.ndarray,
                     U1: np.ndarray, p: np.ndarray, want: bool,
                     intervals: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray | None]:
-        """Path constraint c at the sampled interior steps (``lay.sample_steps``, k per
-        interval) of n integrations (a result ``r`` with step sensitivities when ``want``;
-        row i integrates the phase's interval ``intervals[i]``, by default row i), each
-        with its control going U0 -> U1 and parameters p (np,) or (n, np): values (n k, m)
-        and their derivatives w.r.t. the intervals' z = [x0 | u0 | u1 | p | h | t0]."""
+        """Path constraint c at the sampled interior steps (``lay.samples``) of n
+        integrations (a result ``r`` with step sensitivities when ``want``; row i integrates
+        the phase's interval ``intervals[i]``, by default row i), each with its control
+        going U0 -> U1 and parameters p (np,) or (n, np): values (K, m) and their
+        derivatives w.r.t. the rows' z = [x0 | u0 | u1 | p | h | t0], one per sample of
+        every row, in the order of :meth:`_Samples.flat`."""
         n = U0.shape[0]
         which = np.arange(n) if intervals is None else intervals
-        idx = lay.sample_steps[which]                                # (n, k)
-        k = idx.shape[1]
+        rows, idx, _ = lay.samples.flat(which)
         nx, nu = lay.nx, self.nu
-        s = idx / lay.steps[which][:, None]
-        rows = np.arange(n)[:, None]
-        X = r.x_steps[rows, idx, :].reshape(-1, nx)
-        t = r.t_steps[rows, idx].reshape(-1)
-        Uk = (1.0 - s)[:, :, None] * U0[:, None, :] + s[:, :, None] * U1[:, None, :]
-        P = np.repeat(p, k, axis=0) if p.ndim == 2 else p
-        out, J = self._points(c.kernel, c.n_out, t, X, Uk.reshape(-1, nu), P, lay.system.data,
-                              want)
+        s = idx / lay.steps[which[rows]]
+        X = r.x_steps[rows, idx, :]
+        t = r.t_steps[rows, idx]
+        Uk = (1.0 - s)[:, None] * U0[rows] + s[:, None] * U1[rows]
+        P = p[rows] if p.ndim == 2 else p
+        out, J = self._points(c.kernel, c.n_out, t, X, Uk, np.ascontiguousarray(P),
+                              lay.system.data, want)
         if not want:
             return out[:, c.rows], None
-        J = J[:, c.rows, :]                                      # (n k, m, ncolk)
-        Sx = r.jac_steps[rows, idx].reshape(n * k, nx, -1)         # (.., nx, nz)
+        J = J[:, c.rows, :]                                      # (K, m, ncolk)
+        Sx = r.jac_steps[rows, idx]                              # (K, nx, nz)
         R = np.einsum("nmx,nxz->nmz", J[:, :, :nx], Sx)
         npar = P.shape[-1]
-        ss = s.reshape(-1, 1)
+        ss = s[:, None]
         Ju = J[:, :, nx:nx + nu]
         R[:, :, nx:nx + nu] += (1.0 - ss)[:, :, None] * Ju
         R[:, :, nx + nu:nx + 2 * nu] += ss[:, :, None] * Ju
@@ -797,22 +800,60 @@ def _interval_steps(n_steps: int | tuple[int, ...] | None, N: int,
     return steps
 
 
-def _sample_steps(steps: np.ndarray | None, samples: int | None, phase: str) -> np.ndarray:
-    """Per interval, the interior step indices (N, k) where step constraints hold: every
-    step (the steps must then be the same in every interval), or ``samples`` of them
-    spread evenly (nearest steps; fewer when an interval has fewer interior steps)."""
-    if steps is None or steps.min() < 2:
-        return np.zeros((0 if steps is None else steps.size, 0), dtype=np.int64)
-    if samples is None:
-        if np.any(steps != steps[0]):
-            raise ValueError(f"phase {phase}: path constraints on every step need the same "
-                             "steps in every interval; set ShootingOptions.path_samples")
-        return np.tile(np.arange(1, steps[0], dtype=np.int64), (steps.size, 1))
-    if samples < 1:
-        raise ValueError(f"path_samples must be at least 1, got {samples}")
-    k = min(samples, int(steps.min()) - 1)
-    j = np.arange(1, k + 1)
-    return np.rint(j[None, :] * steps[:, None] / (k + 1)).astype(np.int64)
+@dataclass(frozen=True)
+class _Samples:
+    """The interior integrator steps of a phase where its step constraints hold, as flat
+    arrays over the samples (interval by interval): ``interval``, ``step`` (its index in
+    the interval, 1 .. n_k - 1), ``ordinal`` (1, 2, ... within the interval); ``counts``
+    (N,) and ``offsets`` (N + 1,) per interval."""
+
+    interval: np.ndarray
+    step: np.ndarray
+    ordinal: np.ndarray
+    counts: np.ndarray
+    offsets: np.ndarray
+
+    @property
+    def size(self) -> int:
+        return int(self.step.size)
+
+    @classmethod
+    def of(cls, steps: np.ndarray | None, samples: int | None,
+           stride: int | None) -> _Samples | None:
+        """Per interval of ``steps`` (N,) counts: every interior step (``samples`` None),
+        or at least ``samples`` of them and at least one every ``stride`` steps, spread
+        evenly (the nearest steps)."""
+        if steps is None:
+            return None
+        if samples is not None and samples < 1:
+            raise ValueError(f"path_samples must be at least 1, got {samples}")
+        if stride is not None and stride < 1:
+            raise ValueError(f"path_stride must be at least 1, got {stride}")
+        per = []
+        for n in steps.tolist():
+            if samples is None:
+                c = n - 1
+            else:
+                floor = 0 if stride is None else -(-n // stride) - 1
+                c = min(n - 1, max(samples, floor))
+            j = np.arange(1, c + 1)
+            # c + 1 <= n: the targets are >= 1 step apart, so the nearest steps differ
+            per.append(np.rint(j * n / (c + 1)).astype(np.int64))
+        counts = np.array([a.size for a in per], dtype=np.int64)
+        offsets = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+        cat = np.concatenate(per) if per else np.zeros(0, dtype=np.int64)
+        interval = np.repeat(np.arange(steps.size), counts)
+        ordinal = np.arange(cat.size) - offsets[interval] + 1
+        return cls(interval, cat, ordinal, counts, offsets)
+
+    def flat(self, which: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """For integrations of the intervals ``which`` (n,), every sample of each: its
+        integration row, its step index, and its index among this phase's samples."""
+        counts = self.counts[which]
+        rows = np.repeat(np.arange(which.size), counts)
+        first = np.concatenate([[0], np.cumsum(counts)[:-1]])
+        pos = np.repeat(self.offsets[which] - first, counts) + np.arange(rows.size)
+        return rows, self.step[pos], pos
 
 
 def _bad_node(ph: OcpPhase, c: PathConstraint, k: Any) -> int:

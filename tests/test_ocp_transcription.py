@@ -45,7 +45,7 @@ def position_guard_free(t, x, u, p, data, out, jac, want_jac):
         jac[0, 0] = 1.0
 
 
-def rich_nlp(method="rk4", n_steps=3, path_samples=None):
+def rich_nlp(method="rk4", n_steps=3, path_samples=None, path_stride=None):
     pend = OdeSystem(pendulum_rhs, 2, 1, data=np.array([0.4]))
     taper = PathConstraint(pendulum_quad, 2, lower=lambda tau: np.array([-1.0 + tau, -2.0]),
                            upper=5.0, nodes=[0, 2, -1], steps=True, name="quad")
@@ -57,14 +57,15 @@ def rich_nlp(method="rk4", n_steps=3, path_samples=None):
     ocp = Ocp([a, b], nu=1, np=3, periodic=True, periodic_shift=[0.3, -0.2],
               periodic_controls=True, per_duration=True, objective_weight=1.7,
               point=[PointConstraint("b", pendulum_quad, 2, node=1, lower=-1, upper=1)])
-    return MultipleShooting(ocp, ShootingOptions(method, n_steps, path_samples=path_samples))
+    return MultipleShooting(ocp, ShootingOptions(method, n_steps, path_samples=path_samples,
+                                                 path_stride=path_stride))
 
 
-@pytest.mark.parametrize("method,n_steps,samples", [("rk4", 3, None), ("dopri5", 2, None),
-                                                    ("rk4", 7, 2),
-                                                    ("rk4", ((3, 7, 4, 5), 4), 2)])
-def test_jacobian_and_gradient_match_finite_differences(method, n_steps, samples):
-    nlp = rich_nlp(method, n_steps, samples)
+@pytest.mark.parametrize("method,n_steps,samples,stride",
+                         [("rk4", 3, None, None), ("dopri5", 2, None, None), ("rk4", 7, 2, None),
+                          ("rk4", ((3, 7, 4, 5), 4), 2, 2)])
+def test_jacobian_and_gradient_match_finite_differences(method, n_steps, samples, stride):
+    nlp = rich_nlp(method, n_steps, samples, stride)
     rng = np.random.default_rng(3)
     w = rng.uniform(-0.5, 0.5, nlp.n)
     w[nlp.pcols] = [1.2, 0.3, 0.8]
@@ -79,23 +80,31 @@ def test_jacobian_and_gradient_match_finite_differences(method, n_steps, samples
     np.testing.assert_allclose(ev.grad, fd_f, rtol=1e-7, atol=1e-8)
 
 
+def steps_of(nlp, phase=0):
+    sm = nlp.layouts[phase].samples
+    return [sm.step[sm.interval == k].tolist() for k in range(nlp.layouts[phase].N)]
+
+
 def test_constraint_samples_are_independent_of_the_integration_steps():
     """With path_samples, refining the integration adds no constraint: the samples stay
-    evenly spread among the steps, and keep their names (multipliers carry over)."""
+    evenly spread among the steps, and keep their names (multipliers carry over); with a
+    path_stride, at least one every stride steps; every step without either."""
     coarse, fine = rich_nlp("rk4", 4, 3), rich_nlp("rk4", 13, 3)
     assert coarse.m == fine.m and coarse.row_names == fine.row_names
     assert rich_nlp("rk4", 13).m > fine.m                  # every step: 12 per interval
-    np.testing.assert_array_equal(coarse.layouts[0].sample_steps, [[1, 2, 3]] * 4)
-    np.testing.assert_array_equal(fine.layouts[0].sample_steps, [[3, 6, 10]] * 4)
+    assert steps_of(coarse) == [[1, 2, 3]] * 4
+    assert steps_of(fine) == [[3, 6, 10]] * 4
+    assert steps_of(rich_nlp("rk4", 13)) == [list(range(1, 13))] * 4
     # fewer interior steps than samples: every interior step, none twice
-    np.testing.assert_array_equal(rich_nlp("rk4", 3, 5).layouts[0].sample_steps, [[1, 2]] * 4)
+    assert steps_of(rich_nlp("rk4", 3, 5)) == [[1, 2]] * 4
     # steps per interval: the same samples, each at its own interval's steps
     mixed = rich_nlp("rk4", ((4, 8, 13, 4), 5), 3)
     assert mixed.m == coarse.m and mixed.row_names == coarse.row_names
-    np.testing.assert_array_equal(mixed.layouts[0].sample_steps,
-                                  [[1, 2, 3], [2, 4, 6], [3, 6, 10], [1, 2, 3]])
-    with pytest.raises(ValueError, match="path_samples"):
-        rich_nlp("rk4", ((4, 8, 13, 4), 5))
+    assert steps_of(mixed) == [[1, 2, 3], [2, 4, 6], [3, 6, 10], [1, 2, 3]]
+    # a stride of 4: a 13-step interval gets 3 samples, a 17-step one 4, 4 steps 3 (the floor)
+    strided = MultipleShooting(rich_nlp().ocp, ShootingOptions(
+        "rk4", ((4, 17, 13, 4), 5), path_samples=3, path_stride=4))
+    assert steps_of(strided) == [[1, 2, 3], [3, 7, 10, 14], [3, 6, 10], [1, 2, 3]]
 
 
 def test_pattern_is_fixed_and_complete():

@@ -8,7 +8,7 @@ error of a fixed-step integration grows from interval to interval:
 * ``steps_for_tolerance`` raises the steps of each interval by what its own error needs:
   the steep intervals get more steps than the flat ones, none gets fewer than before, and
   every interval then meets the tolerance;
-* without sampled step constraints (every step constrained) the counts stay one per phase.
+* with every step constrained (no sampling) as well, each constrained step one row.
 """
 
 import numpy as np
@@ -59,10 +59,11 @@ def test_steps_per_interval_meet_the_tolerance(tolerance):
     assert largest(integration_error(finer, guess)) <= tolerance
 
 
-def test_every_step_constrained_keeps_one_count_per_phase():
+def test_every_step_constrained_still_gets_steps_per_interval():
     nlp, guess = nlp_and_guess(3, None)
     errors = integration_error(nlp, guess)
     (steps,) = steps_for_tolerance(nlp, errors, 1e-9)
-    assert isinstance(steps, int)
-    finer, _ = nlp_and_guess(steps, None)
+    assert isinstance(steps, tuple)
+    finer, _ = nlp_and_guess((steps,), None)
+    assert finer.m - nlp.m == sum(steps) - 3 * N          # one row per new interior step
     assert largest(integration_error(finer, guess)) <= 1e-9

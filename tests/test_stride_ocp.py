@@ -26,12 +26,14 @@ from shooting.transcription import MultipleShooting, ShootingOptions
 SMALL = (3, 4, 3)
 
 
-def stride_point(hip, leg, friction=0.0, seed=0, n_steps=3, path_samples=None):
+def stride_point(hip, leg, friction=0.0, seed=0, n_steps=3, path_samples=None,
+                 path_stride=None):
     model = Monoped(hip, leg)
     spec = StrideSpec(velocity=0.8, intervals=SMALL, smoothing=0.05, friction=friction,
                       objective="positive_electrical_work")
     nlp = MultipleShooting(stride_ocp(model, spec),
-                           ShootingOptions("rk4", n_steps, path_samples=path_samples))
+                           ShootingOptions("rk4", n_steps, path_samples=path_samples,
+                                           path_stride=path_stride))
     guess = hop_guess(model, 0.8, SMALL, HopGuess(flight_time=0.5, k_alpha=3.0))
     rng = np.random.default_rng(seed)
     w = nlp.pack(guess)
@@ -57,9 +59,12 @@ def test_stride_jacobian_and_gradient_match_finite_differences(hip, leg, frictio
     np.testing.assert_allclose(ev.grad, fd_f, rtol=1e-6, atol=1e-8)
 
 
-@pytest.mark.parametrize(("n_steps", "samples"), [(3, None), ((3, (3, 5, 4, 7), 4), 2)])
-def test_stride_hessian_matches_finite_differences_of_the_gradient(n_steps, samples):
-    model, nlp, w = stride_point("SEA", "SEA", seed=2, n_steps=n_steps, path_samples=samples)
+@pytest.mark.parametrize(("n_steps", "samples", "stride"),
+                         [(3, None, None), ((3, (3, 5, 4, 9), 4), 2, 3),
+                          ((3, (3, 5, 4, 7), 4), None, None)])
+def test_stride_hessian_matches_finite_differences_of_the_gradient(n_steps, samples, stride):
+    model, nlp, w = stride_point("SEA", "SEA", seed=2, n_steps=n_steps, path_samples=samples,
+                                 path_stride=stride)
     rng = np.random.default_rng(5)
     lam = rng.normal(size=nlp.m)
     sigma = 0.8
@@ -107,7 +112,8 @@ def test_a_certificate_failure_refines_only_what_can_help():
     from monoped.solve import _refined
     from shooting.result import Result
 
-    _, nlp, _ = stride_point("PEA", "SEA", n_steps=(4, 4, (4, 9, 4)), path_samples=3)
+    _, nlp, _ = stride_point("PEA", "SEA", n_steps=(4, 4, (4, 9, 4)), path_samples=3,
+                             path_stride=4)
 
     def cert(**failed):
         checks = {"energy_balance": {"passed": "energy" not in failed}}

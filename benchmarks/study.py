@@ -1,0 +1,103 @@
+"""The study machinery timed on a slice, and the full study's wall time estimated from it
+(or read from a finished study's own files).
+
+    python benchmarks/study.py [--intervals 4 6 4] [--workers 2] [--out DIR] [--json PATH]
+    python benchmarks/study.py --from results/paper [--json PATH]
+
+Slice: PEA/SEA and PEA/PEA, positive motor work, v = 0.925, 1.025, 1.125 (the CI slice's
+configurations, one speed more), through `monoped-opt study`'s own code (`run_study`),
+`--workers` chains at a time, from an empty output folder. Printed (and written with
+--json): wall time, time per cold solve (a chain's first point) and per warm step (the
+others), how many points needed a retry, and the estimate for 228 problems on this
+machine: (12 cold solves + 216 warm steps) x their mean times / workers, retries at the
+slice's rate. With ``--from`` the same figures come from a study folder's
+``attempts.json`` files instead (a real study's times, retries and certified count).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import statistics
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+from monoped.config import config_from_dict, config_to_dict
+from monoped.study import run_study
+
+
+def attempt_times(out: Path) -> dict[str, Any]:
+    """Cold solves, warm steps and retries of every point of a study folder."""
+    cold, warm, retries, points, certified = [], [], 0, 0, 0
+    for path in sorted(out.glob("*/v*/attempts.json")):
+        attempts = json.loads(path.read_text())
+        points += 1
+        certified += any(a.get("certified") for a in attempts)
+        for a in attempts:
+            label = a.get("label", "")
+            if label == "not attempted":
+                continue
+            (warm if "warm" in label or "solution at this speed" in label else cold).append(
+                float(a.get("seconds") or 0.0))
+        retries += sum(1 for a in attempts if a.get("label", "").startswith("retry"))
+    return {"points": points, "certified": certified, "cold_s": cold, "warm_s": warm,
+            "retries": retries}
+
+
+def estimate(t: dict[str, Any], workers: int, problems: int = 228, chains: int = 12) -> float:
+    mean = statistics.fmean
+    cold = mean(t["cold_s"]) if t["cold_s"] else 0.0
+    warm = mean(t["warm_s"]) if t["warm_s"] else cold
+    rate = t["retries"] / max(t["points"], 1)
+    return (chains * cold + (problems - chains) * (warm + rate * cold)) / workers
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--intervals", type=int, nargs=3, default=[4, 6, 4])
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--out", type=Path, default=None)
+    ap.add_argument("--from", dest="source", type=Path, default=None)
+    ap.add_argument("--json", type=Path, default=None)
+    a = ap.parse_args()
+    report: dict[str, Any] = {}
+    if a.source is not None:
+        summary = a.source / "summary.json"
+        if summary.exists():
+            report["summary"] = json.loads(summary.read_text())
+        t = attempt_times(a.source)
+    else:
+        out = a.out or Path(tempfile.mkdtemp(prefix="study-bench-"))
+        d, s, asc = a.intervals
+        base = config_to_dict(config_from_dict({}))
+        config = config_from_dict({
+            "problem": {"intervals": {"descent": d, "stance": s, "ascent": asc}},
+            "solver": {"starts": base["solver"]["starts"][:1]},
+            "study": {"velocities": [0.925, 1.025, 1.125],
+                      "configurations": ["PEA/SEA", "PEA/PEA"],
+                      "costs": ["positive_motor_work"], "output": str(out),
+                      "workers": a.workers}})
+        config = dataclasses.replace(config, source="benchmarks/study.py")
+        t0 = time.perf_counter()
+        report["summary"] = run_study(config, progress=print)
+        report["wall_s"] = time.perf_counter() - t0
+        t = attempt_times(out)
+    report.update(points=t["points"], certified=t["certified"], retries=t["retries"],
+                  cold_solves=len(t["cold_s"]), warm_steps=len(t["warm_s"]),
+                  cold_mean_s=statistics.fmean(t["cold_s"]) if t["cold_s"] else None,
+                  warm_mean_s=statistics.fmean(t["warm_s"]) if t["warm_s"] else None,
+                  full_study_estimate_s=estimate(t, a.workers))
+    print(f"points {t['points']}, certified {t['certified']}, retries {t['retries']}")
+    print(f"cold solves {len(t['cold_s'])} (mean {report['cold_mean_s'] or 0:.1f} s), "
+          f"warm steps {len(t['warm_s'])} (mean {report['warm_mean_s'] or 0:.1f} s)")
+    print(f"estimated full study (228 problems, {a.workers} workers): "
+          f"{report['full_study_estimate_s'] / 60:.1f} min")
+    if a.json:
+        a.json.write_text(json.dumps(report, indent=1, default=str))
+
+
+if __name__ == "__main__":
+    main()
