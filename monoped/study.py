@@ -10,8 +10,9 @@ along the velocity grid:
    ``study.give_up_after`` failed speeds in a row past the first certified one, the rest
    are reported as not attempted;
 2. downward from the start the same way, warm from the start's optimum;
-3. a second pass: every point still without a certified optimum, warm-started from a
-   certified neighbour it was not tried from;
+3. a second pass: every point still without a certified optimum, or whose COT is a spike
+   (over 1.25 times both certified neighbours'), warm-started from a certified neighbour
+   it was not tried from (the better certified optimum is kept);
 4. across costs (after all chains): the constraints do not depend on the cost, so a speed
    solved for one cost is feasible for the others; a point still failing is warm-started
    from another cost's certified solution at that speed (primal only: another NLP's
@@ -161,11 +162,15 @@ def run_chain(config_dict: dict[str, Any], source: str, configuration: str, cost
     seed = load_result(point_dir(root, configuration, cost, vs[first]))
     _sweep(config, configuration, cost, vs[:first][::-1], root, log,
            seed if seed is not None and seed.get("certified") else None)
-    # a point still failing: warm from a certified neighbour it was not tried from
+    # a point still failing, or a spike (a COT well above both certified neighbours': a
+    # retry from the built-in guess found another local optimum): warm from a certified
+    # neighbour it was not tried from; the better certified optimum is kept
     for i, v in enumerate(vs):
         folder = point_dir(root, configuration, cost, v)
         for j in (i + 1, i - 1):
-            if not 0 <= j < len(vs) or (load_result(folder) or {}).get("certified"):
+            here = load_result(folder) or {}
+            if not 0 <= j < len(vs) or (here.get("certified") and
+                                        not _spike(root, configuration, cost, vs, i)):
                 continue
             nb = load_result(point_dir(root, configuration, cost, vs[j]))
             label = f"second pass: warm from v = {vs[j]}"
@@ -174,6 +179,20 @@ def run_chain(config_dict: dict[str, Any], source: str, configuration: str, cost
                 log.append(solve_point(config, configuration, cost, v, root,
                                        warm_document(nb), label))
     return log
+
+
+SPIKE = 1.25   # a COT this many times both neighbours' is worth another start
+
+
+def _spike(root: Path, configuration: str, cost: str, vs: list[float], i: int) -> bool:
+    cots = []
+    for j in (i - 1, i, i + 1):
+        doc = load_result(point_dir(root, configuration, cost, vs[j])) \
+            if 0 <= j < len(vs) else None
+        cots.append(doc.get("cot") if doc is not None and doc.get("certified") else None)
+    lo, here, hi = cots
+    return here is not None and lo is not None and hi is not None and \
+        here > SPIKE * max(lo, hi)
 
 
 def _sweep(config: Config, configuration: str, cost: str, speeds: list[float], root: Path,

@@ -182,3 +182,32 @@ def test_a_chain_starts_at_start_velocity_and_sweeps_up_then_down(tmp_path, monk
     assert calls == [(0.3, "built-in guess"), (0.4, "warm from v = 0.3"),
                      (0.5, "warm from v = 0.4"), (0.2, "warm from v = 0.3"),
                      (0.1, "warm from v = 0.2")]
+
+
+def test_a_spike_in_the_cot_gets_warm_starts_from_its_neighbours(tmp_path, monkeypatch):
+    """0.3 first comes out at twice its neighbours' COT (another local optimum); the
+    second pass warm-starts it from both neighbours and keeps the better optimum."""
+    from monoped import study as st
+
+    calls = []
+
+    def fake_point(config, configuration, cost, v, out, warm, label):
+        calls.append((v, label))
+        folder = st.point_dir(out, configuration, cost, v)
+        folder.mkdir(parents=True, exist_ok=True)
+        cot = 0.4 if (v == 0.3 and not label.startswith("second")) else 0.2
+        old = st.load_result(folder)
+        if old is None or cot < old["cot"]:
+            (folder / "result.json").write_text(json.dumps(
+                {"velocity": v, "certified": True, "cot": cot, "solution": {}}))
+        return st._record_attempt(folder, {"label": label, "certified": True, "reasons": []})
+
+    monkeypatch.setattr(st, "solve_point", fake_point)
+    cd = config_to_dict(config_from_dict({"study": {"start_velocity": None}}))
+    vs = [0.1, 0.2, 0.3, 0.4, 0.5]
+    st.run_chain(cd, "test", "PEA/SEA", "positive_motor_work", vs, str(tmp_path))
+    assert [lab for v, lab in calls if v == 0.3] == [
+        "warm from v = 0.2", "second pass: warm from v = 0.4"]
+    assert st.load_result(st.point_dir(tmp_path, "PEA/SEA", "positive_motor_work",
+                                       0.3))["cot"] == 0.2
+    assert all(not lab.startswith("second") for v, lab in calls if v != 0.3)
