@@ -85,7 +85,9 @@ def study_figures(folder: Path) -> list[Path]:
     paths: list[Path] = []
     fig, axes = plt.subplots(1, len(costs), figsize=(5 * len(costs), 4), squeeze=False)
     for ax, cost in zip(axes[0], costs, strict=True):
-        for conf in configs:
+        top = max((_f(r["cot"]) for conf in configs for r in tab.get((conf, cost), [])
+                   if r["certified"] == "1"), default=1.0)
+        for row, conf in enumerate(configs):
             pts = tab.get((conf, cost), [])
             ok = [r for r in pts if r["certified"] == "1"]
             bad = [r for r in pts if r["certified"] != "1"]
@@ -93,8 +95,11 @@ def study_figures(folder: Path) -> list[Path]:
             ax.plot([_f(r["velocity"]) for r in ok], [_f(r["cot"]) for r in ok], marker=marker,
                     color=color, label=conf, ms=4)
             if bad:
-                ax.plot([_f(r["velocity"]) for r in bad], [0.0] * len(bad), "x", color=color,
-                        ms=7)
+                # one strip per configuration below zero, so that no configuration's
+                # marks hide another's
+                ax.plot([_f(r["velocity"]) for r in bad], [-0.05 * top * (row + 1)] * len(bad),
+                        "x", color=color, ms=6)
+        ax.set_ylim(bottom=-0.05 * top * (len(configs) + 1))
         ax.set_title(COST_LABEL[cost])
         ax.set_xlabel("forward speed v [sqrt(g l_o)]")
         ax.set_ylabel("cost of transport [-]")
