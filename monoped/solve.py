@@ -43,7 +43,12 @@ from shooting.guess import Guess
 from shooting.hybrid import control_at
 from shooting.result import Result
 from shooting.solve import SolverOptions
-from shooting.transcription import EvaluationError, MultipleShooting, ShootingOptions
+from shooting.transcription import (
+    EvaluationError,
+    MultipleShooting,
+    ShootingOptions,
+    phase_step_counts,
+)
 
 Log = Callable[[str], None]
 
@@ -233,6 +238,11 @@ def _refined(nlp: MultipleShooting, cert: Result | None) -> ShootingOptions | No
     samples = None if opt.path_samples is None else \
         [int(nlp._per_phase(opt.path_samples, i, "path_samples")) for i in range(len(lays))]
     stride = opt.path_stride
+
+    def denser(i: int) -> None:            # twice the samples of phase i
+        samples[i] *= 2
+        steps[i] = np.maximum(steps[i], samples[i] + 1)
+
     if "switching_times" in failed:
         steps = [2 * n for n in steps]
         # the first phase to end off time ended by a guard between samples (lambda_y or
@@ -241,9 +251,8 @@ def _refined(nlp: MultipleShooting, cert: Result | None) -> ShootingOptions | No
         off = [i for i, (a, b) in enumerate(zip(sw.get("simulated", []), sw.get("nlp", []),
                                                 strict=False))
                if abs(a - b) > sw["tolerance"]]
-        if off and samples is not None and off[0] < len(samples):
-            samples[off[0]] *= 2
-            steps[off[0]] = np.maximum(steps[off[0]], samples[off[0]] + 1)
+        if off and samples is not None:
+            denser(off[0])
     elif "node_states" in failed and failed["node_states"] in PHASE_NAMES:
         steps[PHASE_NAMES.index(failed["node_states"])] *= 2
     # a constraint failing between the samples: every phase sampled twice as densely
@@ -255,10 +264,8 @@ def _refined(nlp: MultipleShooting, cert: Result | None) -> ShootingOptions | No
             if samples is None:
                 steps[i] *= 2
             else:
-                samples[i] *= 2
-                steps[i] = np.maximum(steps[i], samples[i] + 1)
-    finer = replace(opt, n_steps=tuple(int(n[0]) if np.all(n == n[0]) else
-                                       tuple(int(k) for k in n) for n in steps),
+                denser(i)
+    finer = replace(opt, n_steps=tuple(phase_step_counts(n) for n in steps),
                     path_samples=None if samples is None else tuple(samples),
                     path_stride=stride)
     return None if finer == opt else finer

@@ -207,31 +207,27 @@ def _sweep(config: Config, configuration: str, cost: str, speeds: list[float], r
     failures = 0
     for v in speeds:
         folder = point_dir(root, configuration, cost, v)
-        done = load_result(folder)
-        if done is not None:
-            certified = bool(done.get("certified"))
-            prev = done if certified else prev
-            reached |= certified
-            failures = 0 if certified else failures + reached
-            continue
-        if limit is not None and failures >= limit:
-            folder.mkdir(parents=True, exist_ok=True)
-            log.append(_record_attempt(folder, {
-                "label": "not attempted", "status": "not attempted", "certified": False,
-                "cot": None, "seconds": 0.0,
-                "reasons": [f"sweep stopped: the {failures} speeds before failed in a row "
-                            "(study.give_up_after)"]}))
-            continue
-        rec = None
-        if prev is not None:
-            rec = solve_point(config, configuration, cost, v, root, warm_document(prev),
-                              f"warm from v = {prev['velocity']}")
-            log.append(rec)
-        if rec is None or not rec["certified"]:
-            rec = solve_point(config, configuration, cost, v, root, None,
-                              "built-in guess" if prev is None else "retry: built-in guess")
-            log.append(rec)
-        doc = load_result(folder)
+        doc = load_result(folder)              # solved before (a resume): counted, not redone
+        if doc is None:
+            if limit is not None and failures >= limit:
+                folder.mkdir(parents=True, exist_ok=True)
+                log.append(_record_attempt(folder, {
+                    "label": "not attempted", "status": "not attempted", "certified": False,
+                    "cot": None, "seconds": 0.0,
+                    "reasons": [f"sweep stopped: the {failures} speeds before failed in a "
+                                "row (study.give_up_after)"]}))
+                continue
+            rec = None
+            if prev is not None:
+                rec = solve_point(config, configuration, cost, v, root, warm_document(prev),
+                                  f"warm from v = {prev['velocity']}")
+                log.append(rec)
+            if rec is None or not rec["certified"]:
+                rec = solve_point(config, configuration, cost, v, root, None,
+                                  "built-in guess" if prev is None else
+                                  "retry: built-in guess")
+                log.append(rec)
+            doc = load_result(folder)
         certified = doc is not None and bool(doc.get("certified"))
         prev = doc if certified else prev
         reached |= certified

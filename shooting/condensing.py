@@ -206,8 +206,7 @@ class CondensedHessian:
         self.nlp = nlp
         self.lifted = BlockHessian(nlp.lifted)
         self.rows, self.cols = np.tril_indices(nlp.n)
-        lr, lc = self.lifted.structure()
-        self._lr, self._lc = lr, lc
+        self._lr, self._lc = self.lifted.structure()
 
     def structure(self) -> tuple[np.ndarray, np.ndarray]:
         return self.rows, self.cols
@@ -232,7 +231,7 @@ class CondensedHessian:
         D = np.zeros((n, nlp.n))
         D[nlp.keep, np.arange(nlp.n)] = 1.0
         D[nlp.elim] = Z
-        # einsum, not BLAS: at these sizes (n_c ~ 50) OpenBLAS's threads cost more than
+        # einsum, not BLAS: at these sizes (n_c ~ 100) OpenBLAS's threads cost more than
         # they save, three times the whole projection on a loaded 2-core machine
         Hc = np.einsum("ij,ik->jk", D, H @ D)
         return Hc[self.rows, self.cols]

@@ -17,7 +17,7 @@ import numpy as np
 from shooting.guess import Guess
 from shooting.integrate import integrate_phase
 from shooting.tableaus import get_tableau
-from shooting.transcription import MultipleShooting, _row_bound
+from shooting.transcription import MultipleShooting, _row_bound, phase_step_counts
 
 
 def integration_error(nlp: MultipleShooting, solution: Guess) -> list[np.ndarray]:
@@ -71,10 +71,7 @@ def steps_for_tolerance(nlp: MultipleShooting, errors: list[np.ndarray], toleran
         new = np.maximum(new, n).astype(np.int64)
         if not nlp.options.refine_per_interval:
             new[:] = new.max()
-        if np.all(new == new[0]):
-            out.append(int(new.max()))
-        else:
-            out.append(tuple(int(k) for k in new))
+        out.append(phase_step_counts(new))
     return tuple(out)
 
 

@@ -120,13 +120,8 @@ class _PhaseLayout:
 
     @property
     def n_steps(self) -> int | tuple[int, ...] | None:
-        """The phase's ``ShootingOptions.n_steps`` entry: a number when every interval has
-        the same count, else one per interval."""
-        if self.steps is None:
-            return None
-        if np.all(self.steps == self.steps[0]):
-            return int(self.steps[0])
-        return tuple(int(n) for n in self.steps)
+        """The phase's ``ShootingOptions.n_steps`` entry (:func:`phase_step_counts`)."""
+        return None if self.steps is None else phase_step_counts(self.steps)
 
 
 @dataclass
@@ -782,6 +777,14 @@ class MultipleShooting:
         return [self.row_names[j] for j in idx]
 
 
+def phase_step_counts(steps: np.ndarray) -> int | tuple[int, ...]:
+    """A phase's per-interval step counts as a ``ShootingOptions.n_steps`` entry: one
+    number when every interval has the same, else one per interval."""
+    if np.all(steps == steps[0]):
+        return int(steps[0])
+    return tuple(int(n) for n in steps)
+
+
 def _as_counts(value: Any) -> Any:
     if value is None or isinstance(value, int | np.integer):
         return None if value is None else int(value)
@@ -861,4 +864,5 @@ def _bad_node(ph: OcpPhase, c: PathConstraint, k: Any) -> int:
                      f"0..{ph.intervals}")
 
 
-__all__ = ["EvaluationError", "Evaluation", "MultipleShooting", "ShootingOptions"]
+__all__ = ["EvaluationError", "Evaluation", "MultipleShooting", "ShootingOptions",
+           "phase_step_counts"]
