@@ -204,6 +204,9 @@ class SolverConfig:
     # is kept.
     starts: list[StartConfig] = field(default_factory=_default_starts)
     homotopy: list[StageConfig] = field(default_factory=_default_homotopy)
+    # A stage before the last that runs out of iterations hands its last iterate on
+    # (monoped.homotopy); false: it ends the start.
+    continue_on_iteration_limit: bool = True
 
 
 @dataclass(frozen=True)

@@ -18,6 +18,12 @@ Why these stages (measured on PEA/SEA, v = 1.025; see the README):
   loosened by a slack that shrinks to zero (switched on at once, the limits made Ipopt
   report local infeasibility);
 * ``cost``: the true cost of transport, with the smoothing of max(., 0) tightened.
+
+A stage before the last only finds the way: one that runs out of Ipopt iterations with a
+last iterate that evaluates hands that iterate on (``continue_on_iteration_limit``,
+recorded as ``continued``) rather than ending the start; whether the way was found is the
+last stage's convergence and the certificate's to say. (SEA/SEA at v = 1.025 crept
+through ``limits10`` for 500 iterations, feasible, its cost still falling.)
 """
 
 from __future__ import annotations
@@ -82,6 +88,12 @@ class StageRecord:
     ipopt: float = 0.0
     attempts: list[dict[str, Any]] = field(default_factory=list)   # restart stages
     chosen: str = "warm"
+    continued: bool = False   # unconverged on its iteration limit, its last iterate passed on
+
+    @property
+    def passed(self) -> bool:
+        """The homotopy went on from this stage."""
+        return self.success or self.continued
 
     def to_dict(self) -> dict[str, Any]:
         return dict(self.__dict__, n_steps=[n if isinstance(n, int) else list(n)
@@ -100,7 +112,7 @@ class HomotopyResult:
 
     @property
     def success(self) -> bool:
-        return bool(self.result.success) and all(s.success for s in self.stages)
+        return bool(self.result.success) and all(s.passed for s in self.stages)
 
     @property
     def objective_is_cost(self) -> bool:
@@ -199,15 +211,17 @@ def _better(a: _Attempt) -> tuple[bool, float]:
 
 def run_homotopy(model: Monoped, base: StrideSpec, guess: Guess, stages: Sequence[Stage],
                  solver: SolverOptions, shooting: ShootingOptions, max_resolves: int = 3,
-                 log: Callable[[str], None] | None = None) -> HomotopyResult:
-    """Run ``stages`` from ``guess``; stops at the first stage that fails. A ``restart``
+                 log: Callable[[str], None] | None = None,
+                 continue_on_iteration_limit: bool = True) -> HomotopyResult:
+    """Run ``stages`` from ``guess``; stops at the first stage that fails (a stage before
+    the last that ran out of iterations goes on, module docstring). A ``restart``
     stage is solved twice, warm from the previous stage and afresh (Ipopt's default
     barrier, no multipliers), and the homotopy goes on from the better of the two."""
     t0 = time.perf_counter()
     records: list[StageRecord] = []
     shoot = shooting
     result = nlp = spec = None
-    for stage in stages:
+    for k, stage in enumerate(stages):
         if stage.intervals is not None and tuple(stage.intervals) != guess.intervals:
             guess = resample(guess, stage.intervals)
         spec = stage_spec(base, stage, guess)
@@ -228,6 +242,8 @@ def run_homotopy(model: Monoped, base: StrideSpec, guess: Guess, stages: Sequenc
                           best.resolves, stage.objective, **timing,
                           attempts=[a.summary() for a in attempts] if stage.restart else [],
                           chosen=best.label)
+        rec.continued = (not result.success and continue_on_iteration_limit
+                         and k < len(stages) - 1 and _ran_out(result))
         records.append(rec)
         if log is not None:
             if stage.restart:
@@ -236,11 +252,19 @@ def run_homotopy(model: Monoped, base: StrideSpec, guess: Guess, stages: Sequenc
                                      for a in attempts) + f" -> {best.label}")
             log(f"  stage {rec.name:<12} {rec.status:<28} {rec.iterations:5d} it  "
                 f"f = {rec.objective:.6g}  {rec.seconds:6.2f} s  steps {steps_text(n_steps)}"
-                f"  int.err {rec.integration_error:.1e}")
-        if not result.success:
+                f"  int.err {rec.integration_error:.1e}"
+                + ("  (unconverged: its last iterate goes on)" if rec.continued else ""))
+        if not rec.passed:
             break
         guess = result.solution
     return HomotopyResult(result, nlp, spec, records, time.perf_counter() - t0)
+
+
+def _ran_out(result: OcpResult) -> bool:
+    """Ipopt stopped on its iteration limit at a point that evaluates."""
+    return (result.status_name == "Maximum_Iterations_Exceeded"
+            and math.isfinite(result.constraint_violation)
+            and math.isfinite(float(result.objective)))
 
 
 def steps_text(n_steps: Sequence[int | Sequence[int]]) -> str:

@@ -176,7 +176,8 @@ def solve_stride(config: Config, warm_start: dict[str, Any] | None = None,
         if fallback and any(c.certified for c in candidates):
             continue
         log(f"{label}{' (fallback: no start so far is certified)' if fallback else ''}:")
-        hom = run_homotopy(model, spec, guess, job_stages, solver, shoot, log=log)
+        hom = run_homotopy(model, spec, guess, job_stages, solver, shoot, log=log,
+                           continue_on_iteration_limit=config.solver.continue_on_iteration_limit)
         cert = _certify(config, hom)
         history = []
         final = job_stages[-1]
@@ -332,7 +333,7 @@ def _solver_failure(hom: HomotopyResult, worst: int = 3) -> list[str]:
     """Why no certificate was attempted: the stage that failed, Ipopt's status and the
     constraints furthest from feasible at its last iterate (for an infeasible speed, the
     ones that cannot be met together)."""
-    failed = next((s for s in hom.stages if not s.success), hom.stages[-1] if hom.stages
+    failed = next((s for s in hom.stages if not s.passed), hom.stages[-1] if hom.stages
                   else None)
     where = (f"homotopy stage {hom.stages.index(failed) + 1} ({failed.name!r}) "
              f"stopped with {failed.status} after {failed.iterations} iterations"

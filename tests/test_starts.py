@@ -23,7 +23,7 @@ def scripted(monkeypatch):
     stages_seen: list[tuple] = []
     outcome: dict[float, float | None] = {}
 
-    def run_homotopy(model, spec, guess, stages, solver, shoot, log=None):
+    def run_homotopy(model, spec, guess, stages, solver, shoot, log=None, **options):
         ft = round(float(guess.durations[0] + guess.durations[2]), 6)
         ran.append(ft)
         stages_seen.append(tuple(stages))
@@ -136,3 +136,57 @@ def test_a_restart_stage_goes_on_from_the_better_of_warm_and_afresh(monkeypatch,
     assert rec.chosen == chosen and rec.success
     assert rec.objective == outcomes[chosen][1] and rec.iterations == 20
     assert [a["start"] for a in rec.attempts] == ["warm", "restart"]
+
+
+@pytest.fixture
+def per_stage(monkeypatch):
+    """`_solve_stage` replaced: stage NAME ends with status STATUS[NAME] (a violation of
+    1e-7, an objective of 1); records the stages solved."""
+    import monoped.homotopy as mh
+
+    solved, status = [], {}
+
+    def solve_stage(model, spec, stage, guess, solver, shoot, max_resolves, label):
+        solved.append(stage.name)
+        name = status[stage.name]
+        result = SimpleNamespace(success=name == "Solve_Succeeded", objective=1.0,
+                                 status_name=name, constraint_violation=1e-7,
+                                 solution=guess)
+        nlp = SimpleNamespace(layouts=[SimpleNamespace(n_steps=4)] * 3)
+        return mh._Attempt(label, result, nlp, shoot, 500, 0, 0.0,
+                           {"first_evaluation": 0.0, "evaluation": 0.0, "ipopt": 0.0}, 0.1)
+
+    monkeypatch.setattr(mh, "_solve_stage", solve_stage)
+    monkeypatch.setattr(mh, "stage_spec", lambda base, stage, guess: base)
+    cfg = config_from_dict({})
+    model = ms.build_model(cfg)
+    spec = ms.base_spec(cfg, model)
+    guess = ms.hop_guess(model, spec.velocity, spec.intervals)
+
+    def run(outcomes: dict[str, str], **options):
+        solved.clear()
+        status.clear()
+        status.update(outcomes)
+        stages = tuple(mh.Stage(name) for name in outcomes)
+        return mh.run_homotopy(model, spec, guess, stages, ms.solver_options(cfg),
+                               ms.shooting_options(cfg), **options)
+
+    return run, solved
+
+
+def test_a_stage_out_of_iterations_hands_its_iterate_on_unless_it_is_the_last(per_stage):
+    run, solved = per_stage
+    out, ok = "Maximum_Iterations_Exceeded", "Solve_Succeeded"
+    hom = run({"limits": out, "cost": ok})
+    assert solved == ["limits", "cost"] and hom.success
+    assert [s.continued for s in hom.stages] == [True, False]
+    hom = run({"limits": ok, "cost": out})          # the last stage must converge
+    assert not hom.success and not hom.stages[-1].continued
+    hom = run({"limits": out, "cost": ok}, continue_on_iteration_limit=False)
+    assert solved == ["limits"] and not hom.success
+
+
+def test_an_infeasible_stage_ends_the_start(per_stage):
+    run, solved = per_stage
+    hom = run({"settle": "Infeasible_Problem_Detected", "cost": "Solve_Succeeded"})
+    assert solved == ["settle"] and not hom.success and not hom.stages[0].continued
