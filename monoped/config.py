@@ -254,6 +254,9 @@ class StudyConfig:
     # each chain starts at the grid speed nearest this one, sweeps up, then down from it
     # (null: from the lowest speed up)
     start_velocity: float | None = field(default=1.025, metadata=_bounds(0.0, 10.0))
+    # on a resume, solve again every point whose result is not certified (after a change
+    # of code or config; its attempts are kept and the better result wins)
+    retry_failed: bool = False
 
     def velocity_values(self) -> list[float]:
         if isinstance(self.velocities, VelocityRange):

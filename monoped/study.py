@@ -23,7 +23,9 @@ Every attempt of a point is kept in its ``attempts.json``; its best certified op
 row is appended to ``index.csv``; a point with a ``result.json`` is skipped on resume. A
 killed study (kill -9 included) loses at most the solves in flight: the same command
 resumes. ``index.csv`` is rewritten at the end with exactly one row per problem
-(infeasible ones included, with Ipopt's status and the certificate's reasons).
+(infeasible ones included, with Ipopt's status and the certificate's reasons). After a
+change of code or config, ``study.retry_failed: true`` makes a resume solve every point
+without a certified result again (its attempts kept, the better result kept).
 
 Chains run in parallel on any ``concurrent.futures.Executor``: a local process pool by
 default (``study.workers``), or Dask distributed (``study.scheduler: tcp://HOST:PORT``, an
@@ -174,14 +176,24 @@ def run_chain(config_dict: dict[str, Any], source: str, configuration: str, cost
                 continue
             nb = load_result(point_dir(root, configuration, cost, vs[j]))
             label = f"second pass: warm from v = {vs[j]}"
-            if nb is not None and nb.get("certified") and \
-                    not any(at["label"] == label for at in _attempts(folder)):
+            tried = not config.study.retry_failed and \
+                any(at["label"] == label for at in _attempts(folder))
+            if nb is not None and nb.get("certified") and not tried:
                 log.append(solve_point(config, configuration, cost, v, root,
                                        warm_document(nb), label))
     return log
 
 
 SPIKE = 1.25   # a COT this many times both neighbours' is worth another start
+
+
+def _finished(config: Config, folder: Path) -> dict[str, Any] | None:
+    """The point's result if a resume leaves it alone (``study.retry_failed``: only a
+    certified one)."""
+    doc = load_result(folder)
+    if doc is not None and config.study.retry_failed and not doc.get("certified"):
+        return None
+    return doc
 
 
 def _spike(root: Path, configuration: str, cost: str, vs: list[float], i: int) -> bool:
@@ -207,7 +219,7 @@ def _sweep(config: Config, configuration: str, cost: str, speeds: list[float], r
     failures = 0
     for v in speeds:
         folder = point_dir(root, configuration, cost, v)
-        doc = load_result(folder)              # solved before (a resume): counted, not redone
+        doc = _finished(config, folder)        # solved before (a resume): counted, not redone
         if doc is None:
             if limit is not None and failures >= limit:
                 folder.mkdir(parents=True, exist_ok=True)

@@ -211,3 +211,31 @@ def test_a_spike_in_the_cot_gets_warm_starts_from_its_neighbours(tmp_path, monke
     assert st.load_result(st.point_dir(tmp_path, "PEA/SEA", "positive_motor_work",
                                        0.3))["cot"] == 0.2
     assert all(not lab.startswith("second") for v, lab in calls if v != 0.3)
+
+
+def test_a_resume_retries_uncertified_points_only_when_asked(tmp_path, monkeypatch):
+    """`study.retry_failed`: a point whose result is not certified is solved again on a
+    resume; without it (the default) every point with a result is left alone."""
+    import monoped.study as st
+
+    solved = []
+
+    def solve_point(config, configuration, cost, v, root, warm, label):
+        solved.append(v)
+        folder = st.point_dir(root, configuration, cost, v)
+        folder.mkdir(parents=True, exist_ok=True)
+        (folder / "result.json").write_text(json.dumps({"certified": True, "velocity": v}))
+        return {"label": label, "certified": True}
+
+    monkeypatch.setattr(st, "solve_point", solve_point)
+    monkeypatch.setattr(st, "warm_document", lambda doc: doc)
+    for v, certified in ((0.5, True), (0.6, False)):
+        folder = st.point_dir(tmp_path, "PEA/SEA", "positive_motor_work", v)
+        folder.mkdir(parents=True)
+        (folder / "result.json").write_text(json.dumps({"certified": certified,
+                                                        "velocity": v}))
+    for retry, expected in ((False, []), (True, [0.6])):
+        solved.clear()
+        cfg = config_from_dict({"study": {"retry_failed": retry}})
+        st._sweep(cfg, "PEA/SEA", "positive_motor_work", [0.5, 0.6], tmp_path, [], None)
+        assert solved == expected
