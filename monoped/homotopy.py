@@ -19,11 +19,13 @@ Why these stages (measured on PEA/SEA, v = 1.025; see the README):
   report local infeasibility);
 * ``cost``: the true cost of transport, with the smoothing of max(., 0) tightened.
 
-A stage before the last only finds the way: one that runs out of Ipopt iterations with a
-last iterate that evaluates hands that iterate on (``continue_on_iteration_limit``,
-recorded as ``continued``) rather than ending the start; whether the way was found is the
-last stage's convergence and the certificate's to say. (SEA/SEA at v = 1.025 crept
-through ``limits10`` for 500 iterations, feasible, its cost still falling.)
+A stage before the last only finds the way: one that runs out of Ipopt iterations at a
+last iterate that is feasible to ``CONTINUE_VIOLATION`` hands that iterate on
+(``continue_on_iteration_limit``, recorded as ``continued``) rather than ending the
+start; whether the way was found is the last stage's convergence and the certificate's
+to say. (SEA/SEA at v = 1.025 crept through ``limits10`` for 500 iterations, feasible,
+its cost still falling.) An infeasible last iterate ends the start: on a grid where the
+stages could not close the gaps, going on spent every later stage's iteration limit.
 """
 
 from __future__ import annotations
@@ -89,6 +91,7 @@ class StageRecord:
     attempts: list[dict[str, Any]] = field(default_factory=list)   # restart stages
     chosen: str = "warm"
     continued: bool = False   # unconverged on its iteration limit, its last iterate passed on
+    constraint_violation: float = float("nan")   # at the stage's last iterate
 
     @property
     def passed(self) -> bool:
@@ -242,6 +245,7 @@ def run_homotopy(model: Monoped, base: StrideSpec, guess: Guess, stages: Sequenc
                           best.resolves, stage.objective, **timing,
                           attempts=[a.summary() for a in attempts] if stage.restart else [],
                           chosen=best.label)
+        rec.constraint_violation = float(result.constraint_violation)
         rec.continued = (not result.success and continue_on_iteration_limit
                          and k < len(stages) - 1 and _ran_out(result))
         records.append(rec)
@@ -253,17 +257,22 @@ def run_homotopy(model: Monoped, base: StrideSpec, guess: Guess, stages: Sequenc
             log(f"  stage {rec.name:<12} {rec.status:<28} {rec.iterations:5d} it  "
                 f"f = {rec.objective:.6g}  {rec.seconds:6.2f} s  steps {steps_text(n_steps)}"
                 f"  int.err {rec.integration_error:.1e}"
-                + ("  (unconverged: its last iterate goes on)" if rec.continued else ""))
+                + (f"  (unconverged, violation {rec.constraint_violation:.1e}: its last "
+                   "iterate goes on)" if rec.continued else ""))
         if not rec.passed:
             break
         guess = result.solution
     return HomotopyResult(result, nlp, spec, records, time.perf_counter() - t0)
 
 
+CONTINUE_VIOLATION = 1e-4   # largest constraint violation a stage may hand on unconverged
+
+
 def _ran_out(result: OcpResult) -> bool:
-    """Ipopt stopped on its iteration limit at a point that evaluates."""
+    """Ipopt stopped on its iteration limit at a point that evaluates and is feasible to
+    ``CONTINUE_VIOLATION``."""
     return (result.status_name == "Maximum_Iterations_Exceeded"
-            and math.isfinite(result.constraint_violation)
+            and result.constraint_violation <= CONTINUE_VIOLATION
             and math.isfinite(float(result.objective)))
 
 

@@ -103,7 +103,7 @@ def _stand_in_attempts(monkeypatch, outcomes):
         ok, obj = outcomes[label]
         result = SimpleNamespace(success=ok, objective=obj, status_name="Solve_Succeeded"
                                  if ok else "Infeasible_Problem_Detected",
-                                 solution=guess)
+                                 constraint_violation=0.0, solution=guess)
         nlp = SimpleNamespace(layouts=[SimpleNamespace(n_steps=4)] * 3)
         return mh._Attempt(label, result, nlp, shoot, 10, 0, 0.0,
                            {"first_evaluation": 0.0, "evaluation": 0.0, "ipopt": 0.0}, 0.1)
@@ -140,17 +140,18 @@ def test_a_restart_stage_goes_on_from_the_better_of_warm_and_afresh(monkeypatch,
 
 @pytest.fixture
 def per_stage(monkeypatch):
-    """`_solve_stage` replaced: stage NAME ends with status STATUS[NAME] (a violation of
-    1e-7, an objective of 1); records the stages solved."""
+    """`_solve_stage` replaced: stage NAME ends with status STATUS[NAME] and constraint
+    violation VIOLATION.get(NAME, 1e-7) (an objective of 1); records the stages solved."""
     import monoped.homotopy as mh
 
-    solved, status = [], {}
+    solved, status, violation = [], {}, {}
 
     def solve_stage(model, spec, stage, guess, solver, shoot, max_resolves, label):
         solved.append(stage.name)
         name = status[stage.name]
         result = SimpleNamespace(success=name == "Solve_Succeeded", objective=1.0,
-                                 status_name=name, constraint_violation=1e-7,
+                                 status_name=name,
+                                 constraint_violation=violation.get(stage.name, 1e-7),
                                  solution=guess)
         nlp = SimpleNamespace(layouts=[SimpleNamespace(n_steps=4)] * 3)
         return mh._Attempt(label, result, nlp, shoot, 500, 0, 0.0,
@@ -163,10 +164,12 @@ def per_stage(monkeypatch):
     spec = ms.base_spec(cfg, model)
     guess = ms.hop_guess(model, spec.velocity, spec.intervals)
 
-    def run(outcomes: dict[str, str], **options):
+    def run(outcomes: dict[str, str], violations: dict[str, float] | None = None, **options):
         solved.clear()
         status.clear()
         status.update(outcomes)
+        violation.clear()
+        violation.update(violations or {})
         stages = tuple(mh.Stage(name) for name in outcomes)
         return mh.run_homotopy(model, spec, guess, stages, ms.solver_options(cfg),
                                ms.shooting_options(cfg), **options)
@@ -184,6 +187,8 @@ def test_a_stage_out_of_iterations_hands_its_iterate_on_unless_it_is_the_last(pe
     assert not hom.success and not hom.stages[-1].continued
     hom = run({"limits": out, "cost": ok}, continue_on_iteration_limit=False)
     assert solved == ["limits"] and not hom.success
+    hom = run({"limits": out, "cost": ok}, {"limits": 1e-2})   # infeasible: no way on
+    assert solved == ["limits"] and not hom.success and not hom.stages[0].continued
 
 
 def test_an_infeasible_stage_ends_the_start(per_stage):
