@@ -142,6 +142,9 @@ class StageConfig:
     proximal_durations: float = field(default=0.0, metadata=_bounds(0.0, 1e9))
     intervals: IntervalsConfig | None = None
     max_iterations: int | None = field(default=None, metadata=_bounds(0, 1_000_000))
+    # Ipopt's tol for this stage (null: solver.tolerance); a stage that only finds the way
+    # needs no tight optimum
+    tolerance: float | None = field(default=None, metadata=_bounds(0.0, 1.0, open_lo=True))
     # the integration error its solution must meet (state-scale units); .inf: unchecked
     integration_tolerance: float = field(default=1e-3, metadata=_bounds(0.0, math.inf,
                                                                          open_lo=True))

@@ -52,7 +52,8 @@ class Stage:
     "free" or "fixed" (at the stage's start values); ``intervals`` re-grids first;
     ``integration_tolerance`` is what the stage's solution must meet (the integration
     error estimate of :mod:`shooting.refine`, state-scale units), strict only where an
-    optimum is handed out, loose where a stage only finds the way; ``restart`` also solves
+    optimum is handed out, loose where a stage only finds the way; ``tolerance`` is Ipopt's
+    ``tol`` for the stage (None: the solver's); ``restart`` also solves
     the stage afresh (default barrier, no multipliers) beside the warm solve and goes on
     from the better (the warm solve tends to stay in the previous stage's basin)."""
 
@@ -69,6 +70,7 @@ class Stage:
     max_iterations: int | None = None
     integration_tolerance: float = float("inf")
     restart: bool = False
+    tolerance: float | None = None   # Ipopt's tol (None: the solver's)
 
 
 @dataclass
@@ -186,8 +188,10 @@ def _solve_stage(model: Monoped, spec: StrideSpec, stage: Stage, guess: Guess,
             guess = nlp.transfer(previous, guess)
         if stage.proximal_durations > 0.0:
             nlp.set_proximal(guess, durations=stage.proximal_durations)
-        opts = solver if stage.max_iterations is None else \
-            replace(solver, max_iterations=stage.max_iterations)
+        opts = replace(solver, max_iterations=solver.max_iterations
+                       if stage.max_iterations is None else stage.max_iterations,
+                       tolerance=solver.tolerance if stage.tolerance is None
+                       else stage.tolerance)
         result = solve(nlp, guess, opts)
         iterations += result.iterations
         for key in timing:

@@ -92,7 +92,7 @@ def stages_of(config: Config) -> tuple[Stage, ...]:
                                                s.intervals.ascent)
         return Stage(s.name, s.objective, s.smoothing, s.parameters, s.durations,
                      s.motor_limits, s.limit_scale, s.limit_slack, s.proximal_durations, iv,
-                     s.max_iterations, s.integration_tolerance, s.restart)
+                     s.max_iterations, s.integration_tolerance, s.restart, s.tolerance)
 
     return tuple(one(s) for s in config.solver.homotopy)
 
