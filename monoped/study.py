@@ -339,14 +339,16 @@ def _watch(futures: list[Future], out: Path, todo: list, total: int, t0: float,
            say: Progress) -> None:
     """Progress from the result files (works for any executor on a shared file system)."""
     tty = sys.stderr.isatty()
-    seen = -1
+    seen, before = -1, None     # points finished before this run (a resume) set no pace
     while True:
         done = sum(1 for c, k, vs in todo for v in vs
                    if (point_dir(out, c, k, v) / "result.json").exists())
         if done != seen:
             seen = done
             el = time.perf_counter() - t0
-            eta = el / done * (total - done) if done else float("nan")
+            before = done if before is None else before
+            now = done - before
+            eta = el / now * (total - done) if now else float("nan")
             line = f"{done}/{total} points, {el:.0f} s, ~{eta:.0f} s left"
             if tty:
                 bar = "#" * int(30 * done / max(total, 1))
