@@ -20,12 +20,14 @@ Why these stages (measured on PEA/SEA, v = 1.025; see the README):
 * ``cost``: the true cost of transport, with the smoothing of max(., 0) tightened.
 
 A stage before the last only finds the way: one that runs out of Ipopt iterations at a
-last iterate that is feasible to ``CONTINUE_VIOLATION`` hands that iterate on
-(``continue_on_iteration_limit``, recorded as ``continued``) rather than ending the
-start; whether the way was found is the last stage's convergence and the certificate's
-to say. (SEA/SEA at v = 1.025 crept through ``limits10`` for 500 iterations, feasible,
-its cost still falling.) An infeasible last iterate ends the start: on a grid where the
-stages could not close the gaps, going on spent every later stage's iteration limit.
+last iterate that evaluates hands that iterate on (``continue_on_iteration_limit``,
+recorded as ``continued``, with its constraint violation) rather than ending the start;
+whether the way was found is the last stage's convergence and the certificate's to say.
+SEA/SEA at v = 1.025 crept through ``limits10`` for 500 iterations, feasible, its cost
+still falling; with electrical losses its ``limits10`` ended 1.3e-3 from feasible and
+``limits5`` closed the gaps; both were then certified. A feasibility threshold for going
+on was tried (1e-4): it failed the second and did not stop the one runaway seen (the
+coarse grid with per-interval steps, whose stages all ran out at feasible iterates).
 """
 
 from __future__ import annotations
@@ -269,14 +271,10 @@ def run_homotopy(model: Monoped, base: StrideSpec, guess: Guess, stages: Sequenc
     return HomotopyResult(result, nlp, spec, records, time.perf_counter() - t0)
 
 
-CONTINUE_VIOLATION = 1e-4   # largest constraint violation a stage may hand on unconverged
-
-
 def _ran_out(result: OcpResult) -> bool:
-    """Ipopt stopped on its iteration limit at a point that evaluates and is feasible to
-    ``CONTINUE_VIOLATION``."""
+    """Ipopt stopped on its iteration limit at a point that evaluates."""
     return (result.status_name == "Maximum_Iterations_Exceeded"
-            and result.constraint_violation <= CONTINUE_VIOLATION
+            and math.isfinite(result.constraint_violation)
             and math.isfinite(float(result.objective)))
 
 

@@ -187,7 +187,9 @@ def test_a_stage_out_of_iterations_hands_its_iterate_on_unless_it_is_the_last(pe
     assert not hom.success and not hom.stages[-1].continued
     hom = run({"limits": out, "cost": ok}, continue_on_iteration_limit=False)
     assert solved == ["limits"] and not hom.success
-    hom = run({"limits": out, "cost": ok}, {"limits": 1e-2})   # infeasible: no way on
+    hom = run({"limits": out, "cost": ok}, {"limits": 1e-2})   # infeasible, but evaluates
+    assert solved == ["limits", "cost"] and hom.success
+    hom = run({"limits": out, "cost": ok}, {"limits": float("inf")})   # does not evaluate
     assert solved == ["limits"] and not hom.success and not hom.stages[0].continued
 
 
