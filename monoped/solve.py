@@ -280,9 +280,12 @@ def report_rank(report: dict[str, Any]) -> tuple[bool, float]:
 
 
 def _rank(c: Candidate) -> tuple:
-    """Certified optima first, then converged ones, lowest cost of transport first."""
+    """Certified optima first, then converged ones, lowest cost of transport first; of
+    starts that failed, the one that got furthest through the homotopy (its reasons are
+    the ones worth reporting)."""
     uncertified, cot = report_rank(c.report)
-    return (uncertified, not c.homotopy.success, cot)
+    reached = sum(1 for s in c.homotopy.stages if s.passed)
+    return (uncertified, not c.homotopy.success, cot, -reached)
 
 
 # -- the report -----------------------------------------------------------------------------

@@ -197,3 +197,13 @@ def test_an_infeasible_stage_ends_the_start(per_stage):
     run, solved = per_stage
     hom = run({"settle": "Infeasible_Problem_Detected", "cost": "Solve_Succeeded"})
     assert solved == ["settle"] and not hom.success and not hom.stages[0].continued
+
+
+def test_of_failed_starts_the_one_that_got_furthest_is_reported():
+    def failed(passed: int, label: str):
+        stages = [SimpleNamespace(passed=True)] * passed + [SimpleNamespace(passed=False)]
+        return ms.Candidate(label, SimpleNamespace(success=False, stages=stages), None,
+                            {"certified": False, "cot": float("nan")})
+
+    cands = [failed(0, "start 1"), failed(9, "start 3"), failed(2, "start 2")]
+    assert min(cands, key=ms._rank).label == "start 3"
