@@ -54,13 +54,15 @@ def run_one(name: str, cfg: Path, v: float, out: Path, overrides: tuple[str, ...
 
 
 def table(rows: list[dict]) -> str:
-    head = ("| run | COT | status | certified | parameters | iterations | wall s | "
-            "winner | starts (COT) | note |")
-    lines = [head, "|---|---|---|---|---|---|---|---|---|---|"]
+    head = ("| run | COT | status | certified | energy balance | re-simulation | parameters | "
+            "iterations | wall s | winner | starts (COT) | note |")
+    lines = [head, "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         if "status" not in r:
-            lines.append(f"| {r['name']} | | no result | | | | | | | |")
+            lines.append(f"| {r['name']} | | no result | | | | | | | | | |")
             continue
+        checks = " | ".join(f"{r[k]:.1e}" if isinstance(r.get(k), float) else "-"
+                            for k in ("energy_balance_residual", "resimulation_max_error"))
         last = (r.get("stages") or [{}])[-1]
         winner = f"{r.get('chosen_start', '')}, last stage {last.get('chosen', 'warm')}"
         starts = ", ".join(f"{s['label']} " + (f"{s['cot']:.4g}" if s["certified"] else "-")
@@ -68,10 +70,11 @@ def table(rows: list[dict]) -> str:
         par = ", ".join(f"{SHORT[k]} {v:.4g}" for k, v in r["parameters"].items())
         note = "" if r["certified"] else "; ".join(r["certificate"]["reasons"])[:240]
         cot = r["cot"]
-        lines.append(f"| {r['name']} | {cot:.5g} | {r['status']} | "
-                     f"{'yes' if r['certified'] else 'no'} | {par} | {r['iterations']} | "
-                     f"{r['wall']:.1f} | {winner} | {starts} | {note} |" if cot is not None
-                     else f"| {r['name']} | - | {r['status']} | no | {par} | "
+        lines.append(f"| {r['name']} | {cot:.6g} | {r['status']} | "
+                     f"{'yes' if r['certified'] else 'no'} | {checks} | {par} | "
+                     f"{r['iterations']} | {r['wall']:.1f} | {winner} | {starts} | {note} |"
+                     if cot is not None
+                     else f"| {r['name']} | - | {r['status']} | no | {checks} | {par} | "
                      f"{r['iterations']} | {r['wall']:.1f} | {winner} | {starts} | {note} |")
     return "\n".join(lines)
 
