@@ -69,12 +69,9 @@ def table(rows: list[dict]) -> str:
                            for s in r.get("starts", []))
         par = ", ".join(f"{SHORT[k]} {v:.4g}" for k, v in r["parameters"].items())
         note = "" if r["certified"] else "; ".join(r["certificate"]["reasons"])[:240]
-        cot = r["cot"]
-        lines.append(f"| {r['name']} | {cot:.6g} | {r['status']} | "
+        cot = "-" if r["cot"] is None else f"{r['cot']:.6g}"
+        lines.append(f"| {r['name']} | {cot} | {r['status']} | "
                      f"{'yes' if r['certified'] else 'no'} | {checks} | {par} | "
-                     f"{r['iterations']} | {r['wall']:.1f} | {winner} | {starts} | {note} |"
-                     if cot is not None
-                     else f"| {r['name']} | - | {r['status']} | no | {checks} | {par} | "
                      f"{r['iterations']} | {r['wall']:.1f} | {winner} | {starts} | {note} |")
     return "\n".join(lines)
 

@@ -250,10 +250,10 @@ def run_homotopy(model: Monoped, base: StrideSpec, guess: Guess, stages: Sequenc
                           sum(a.seconds for a in attempts), n_steps, best.error,
                           best.resolves, stage.objective, **timing,
                           attempts=[a.summary() for a in attempts] if stage.restart else [],
-                          chosen=best.label)
-        rec.constraint_violation = float(result.constraint_violation)
-        rec.continued = (not result.success and continue_on_iteration_limit
-                         and k < len(stages) - 1 and _ran_out(result))
+                          chosen=best.label,
+                          continued=(not result.success and continue_on_iteration_limit
+                                     and k < len(stages) - 1 and _ran_out(result)),
+                          constraint_violation=float(result.constraint_violation))
         records.append(rec)
         if log is not None:
             if stage.restart:
