@@ -337,12 +337,25 @@ def run_study(config: Config, progress: Progress | None = None,
 
 def _watch(futures: list[Future], out: Path, todo: list, total: int, t0: float,
            say: Progress) -> None:
-    """Progress from the result files (works for any executor on a shared file system)."""
+    """Progress from the result files (works for any executor on a shared file system):
+    one line per finished attempt (the chain, the speed, how it was started, its outcome
+    and time) and the count of finished points with the time left; on a terminal the
+    count is a bar redrawn under those lines."""
     tty = sys.stderr.isatty()
+    points = [(c, k, v) for c, k, vs in todo for v in vs]
+    known = {p: len(_attempts(point_dir(out, *p))) for p in points}
+    stamps: dict[tuple[str, str, float], float] = {}
     seen, before = -1, None     # points finished before this run (a resume) set no pace
     while True:
-        done = sum(1 for c, k, vs in todo for v in vs
-                   if (point_dir(out, c, k, v) / "result.json").exists())
+        for p in points:
+            for record in _new_attempts(point_dir(out, *p), known, stamps, p):
+                line = attempt_line(p, record)
+                if tty:
+                    sys.stderr.write(f"\r\x1b[K{line}\n")
+                else:
+                    say(line)
+                seen = -1                   # redraw the count under it
+        done = sum(1 for p in points if (point_dir(out, *p) / "result.json").exists())
         if done != seen:
             seen = done
             el = time.perf_counter() - t0
@@ -352,7 +365,7 @@ def _watch(futures: list[Future], out: Path, todo: list, total: int, t0: float,
             line = f"{done}/{total} points, {el:.0f} s, ~{eta:.0f} s left"
             if tty:
                 bar = "#" * int(30 * done / max(total, 1))
-                sys.stderr.write(f"\r[{bar:<30}] {line}   ")
+                sys.stderr.write(f"\r\x1b[K[{bar:<30}] {line}")
                 sys.stderr.flush()
             else:
                 say(line)
@@ -363,7 +376,33 @@ def _watch(futures: list[Future], out: Path, todo: list, total: int, t0: float,
         sys.stderr.write("\n")
 
 
-# -- the index --------------------------------------------------------------------------
+def _new_attempts(folder: Path, known: dict, stamps: dict, point: tuple) -> list[dict]:
+    """The attempts of ``point`` recorded since the last look (its attempts.json is
+    read only when its modification time changed)."""
+    try:
+        stamp = (folder / "attempts.json").stat().st_mtime
+    except OSError:
+        return []
+    if stamps.get(point) == stamp:
+        return []
+    stamps[point] = stamp
+    attempts = _attempts(folder)
+    new, known[point] = attempts[known[point]:], len(attempts)
+    return new
+
+
+def attempt_line(point: tuple[str, str, float], record: dict[str, Any]) -> str:
+    """One attempt as a progress line, e.g. ``SEA/SEA electrical_losses v = 1.125 (warm
+    from v = 1.025): certified, COT 0.03512, 221 s``."""
+    configuration, cost, v = point
+    if record.get("certified"):
+        outcome = f"certified, COT {record['cot']:.4g}"
+    else:
+        reasons = record.get("reasons") or []
+        outcome = f"{record.get('status')}" + (f" ({reasons[0]})" if reasons else "")
+    return (f"{configuration} {cost} v = {v:g} ({record.get('label')}): {outcome}, "
+            f"{record.get('seconds', 0.0):.0f} s")
+
 
 
 def index_row(doc: dict[str, Any]) -> dict[str, Any]:

@@ -4,7 +4,7 @@ speeds on a coarse grid (4/6/4 intervals), one start.
 * Killed with SIGKILL after its first finished point, the same command resumes: finished
   points are not solved again (their attempt logs are unchanged), every problem ends with
   exactly one row in index.csv, and each chain's later speeds are warm-started from
-  their neighbour.
+  their neighbour; the progress shows a line for every attempt.
 * `plot` draws the study's figures and `compare` writes its table.
 """
 
@@ -78,6 +78,13 @@ def test_a_killed_study_resumes_without_solving_finished_points_again(study):
     warm = [r for r in rows if r["start"].startswith("warm from")]
     assert warm, [r["start"] for r in rows]
     assert json.loads((out / "summary.json").read_text())["problems"] == 4
+    # the progress names every attempt of the resume: chain, speed, start, outcome, time
+    for folder in out.glob("*/*/"):
+        resumed = json.loads((folder / "attempts.json").read_text())[
+            len(killed.get(folder, [])):]
+        for record in resumed:
+            assert f"v = {float(folder.name[1:]):g} ({record['label']}): " in done.stdout, \
+                done.stdout
 
 
 def test_plot_and_compare_a_study(study):
@@ -239,3 +246,36 @@ def test_a_resume_retries_uncertified_points_only_when_asked(tmp_path, monkeypat
         cfg = config_from_dict({"study": {"retry_failed": retry}})
         st._sweep(cfg, "PEA/SEA", "positive_motor_work", [0.5, 0.6], tmp_path, [], None)
         assert solved == expected
+
+
+def test_progress_shows_each_new_attempt_and_the_count(tmp_path):
+    """The study's progress (not a terminal): attempts found on disk when it starts are
+    not reported again; each attempt recorded after that is one line naming the chain,
+    the speed, its start, outcome and seconds; the count of finished points follows."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    import monoped.study as st
+
+    todo = [("SEA/SEA", "electrical_losses", [1.025, 1.125])]
+    old = st.point_dir(tmp_path, "SEA/SEA", "electrical_losses", 1.025)
+    old.mkdir(parents=True)
+    st._record_attempt(old, {"label": "built-in guess", "status": "Solve_Succeeded",
+                             "certified": True, "cot": 0.0348, "seconds": 210.0})
+    (old / "result.json").write_text("{}")
+
+    def chain():
+        time.sleep(1.5)
+        new = st.point_dir(tmp_path, "SEA/SEA", "electrical_losses", 1.125)
+        new.mkdir(parents=True)
+        st._record_attempt(new, {"label": "warm from v = 1.025", "status": "Infeasible",
+                                 "certified": False, "cot": None, "seconds": 12.0,
+                                 "reasons": ["settle: infeasible"]})
+        (new / "result.json").write_text("{}")
+
+    lines = []
+    with ThreadPoolExecutor(1) as pool:
+        st._watch([pool.submit(chain)], tmp_path, todo, 2, time.perf_counter(), lines.append)
+    attempts = [m for m in lines if " v = " in m]
+    assert attempts == ["SEA/SEA electrical_losses v = 1.125 (warm from v = 1.025): "
+                        "Infeasible (settle: infeasible), 12 s"]
+    assert lines[0].startswith("1/2 points") and lines[-1].startswith("2/2 points")
