@@ -76,6 +76,7 @@ study:                        # used by `monoped-opt study`
   give_up_after: 3            # a sweep stops after this many failed speeds in a row (null: never)
   start_velocity: 1.025       # each chain starts at the grid speed nearest this, sweeps up, then down (null: the lowest, up)
   retry_failed: false         # on a resume, solve every point without a certified result again (after a change of code or config)
+  neighbour_passes: 3         # then every point warm from each certified neighbour optimum it was not tried from, repeated while one improves (0: only failing or spiking points)
 
 output:                       # used by `monoped-opt run`
   directory: results/run

@@ -260,6 +260,10 @@ class StudyConfig:
     # on a resume, solve again every point whose result is not certified (after a change
     # of code or config; its attempts are kept and the better result wins)
     retry_failed: bool = False
+    # after the sweeps, warm starts of every point from each certified neighbour optimum
+    # it was not tried from, up then down the grid, repeated while one improves, at most
+    # this many times (0: only points still failing or spiking, once)
+    neighbour_passes: int = field(default=3, metadata=_bounds(0, 100))
 
     def velocity_values(self) -> list[float]:
         if isinstance(self.velocities, VelocityRange):

@@ -10,9 +10,12 @@ along the velocity grid:
    ``study.give_up_after`` failed speeds in a row past the first certified one, the rest
    are reported as not attempted;
 2. downward from the start the same way, warm from the start's optimum;
-3. a second pass: every point still without a certified optimum, or whose COT is a spike
-   (over 1.25 times both certified neighbours'), warm-started from a certified neighbour
-   it was not tried from (the better certified optimum is kept);
+3. neighbour passes, up the grid then down, repeated while one improves (at most
+   ``study.neighbour_passes`` times): every point warm-started from each certified
+   neighbour optimum it was not tried from, the better certified optimum kept (a sweep
+   follows one basin of local optima; a neighbour in a lower basin carries it over);
+   with no passes, only points still failing or spiking (a COT over 1.25 times both
+   certified neighbours') get them;
 4. across costs (after all chains): the constraints do not depend on the cost, so a speed
    solved for one cost is feasible for the others; a point still failing is warm-started
    from another cost's certified solution at that speed (primal only: another NLP's
@@ -164,24 +167,74 @@ def run_chain(config_dict: dict[str, Any], source: str, configuration: str, cost
     seed = load_result(point_dir(root, configuration, cost, vs[first]))
     _sweep(config, configuration, cost, vs[:first][::-1], root, log,
            seed if seed is not None and seed.get("certified") else None)
-    # a point still failing, or a spike (a COT well above both certified neighbours': a
-    # retry from the built-in guess found another local optimum): warm from a certified
-    # neighbour it was not tried from; the better certified optimum is kept
-    for i, v in enumerate(vs):
-        folder = point_dir(root, configuration, cost, v)
-        for j in (i + 1, i - 1):
-            here = load_result(folder) or {}
-            if not 0 <= j < len(vs) or (here.get("certified") and
-                                        not _spike(root, configuration, cost, vs, i)):
-                continue
-            nb = load_result(point_dir(root, configuration, cost, vs[j]))
-            label = f"second pass: warm from v = {vs[j]}"
-            tried = not config.study.retry_failed and \
-                any(at["label"] == label for at in _attempts(folder))
-            if nb is not None and nb.get("certified") and not tried:
-                log.append(solve_point(config, configuration, cost, v, root,
-                                       warm_document(nb), label))
+    _neighbour_passes(config, configuration, cost, vs, root, log)
     return log
+
+
+def _neighbour_passes(config: Config, configuration: str, cost: str, vs: list[float],
+                      root: Path, log: list[dict[str, Any]]) -> None:
+    """Warm starts of points from certified neighbours they were not tried from, up the
+    grid then down, repeated while one improves (``study.neighbour_passes`` times at
+    most). A sweep follows one basin of optima; where a neighbour sits in a lower one,
+    the warm start carries it over, and the better certified optimum is kept. With no
+    passes, only points still failing or spiking (a COT over ``SPIKE`` times both
+    certified neighbours': a fresh retry found another local optimum) get them, once."""
+    passes = config.study.neighbour_passes
+    order = list(range(len(vs)))
+    for _ in range(max(passes, 1)):
+        improved = False
+        for indices, behind in ((order, -1), (order[::-1], 1)):
+            for i in indices:
+                for j in (i + behind, i - behind):
+                    improved |= _warm_from_neighbour(config, configuration, cost, vs, i, j,
+                                                     root, log, everywhere=passes > 0)
+        if not improved:
+            break
+
+
+def _warm_from_neighbour(config: Config, configuration: str, cost: str, vs: list[float],
+                         i: int, j: int, root: Path, log: list[dict[str, Any]],
+                         everywhere: bool) -> bool:
+    """Point ``i`` warm from its neighbour ``j`` unless tried from that optimum before;
+    True if its certified COT went down."""
+    if not 0 <= j < len(vs):
+        return False
+    folder = point_dir(root, configuration, cost, vs[i])
+    here = load_result(folder) or {}
+    if here.get("certified") and not everywhere and \
+            not _spike(root, configuration, cost, vs, i):
+        return False
+    nb = load_result(point_dir(root, configuration, cost, vs[j]))
+    if nb is None or not nb.get("certified"):
+        return False
+    label = warm_label(nb, "neighbour pass: ")
+    if _tried_from(folder, label) and not (config.study.retry_failed and
+                                           not here.get("certified")):
+        return False
+    log.append(solve_point(config, configuration, cost, vs[i], root, warm_document(nb),
+                           label))
+    after = load_result(folder) or {}
+    return bool(after.get("certified")) and report_rank(after) < report_rank(here)
+
+
+def warm_label(donor: dict[str, Any], prefix: str = "") -> str:
+    """How an attempt warm-started from ``donor`` is labelled: the donor's speed and COT
+    (a neighbour improved since is a new start)."""
+    return f"{prefix}warm from v = {donor['velocity']:g} (COT {donor['cot']:.6g})"
+
+
+def _tried_from(folder: Path, label: str) -> bool:
+    """Was the point warm-started from this donor before, by a sweep or a pass? Attempts
+    recorded before labels carried the donor's COT match by its speed alone."""
+    speed = label.split("warm from ")[1].split(" (COT")[0]
+    for at in _attempts(folder):
+        old = at["label"]
+        if "warm from " not in old:
+            continue
+        tail = old.split("warm from ")[1]
+        if tail == label.split("warm from ")[1] or tail == speed:
+            return True
+    return False
 
 
 SPIKE = 1.25   # a COT this many times both neighbours' is worth another start
@@ -232,7 +285,7 @@ def _sweep(config: Config, configuration: str, cost: str, speeds: list[float], r
             rec = None
             if prev is not None:
                 rec = solve_point(config, configuration, cost, v, root, warm_document(prev),
-                                  f"warm from v = {prev['velocity']}")
+                                  warm_label(prev))
                 log.append(rec)
             if rec is None or not rec["certified"]:
                 rec = solve_point(config, configuration, cost, v, root, None,

@@ -154,10 +154,10 @@ def test_upward_sweep_gives_up_after_failures_in_a_row(tmp_path, monkeypatch):
     st.run_chain(cd, "test", "PEA/SEA", "positive_motor_work", vs, str(tmp_path))
     assert sorted({v for v, _ in calls}) == [0.1, 0.2, 0.3, 0.4, 0.5]
     # 0.4 and 0.5: warm from 0.3, then a fresh retry each; 0.1 again, downward from 0.2
-    assert [lab for v, lab in calls if v == 0.5] == ["warm from v = 0.3",
+    assert [lab for v, lab in calls if v == 0.5] == ["warm from v = 0.3 (COT 0.2)",
                                                      "retry: built-in guess"]
-    assert [lab for v, lab in calls if v == 0.1] == ["built-in guess",
-                                                     "second pass: warm from v = 0.2"]
+    assert [lab for v, lab in calls if v == 0.1] == [
+        "built-in guess", "neighbour pass: warm from v = 0.2 (COT 0.2)"]
     rows = {float(r["velocity"]): r for r in st.write_index(
         tmp_path, [("PEA/SEA", "positive_motor_work", vs)])}
     for v in (0.6, 0.7):
@@ -183,17 +183,19 @@ def test_a_chain_starts_at_start_velocity_and_sweeps_up_then_down(tmp_path, monk
         return st._record_attempt(folder, {"label": label, "certified": True, "reasons": []})
 
     monkeypatch.setattr(st, "solve_point", fake_point)
-    cd = config_to_dict(config_from_dict({"study": {"start_velocity": 0.33}}))
+    cd = config_to_dict(config_from_dict({"study": {"start_velocity": 0.33,
+                                                    "neighbour_passes": 0}}))
     st.run_chain(cd, "test", "PEA/SEA", "positive_motor_work", [0.5, 0.1, 0.3, 0.2, 0.4],
                  str(tmp_path))
-    assert calls == [(0.3, "built-in guess"), (0.4, "warm from v = 0.3"),
-                     (0.5, "warm from v = 0.4"), (0.2, "warm from v = 0.3"),
-                     (0.1, "warm from v = 0.2")]
+    assert calls == [(0.3, "built-in guess"), (0.4, "warm from v = 0.3 (COT 0.2)"),
+                     (0.5, "warm from v = 0.4 (COT 0.2)"), (0.2, "warm from v = 0.3 (COT 0.2)"),
+                     (0.1, "warm from v = 0.2 (COT 0.2)")]
 
 
 def test_a_spike_in_the_cot_gets_warm_starts_from_its_neighbours(tmp_path, monkeypatch):
-    """0.3 first comes out at twice its neighbours' COT (another local optimum); the
-    second pass warm-starts it from both neighbours and keeps the better optimum."""
+    """0.3 first comes out at twice its neighbours' COT (another local optimum); with no
+    neighbour passes asked for, it alone is warm-started from the neighbour it was not
+    tried from, and the better optimum is kept."""
     from monoped import study as st
 
     calls = []
@@ -202,7 +204,7 @@ def test_a_spike_in_the_cot_gets_warm_starts_from_its_neighbours(tmp_path, monke
         calls.append((v, label))
         folder = st.point_dir(out, configuration, cost, v)
         folder.mkdir(parents=True, exist_ok=True)
-        cot = 0.4 if (v == 0.3 and not label.startswith("second")) else 0.2
+        cot = 0.4 if (v == 0.3 and not label.startswith("neighbour")) else 0.2
         old = st.load_result(folder)
         if old is None or cot < old["cot"]:
             (folder / "result.json").write_text(json.dumps(
@@ -210,14 +212,52 @@ def test_a_spike_in_the_cot_gets_warm_starts_from_its_neighbours(tmp_path, monke
         return st._record_attempt(folder, {"label": label, "certified": True, "reasons": []})
 
     monkeypatch.setattr(st, "solve_point", fake_point)
-    cd = config_to_dict(config_from_dict({"study": {"start_velocity": None}}))
+    cd = config_to_dict(config_from_dict({"study": {"start_velocity": None,
+                                                    "neighbour_passes": 0}}))
     vs = [0.1, 0.2, 0.3, 0.4, 0.5]
     st.run_chain(cd, "test", "PEA/SEA", "positive_motor_work", vs, str(tmp_path))
     assert [lab for v, lab in calls if v == 0.3] == [
-        "warm from v = 0.2", "second pass: warm from v = 0.4"]
+        "warm from v = 0.2 (COT 0.2)", "neighbour pass: warm from v = 0.4 (COT 0.2)"]
     assert st.load_result(st.point_dir(tmp_path, "PEA/SEA", "positive_motor_work",
                                        0.3))["cot"] == 0.2
-    assert all(not lab.startswith("second") for v, lab in calls if v != 0.3)
+    assert all(not lab.startswith("neighbour") for v, lab in calls if v != 0.3)
+
+
+def test_neighbour_passes_carry_a_lower_basin_along_the_chain(tmp_path, monkeypatch):
+    """A stand-in problem with two basins: the sweep from 0.3 follows the high one
+    (COT 2 v) until it ends at 0.5, where the fresh retry finds the low one (COT v). The
+    neighbour passes carry the low basin down the whole chain (every point ends at COT
+    v), each donor tried once per optimum, and a resume solves nothing again."""
+    from monoped import study as st
+
+    calls = []
+
+    def fake_point(config, configuration, cost, v, out, warm, label):
+        calls.append((v, label))
+        basin = warm["solution"]["basin"] if warm else ("low" if v == 0.5 else "high")
+        ok = not (basin == "high" and v == 0.5)
+        folder = st.point_dir(out, configuration, cost, v)
+        folder.mkdir(parents=True, exist_ok=True)
+        cot = v if basin == "low" else 2 * v
+        old = st.load_result(folder)
+        if old is None or (ok and (not old["certified"] or cot < old["cot"])):
+            (folder / "result.json").write_text(json.dumps(
+                {"velocity": v, "certified": ok, "cot": cot if ok else None,
+                 "solution": {"basin": basin}}))
+        return st._record_attempt(folder, {"label": label, "certified": ok, "reasons": []})
+
+    monkeypatch.setattr(st, "solve_point", fake_point)
+    vs = [0.1, 0.2, 0.3, 0.4, 0.5]
+    cd = config_to_dict(config_from_dict({"study": {"start_velocity": 0.3}}))
+    st.run_chain(cd, "test", "PEA/SEA", "positive_motor_work", vs, str(tmp_path))
+    for v in vs:
+        doc = st.load_result(st.point_dir(tmp_path, "PEA/SEA", "positive_motor_work", v))
+        assert doc["certified"] and doc["cot"] == pytest.approx(v), (v, doc)
+    assert (0.4, "neighbour pass: warm from v = 0.5 (COT 0.5)") in calls
+    assert len(calls) == len(set(calls))
+    calls.clear()
+    st.run_chain(cd, "test", "PEA/SEA", "positive_motor_work", vs, str(tmp_path))
+    assert calls == []
 
 
 def test_a_resume_retries_uncertified_points_only_when_asked(tmp_path, monkeypatch):
@@ -231,7 +271,8 @@ def test_a_resume_retries_uncertified_points_only_when_asked(tmp_path, monkeypat
         solved.append(v)
         folder = st.point_dir(root, configuration, cost, v)
         folder.mkdir(parents=True, exist_ok=True)
-        (folder / "result.json").write_text(json.dumps({"certified": True, "velocity": v}))
+        (folder / "result.json").write_text(json.dumps({"certified": True, "velocity": v,
+                                                        "cot": 0.2}))
         return {"label": label, "certified": True}
 
     monkeypatch.setattr(st, "solve_point", solve_point)
@@ -240,7 +281,7 @@ def test_a_resume_retries_uncertified_points_only_when_asked(tmp_path, monkeypat
         folder = st.point_dir(tmp_path, "PEA/SEA", "positive_motor_work", v)
         folder.mkdir(parents=True)
         (folder / "result.json").write_text(json.dumps({"certified": certified,
-                                                        "velocity": v}))
+                                                        "velocity": v, "cot": 0.2}))
     for retry, expected in ((False, []), (True, [0.6])):
         solved.clear()
         cfg = config_from_dict({"study": {"retry_failed": retry}})
