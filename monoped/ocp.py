@@ -235,7 +235,7 @@ def stride_ocp(model: Monoped, spec: StrideSpec) -> Ocp:
                  path=limit_rows("flight", range(1, Na)) + bounds_on_steps("flight")
                  + [clearance(PHASE_NAMES[2], range(1, Na))],
                  lagrange=lagrange, guard=Guard(apex_guard, -1, name="apex"), switching=False,
-                 state_scale=scale),
+                 section=True, state_scale=scale),
     ]
     shift = np.zeros(nx)
     shift[kn.Q_X] = spec.velocity

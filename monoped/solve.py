@@ -217,14 +217,15 @@ def _certify(config: Config, hom: HomotopyResult) -> Result | None:
                    quad=kn.accounting_quad, nquad=kn.N_ACCOUNTING)
 
 
-_REFINABLE = ("node_states", "path_constraints", "state_bounds", "switching_times")
+_REFINABLE = ("node_states", "sections", "path_constraints", "state_bounds",
+              "switching_times")
 
 
 def _refined(nlp: MultipleShooting, cert: Result | None) -> ShootingOptions | None:
     """The shooting options of a re-solve when the certificate failed only where a finer
-    discretization can help, else None: twice the steps in a phase whose nodes or
-    switching time the re-simulation misses, twice the constraint samples everywhere when
-    a path constraint or state bound fails between the samples."""
+    discretization can help, else None: twice the steps in a phase whose nodes, switching
+    time or section the re-simulation misses, twice the constraint samples everywhere
+    when a path constraint or state bound fails between the samples."""
     if cert is None or cert.success:
         return None
     checks = cert.checks
@@ -254,8 +255,9 @@ def _refined(nlp: MultipleShooting, cert: Result | None) -> ShootingOptions | No
                if abs(a - b) > sw["tolerance"]]
         if off and samples is not None:
             denser(off[0])
-    elif "node_states" in failed and failed["node_states"] in PHASE_NAMES:
-        steps[PHASE_NAMES.index(failed["node_states"])] *= 2
+    else:
+        for phase in {failed.get("node_states"), failed.get("sections")} & set(PHASE_NAMES):
+            steps[PHASE_NAMES.index(phase)] *= 2
     # a constraint failing between the samples: every phase sampled twice as densely
     # (a re-solve moves the worst violation to another phase as often as not; samples
     # cost constraint rows only)

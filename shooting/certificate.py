@@ -10,6 +10,9 @@ error-controlled integrator, and checks
   guard (a guard that fires early, e.g. a foot grazing the ground between two nodes, ends
   its phase early and shows here, with the reason);
 * ``switching_times``: each phase ends when the NLP says, within ``time_tolerance``;
+* ``sections``: a phase whose guard is a ``section`` (no event of the physics) is
+  simulated for the NLP's duration, and its guard's value at the end must be zero within
+  ``constraint_tolerance``; crossings of the guard before the end are listed, not failed;
 * ``node_states``: at every node time (relative to its phase start) the simulated state
   equals the NLP's node state within ``state_tolerance`` (in units of the state scale);
 * ``path_constraints`` and ``state_bounds``: every path constraint and state bound of every
@@ -77,7 +80,7 @@ def certify(nlp: MultipleShooting, solution: Guess, options: CertificateOptions 
     got = [ph.name for ph in sim.phases]
     complete = sim.success and got == names and all(
         ph.event for ph, oph in zip(sim.phases, ocp.phases, strict=False)
-        if oph.guard is not None)
+        if oph.guard is not None and not oph.section)
     checks["phase_sequence"] = {"value": got, "expected": names, "passed": bool(complete),
                                 "message": sim.message}
     if not complete:
@@ -99,6 +102,15 @@ def certify(nlp: MultipleShooting, solution: Guess, options: CertificateOptions 
         reasons.append(f"phase {ph.name} ended at t = {t_sim[worst]:.9g} in the "
                        f"re-simulation, {dt[worst]:.3g} {when} the NLP's {t_nlp[worst]:.9g}"
                        + (f": {guard} fired between nodes" if when == "before" else ""))
+    sections = _sections(nlp, solution, sim, n)
+    if sections:
+        worst_section = max(sections, key=lambda k: sections[k]["value"])
+        checks["sections"] = _check(sections[worst_section]["value"],
+                                    opt.constraint_tolerance, phase=worst_section,
+                                    per_phase=sections)
+        if not checks["sections"]["passed"]:
+            reasons.append(f"phase {worst_section} ends {sections[worst_section]['value']:.3g}"
+                           " off its section guard in the re-simulation")
     node_dev, where, phase = _node_deviation(nlp, solution, sim, n)
     checks["node_states"] = _check(node_dev, opt.state_tolerance, where=where, phase=phase)
     if not checks["node_states"]["passed"]:
@@ -119,6 +131,48 @@ def certify(nlp: MultipleShooting, solution: Guess, options: CertificateOptions 
         reasons.append(f"a state bound is violated by {bounds[0]:.3g} at {bounds[1]}")
     success = all(c["passed"] for c in checks.values())
     return Result(success=success, checks=checks, reasons=reasons, simulation=sim)
+
+
+def _sections(nlp: MultipleShooting, solution: Guess, sim: Result,
+              n: int) -> dict[str, dict[str, Any]]:
+    """Per section phase: |guard| at its end and the times its guard crossed zero in its
+    direction before that (located on the dense output to a 64th of a step)."""
+    out: dict[str, dict[str, Any]] = {}
+    for i in range(n):
+        lay = nlp.layouts[i]
+        oph = lay.phase
+        if not oph.section or oph.guard is None:
+            continue
+        ph = sim.phases[i]
+        grid = ControlGrid(solution.node_times(i), solution.controls[i])
+
+        def guard(t: np.ndarray, X: np.ndarray) -> np.ndarray:
+            U = np.array([control_at(grid, tt - ph.t0, nlp.nu) for tt in t])  # noqa: B023
+            g, _ = nlp._points(oph.guard.kernel, 1, t, X, U, solution.parameters,  # noqa: B023
+                               lay.system.data, False)  # noqa: B023
+            return g[:, 0]
+
+        t, g = ph.t_steps, guard(ph.t_steps, ph.x_steps)
+        d = oph.guard.direction
+        crossings = []
+        for k in np.flatnonzero(_crossed(g[:-2], g[1:-1], d)):  # the last step: the section
+            fine = np.linspace(t[k], t[k + 1], 65)
+            gf = guard(fine, HybridSolution([ph])(fine))
+            j = int(np.argmax(_crossed(gf[:-1], gf[1:], d)))
+            crossings.append(float(fine[j] + (fine[j + 1] - fine[j]) * gf[j] /
+                                   (gf[j] - gf[j + 1] or 1.0)))
+        out[oph.name] = {"value": float(abs(g[-1])), "guard": oph.guard.name or "guard",
+                         "earlier_crossings": crossings}
+    return out
+
+
+def _crossed(a: np.ndarray, b: np.ndarray, direction: int) -> np.ndarray:
+    """Where a guard goes from ``a`` to ``b`` through zero in its direction."""
+    if direction < 0:
+        return (a > 0) & (b <= 0)
+    if direction > 0:
+        return (a < 0) & (b >= 0)
+    return np.sign(a) * np.sign(b) < 0
 
 
 def _node_deviation(nlp: MultipleShooting, solution: Guess, sim: Result,

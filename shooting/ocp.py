@@ -148,6 +148,12 @@ class OcpPhase:
     * ``guard``: the event ending the phase (re-simulation); with ``switching`` its value
       is constrained to 0 at the last node (MUSCOD's switching condition). Set
       ``switching=False`` where another constraint implies it (it would be degenerate).
+    * ``section``: the guard marks a section of the motion, not an event of its physics
+      (a flight apex: the dynamics and the state go on unchanged across it). The
+      re-simulation then ends the phase at the NLP's time and checks the guard's value
+      there; a crossing before it is reported, not failed (near a tangency, e.g. an apex
+      where the body's vertical acceleration is nearly zero, the first crossing is
+      ill-conditioned and can move by microseconds with the last digits of the state).
     * ``jump``: map applied on leaving the phase (linkage to the next one; None: identity).
     * ``entry_data``: the phase's ``data`` from its entry time and state, for the
       re-simulation (as :class:`shooting.hybrid.Phase`); the NLP uses ``system.data``.
@@ -169,6 +175,7 @@ class OcpPhase:
     lagrange: Any = None
     guard: Guard | None = None
     switching: bool = True
+    section: bool = False
     jump: Jump | None = None
     entry_data: Callable[[float, np.ndarray], np.ndarray] | None = None
     state_scale: Bound = 1.0
@@ -190,8 +197,10 @@ class OcpPhase:
         return self.system.nx
 
     def as_hybrid(self) -> Phase:
-        """The phase as the hybrid simulator sees it (guard-ended, jump on exit)."""
-        return Phase(self.system, self.guard, self.jump, self.name, self.entry_data)
+        """The phase as the hybrid simulator sees it (ended by its guard, or by its grid
+        where the guard is a ``section``; jump on exit)."""
+        return Phase(self.system, None if self.section else self.guard, self.jump,
+                     self.name, self.entry_data)
 
 
 @dataclass(frozen=True)

@@ -173,6 +173,32 @@ def test_certificate_catches_a_violation_between_nodes():
     assert any("floor" in s for s in cert.reasons)
 
 
+def test_a_section_guard_is_checked_at_the_phase_end_and_an_earlier_crossing_reported():
+    """x' = u, x(0) = 0.5, u piecewise linear through -3, 0, 1 at t = 0, 0.5, 1: x falls
+    through 0 at t = (3 - sqrt 3) / 6 and comes back to 0 at t = 1, where the phase ends.
+    As an event, the guard x (downward) ends the re-simulated phase at the first crossing,
+    and the certificate fails on the switching time; as a section, the phase runs for its
+    duration, the guard is 0 at its end, and the earlier crossing is listed."""
+    from shooting.examples import linear_data, linear_rhs
+
+    data = linear_data(np.zeros((1, 1)), np.ones((1, 1)), np.zeros((1, 0)), np.zeros(1))
+    sys_ = OdeSystem(linear_rhs, 1, 1, data=data)
+    solution = Guess([np.array([[0.5], [-0.25], [0.0]])], [np.array([[-3.0], [0.0], [1.0]])],
+                     [], [1.0])
+    for section in (False, True):
+        ph = OcpPhase("fall", sys_, 2, (1.0, 1.0), switching=False, section=section,
+                      guard=Guard(position_guard_free, -1, name="floor"))
+        cert = certify(MultipleShooting(Ocp([ph], nu=1, np=0)), solution)
+        if not section:
+            assert not cert.checks["switching_times"]["passed"]
+            assert any("floor fired between nodes" in r for r in cert.reasons), cert.reasons
+            continue
+        assert cert.success, cert.reasons
+        found = cert.checks["sections"]["per_phase"]["fall"]
+        assert found["value"] <= 1e-9
+        assert found["earlier_crossings"] == [pytest.approx((3 - np.sqrt(3)) / 6, abs=0.02)]
+
+
 def test_warm_start_survives_a_json_round_trip():
     """A solution written as JSON (as result.json holds it) and read back warm-starts the
     same NLP with its multipliers: Ipopt starts at the optimum and stops within a few
