@@ -176,7 +176,9 @@ def _neighbour_passes(config: Config, configuration: str, cost: str, vs: list[fl
     """Warm starts of points from certified neighbours they were not tried from, up the
     grid then down, repeated while one improves (``study.neighbour_passes`` times at
     most). A sweep follows one basin of optima; where a neighbour sits in a lower one,
-    the warm start carries it over, and the better certified optimum is kept. With no
+    the warm start carries it over, and the better certified optimum is kept. A
+    neighbour whose optimum was itself warm-started from this point's is skipped (the
+    same basin), so a chain whose sweep never left its basin costs nothing here. With no
     passes, only points still failing or spiking (a COT over ``SPIKE`` times both
     certified neighbours': a fresh retry found another local optimum) get them, once."""
     passes = config.study.neighbour_passes
@@ -205,7 +207,7 @@ def _warm_from_neighbour(config: Config, configuration: str, cost: str, vs: list
             not _spike(root, configuration, cost, vs, i):
         return False
     nb = load_result(point_dir(root, configuration, cost, vs[j]))
-    if nb is None or not nb.get("certified"):
+    if nb is None or not nb.get("certified") or _descends_from(nb, here):
         return False
     label = warm_label(nb, "neighbour pass: ")
     if _tried_from(folder, label) and not (config.study.retry_failed and
@@ -221,6 +223,16 @@ def warm_label(donor: dict[str, Any], prefix: str = "") -> str:
     """How an attempt warm-started from ``donor`` is labelled: the donor's speed and COT
     (a neighbour improved since is a new start)."""
     return f"{prefix}warm from v = {donor['velocity']:g} (COT {donor['cot']:.6g})"
+
+
+def _descends_from(donor: dict[str, Any], here: dict[str, Any]) -> bool:
+    """Was the donor's optimum warm-started from this point's optimum (the same basin,
+    carried one speed on: nothing to gain)? Labels without the COT match by speed."""
+    if not here.get("certified"):
+        return False
+    start = str(donor.get("start", ""))
+    named = f"warm from v = {here['velocity']:g}"
+    return start.endswith(named) or f"{named} (COT {here['cot']:.6g})" in start
 
 
 def _tried_from(folder: Path, label: str) -> bool:

@@ -179,12 +179,13 @@ def test_a_chain_starts_at_start_velocity_and_sweeps_up_then_down(tmp_path, monk
         folder = st.point_dir(out, configuration, cost, v)
         folder.mkdir(parents=True, exist_ok=True)
         (folder / "result.json").write_text(json.dumps(
-            {"velocity": v, "certified": True, "cot": 0.2, "solution": {}}))
+            {"velocity": v, "certified": True, "cot": 0.2, "solution": {}, "start": label}))
         return st._record_attempt(folder, {"label": label, "certified": True, "reasons": []})
 
     monkeypatch.setattr(st, "solve_point", fake_point)
-    cd = config_to_dict(config_from_dict({"study": {"start_velocity": 0.33,
-                                                    "neighbour_passes": 0}}))
+    # the neighbour passes (on by default) add nothing: each neighbour's optimum was
+    # warm-started from this point's, or is this point's own donor
+    cd = config_to_dict(config_from_dict({"study": {"start_velocity": 0.33}}))
     st.run_chain(cd, "test", "PEA/SEA", "positive_motor_work", [0.5, 0.1, 0.3, 0.2, 0.4],
                  str(tmp_path))
     assert calls == [(0.3, "built-in guess"), (0.4, "warm from v = 0.3 (COT 0.2)"),
@@ -243,7 +244,7 @@ def test_neighbour_passes_carry_a_lower_basin_along_the_chain(tmp_path, monkeypa
         if old is None or (ok and (not old["certified"] or cot < old["cot"])):
             (folder / "result.json").write_text(json.dumps(
                 {"velocity": v, "certified": ok, "cot": cot if ok else None,
-                 "solution": {"basin": basin}}))
+                 "solution": {"basin": basin}, "start": label}))
         return st._record_attempt(folder, {"label": label, "certified": ok, "reasons": []})
 
     monkeypatch.setattr(st, "solve_point", fake_point)
