@@ -34,7 +34,8 @@ def runs(velocities: list[float]) -> list[tuple[str, Path, float]]:
     return out
 
 
-def run_one(name: str, cfg: Path, v: float, out: Path, overrides: tuple[str, ...] = ()) -> dict:
+def run_one(name: str, cfg: Path, v: float, out: Path, overrides: tuple[str, ...] = (),
+            warm_start: Path | None = None) -> dict:
     folder = out / name
     result = folder / "result.json"
     if not result.exists():
@@ -43,7 +44,8 @@ def run_one(name: str, cfg: Path, v: float, out: Path, overrides: tuple[str, ...
         exe = Path(sys.executable).with_name("monoped-opt")
         with open(folder / "run.log", "w") as log:
             sets = [a for kv in (f"problem.velocity={v}", *overrides) for a in ("--set", kv)]
-            subprocess.run([str(exe), "run", str(cfg), "--out", str(folder), *sets],
+            warm = [] if warm_start is None else ["--warm-start", str(warm_start)]
+            subprocess.run([str(exe), "run", str(cfg), "--out", str(folder), *sets, *warm],
                            stdout=log, stderr=subprocess.STDOUT, cwd=ROOT, check=False)
         (folder / "wall.txt").write_text(f"{time.perf_counter() - t:.2f}\n")
     doc = json.loads(result.read_text()) if result.exists() else {}
