@@ -30,7 +30,7 @@ from monoped.parameters import (
 Actuator = Literal["PEA", "SEA"]
 Cost = Literal["positive_motor_work", "electrical_losses", "positive_electrical_work"]
 Configuration = Literal["PEA/PEA", "PEA/SEA", "SEA/PEA", "SEA/SEA"]  # hip/leg
-Scheme = Literal["rk4", "rkf45", "dopri5"]
+Scheme = Literal["rk4", "rk8", "rkf45", "dopri5"]
 Hessian = Literal["limited-memory", "exact"]
 Transcription = Literal["lifted", "condensed"]
 

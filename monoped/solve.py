@@ -158,8 +158,7 @@ def solve_stride(config: Config, warm_start: dict[str, Any] | None = None,
     candidates = []
     if warm_start is not None:
         guess = Guess.from_dict(warm_start["solution"], PHASE_NAMES)
-        steps = tuple(warm_start.get("n_steps") or [config.problem.integrator.steps_per_interval]
-                      * 3)
+        steps = warm_steps(config, warm_start)
         # warm: the multipliers are the point of it, so the last stage does not restart
         final = replace(stages[-1], restart=False) if stages else Stage("cost")
         log(f"warm start from {warm_start.get('source', 'a result')} "
@@ -208,6 +207,17 @@ def solve_stride(config: Config, warm_start: dict[str, Any] | None = None,
             f"{hom.seconds:.1f} s")
     best = min(candidates, key=_rank)
     return best, candidates
+
+
+def warm_steps(config: Config, warm_start: dict[str, Any]) -> tuple:
+    """The warm start's step counts where it was integrated with this config's scheme
+    (its accuracy is known there); another scheme starts from its own initial count."""
+    scheme = warm_start.get("scheme") or \
+        warm_start.get("config", {}).get("problem", {}).get("integrator", {}).get("scheme")
+    own = config.problem.integrator
+    if warm_start.get("n_steps") and scheme in (None, own.scheme):
+        return tuple(warm_start["n_steps"])
+    return (own.steps_per_interval,) * 3
 
 
 def _certify(config: Config, hom: HomotopyResult) -> Result | None:

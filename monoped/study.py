@@ -142,8 +142,10 @@ def _record_attempt(folder: Path, record: dict[str, Any]) -> dict[str, Any]:
 
 def warm_document(doc: dict[str, Any], with_multipliers: bool = True) -> dict[str, Any]:
     """A result.json as a warm start (primal and dual, or primal only)."""
+    scheme = doc.get("config", {}).get("problem", {}).get("integrator", {}).get("scheme")
     warm = {"solution": dict(doc["solution"]), "n_steps": doc.get("n_steps"),
-            "velocity": doc.get("velocity"), "source": f"{doc.get('cost')} at v = "
+            "scheme": scheme, "velocity": doc.get("velocity"),
+            "source": f"{doc.get('cost')} at v = "
             f"{doc.get('velocity')}"}
     if not with_multipliers:
         warm["solution"].pop("multipliers", None)

@@ -39,10 +39,11 @@ from shooting.events import Guard, Jump, jump_chain, saltation_matrix
 from shooting.hybrid import ControlGrid, Phase, simulate
 from shooting.integrate import OdeSystem, column_slices, integrate_interval, integrate_phase
 from shooting.result import Result
-from shooting.tableaus import DOPRI5, RK4, RKF45, Tableau, get_tableau
+from shooting.tableaus import DOPRI5, RK4, RK8, RKF45, Tableau, get_tableau
 
 __all__ = [
-    "DOPRI5", "KERNEL_SIGNATURE", "KERNEL_TYPE", "RK4", "RKF45", "ControlGrid", "Guard", "Jump",
+    "DOPRI5", "KERNEL_SIGNATURE", "KERNEL_TYPE", "RK4", "RK8", "RKF45", "ControlGrid", "Guard",
+    "Jump",
     "OdeSystem", "Phase", "Result", "Tableau", "column_slices", "get_tableau",
     "integrate_interval", "integrate_phase", "jump_chain", "kernel_ref", "null_kernel",
     "saltation_matrix", "simulate",

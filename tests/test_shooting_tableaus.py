@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 from scipy.integrate._ivp.rk import RK45
 
-from shooting import DOPRI5, RK4, RKF45, OdeSystem, integrate_interval
+from shooting import DOPRI5, RK4, RK8, RKF45, OdeSystem, integrate_interval
 from shooting.examples import pendulum_rhs
 from shooting.tableaus import get_tableau, hermite_dense
 
-TABS = [RK4, RKF45, DOPRI5]
+TABS = [RK4, RKF45, DOPRI5, RK8]
 
 
 @pytest.mark.parametrize("tab", TABS, ids=lambda t: t.name)
@@ -22,7 +22,7 @@ def test_order_conditions(tab):
     conds = [(B.sum(), 1.0), (B @ C, 1 / 2), (B @ C**2, 1 / 3), (B @ A @ C, 1 / 6),
              (B @ C**3, 1 / 4), (B @ (C * (A @ C)), 1 / 8), (B @ A @ C**2, 1 / 12),
              (B @ A @ A @ C, 1 / 24)]
-    for lhs, rhs in conds[: {4: 8, 5: 8}[tab.order]]:
+    for lhs, rhs in conds[: {4: 8, 5: 8, 8: 8}[tab.order]]:
         assert lhs == pytest.approx(rhs, abs=1e-14)
     # the error weights annihilate polynomials the pair integrates exactly
     if tab.adaptive:
@@ -38,6 +38,15 @@ def test_dopri5_is_scipys_rk45():
     # scipy stores A without its (all-zero) last column
     np.testing.assert_array_equal(DOPRI5.A[:, :-1], RK45.A)
     assert np.all(DOPRI5.A[:, -1] == 0.0)
+
+
+def test_rk8_is_scipys_dop853_eighth_order_method():
+    from scipy.integrate._ivp import dop853_coefficients as dop853
+
+    n = dop853.N_STAGES
+    np.testing.assert_array_equal(RK8.A, dop853.A[:n, :n])
+    np.testing.assert_array_equal(RK8.B, dop853.B)
+    np.testing.assert_array_equal(RK8.C, dop853.C[:n])
 
 
 @pytest.mark.parametrize("tab", TABS, ids=lambda t: t.name)
@@ -66,8 +75,10 @@ def test_observed_convergence_order(tab):
     args = ([0.9, -0.4], [0.5], [-0.7], [1.3, 0.15, 0.8], 2.0, 0.1)
     ref = integrate_interval(sys_, *args, method="dopri5", rtol=1e-13, atol=1e-14,
                              sensitivities=False).x
+    # an eighth-order scheme reaches the reference's accuracy by 20 steps
+    steps = (3, 6) if tab.order > 5 else (10, 20)
     errs = [np.abs(integrate_interval(sys_, *args, method=tab, n_steps=n,
-                                      sensitivities=False).x - ref).max() for n in (10, 20)]
+                                      sensitivities=False).x - ref).max() for n in steps]
     order = np.log2(errs[0] / errs[1])
     assert tab.order - 0.5 < order < tab.order + 1.0
 

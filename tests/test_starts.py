@@ -207,3 +207,16 @@ def test_of_failed_starts_the_one_that_got_furthest_is_reported():
 
     cands = [failed(0, "start 1"), failed(9, "start 3"), failed(2, "start 2")]
     assert min(cands, key=ms._rank).label == "start 3"
+
+
+def test_a_warm_start_keeps_its_step_counts_only_for_its_own_scheme():
+    """Step counts mean an accuracy only for the scheme they were found with: an RK4
+    result's counts are kept by an RK4 run and dropped by an RK8 one (its own initial
+    count, raised by the refinement as the tolerance needs)."""
+    warm = {"n_steps": [27, 4, 149], "config": {"problem": {"integrator": {"scheme": "rk4"}}}}
+    rk4 = config_from_dict({})
+    rk8 = config_from_dict({"problem": {"integrator": {"scheme": "rk8",
+                                                        "steps_per_interval": 2}}})
+    assert ms.warm_steps(rk4, warm) == (27, 4, 149)
+    assert ms.warm_steps(rk8, warm) == (2, 2, 2)
+    assert ms.warm_steps(rk8, dict(warm, config={}, scheme="rk8")) == (27, 4, 149)
