@@ -158,12 +158,11 @@ def solve_stride(config: Config, warm_start: dict[str, Any] | None = None,
     candidates = []
     if warm_start is not None:
         guess = Guess.from_dict(warm_start["solution"], PHASE_NAMES)
-        steps = warm_steps(config, warm_start)
         # warm: the multipliers are the point of it, so the last stage does not restart
         final = replace(stages[-1], restart=False) if stages else Stage("cost")
         log(f"warm start from {warm_start.get('source', 'a result')} "
             f"(v = {warm_start.get('velocity')}), one stage")
-        jobs = [("warm start", guess, shooting_options(config, steps), (final,), False)]
+        jobs = [("warm start", guess, warm_shooting(config, warm_start), (final,), False)]
     else:
         jobs = []
         for i, start in enumerate(config.solver.starts):
@@ -192,7 +191,7 @@ def solve_stride(config: Config, warm_start: dict[str, Any] | None = None,
             tighter = replace(final, integration_tolerance=final.integration_tolerance / 10,
                               restart=False)
             more = run_homotopy(model, spec, hom.result.solution, (tighter,), solver, finer,
-                                log=log)
+                                log=log, previous=hom.nlp)
             more.stages = hom.stages + more.stages
             more.seconds += hom.seconds
             hom = more
@@ -209,15 +208,22 @@ def solve_stride(config: Config, warm_start: dict[str, Any] | None = None,
     return best, candidates
 
 
-def warm_steps(config: Config, warm_start: dict[str, Any]) -> tuple:
-    """The warm start's step counts where it was integrated with this config's scheme
-    (its accuracy is known there); another scheme starts from its own initial count."""
+def warm_shooting(config: Config, warm_start: dict[str, Any]) -> ShootingOptions:
+    """The shooting options of a warm start: the step counts and constraint samples its
+    NLP had, where it was integrated with this config's scheme (the NLP is then the one
+    its multipliers belong to, and their accuracy is known); else this config's own."""
+    own = shooting_options(config)
     scheme = warm_start.get("scheme") or \
         warm_start.get("config", {}).get("problem", {}).get("integrator", {}).get("scheme")
-    own = config.problem.integrator
-    if warm_start.get("n_steps") and scheme in (None, own.scheme):
-        return tuple(warm_start["n_steps"])
-    return (own.steps_per_interval,) * 3
+    if not warm_start.get("n_steps") or scheme not in (None, config.problem.integrator.scheme):
+        return own
+    steps = tuple(n if isinstance(n, int) else tuple(n) for n in warm_start["n_steps"])
+    samples = warm_start.get("constraint_samples") or {}
+    per_interval = samples.get("per_interval", own.path_samples)
+    return replace(own, n_steps=steps,
+                   path_samples=None if per_interval is None else
+                   tuple(per_interval) if isinstance(per_interval, list) else per_interval,
+                   path_stride=samples.get("stride", own.path_stride))
 
 
 def _certify(config: Config, hom: HomotopyResult) -> Result | None:
@@ -329,6 +335,7 @@ def stride_report(config: Config, model: Monoped, hom: HomotopyResult,
                    "ipopt": float(hom.ipopt_seconds), "total": float(hom.seconds)},
         "stages": [s.to_dict() for s in hom.stages],
         "n_steps": list(hom.stages[-1].n_steps) if hom.stages else None,
+        "constraint_samples": _samples(hom.nlp),
         "intervals": dict(zip(PHASE_NAMES, sol.intervals, strict=True)),
         "constraint_violation": float(r.constraint_violation),
         "binding": list(r.binding[:20]),
@@ -342,6 +349,15 @@ def stride_report(config: Config, model: Monoped, hom: HomotopyResult,
     if cert is None:
         out["certificate"]["reasons"] = _solver_failure(hom)
     return out
+
+
+def _samples(nlp: MultipleShooting | None) -> dict[str, Any] | None:
+    """The constraint samples of the NLP the result solves (a warm start rebuilds it)."""
+    if nlp is None:
+        return None
+    samples = nlp.options.path_samples
+    return {"per_interval": list(samples) if isinstance(samples, tuple) else samples,
+            "stride": nlp.options.path_stride}
 
 
 def _solver_failure(hom: HomotopyResult, worst: int = 3) -> list[str]:

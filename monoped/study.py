@@ -144,6 +144,7 @@ def warm_document(doc: dict[str, Any], with_multipliers: bool = True) -> dict[st
     """A result.json as a warm start (primal and dual, or primal only)."""
     scheme = doc.get("config", {}).get("problem", {}).get("integrator", {}).get("scheme")
     warm = {"solution": dict(doc["solution"]), "n_steps": doc.get("n_steps"),
+            "constraint_samples": doc.get("constraint_samples"),
             "scheme": scheme, "velocity": doc.get("velocity"),
             "source": f"{doc.get('cost')} at v = "
             f"{doc.get('velocity')}"}

@@ -98,7 +98,8 @@ def _stand_in_attempts(monkeypatch, outcomes):
 
     seen = []
 
-    def solve_stage(model, spec, stage, guess, solver, shoot, max_resolves, label):
+    def solve_stage(model, spec, stage, guess, solver, shoot, max_resolves, label,
+                    previous=None):
         seen.append((label, guess.multipliers is None))
         ok, obj = outcomes[label]
         result = SimpleNamespace(success=ok, objective=obj, status_name="Solve_Succeeded"
@@ -146,7 +147,8 @@ def per_stage(monkeypatch):
 
     solved, status, violation = [], {}, {}
 
-    def solve_stage(model, spec, stage, guess, solver, shoot, max_resolves, label):
+    def solve_stage(model, spec, stage, guess, solver, shoot, max_resolves, label,
+                    previous=None):
         solved.append(stage.name)
         name = status[stage.name]
         result = SimpleNamespace(success=name == "Solve_Succeeded", objective=1.0,
@@ -209,14 +211,21 @@ def test_of_failed_starts_the_one_that_got_furthest_is_reported():
     assert min(cands, key=ms._rank).label == "start 3"
 
 
-def test_a_warm_start_keeps_its_step_counts_only_for_its_own_scheme():
+def test_a_warm_start_rebuilds_its_nlp_only_for_its_own_scheme():
     """Step counts mean an accuracy only for the scheme they were found with: an RK4
-    result's counts are kept by an RK4 run and dropped by an RK8 one (its own initial
-    count, raised by the refinement as the tolerance needs)."""
-    warm = {"n_steps": [27, 4, 149], "config": {"problem": {"integrator": {"scheme": "rk4"}}}}
+    result's counts and constraint samples (its NLP's rows, which its multipliers belong
+    to) are kept by an RK4 run, dropped by an RK8 one (its own initial count, raised by
+    the refinement as the tolerance needs)."""
+    warm = {"n_steps": [[10, 27], 4, 149], "constraint_samples": {"per_interval": [3, 3, 6],
+                                                                   "stride": 1},
+            "config": {"problem": {"integrator": {"scheme": "rk4"}}}}
     rk4 = config_from_dict({})
     rk8 = config_from_dict({"problem": {"integrator": {"scheme": "rk8",
                                                         "steps_per_interval": 2}}})
-    assert ms.warm_steps(rk4, warm) == (27, 4, 149)
-    assert ms.warm_steps(rk8, warm) == (2, 2, 2)
-    assert ms.warm_steps(rk8, dict(warm, config={}, scheme="rk8")) == (27, 4, 149)
+    got = ms.warm_shooting(rk4, warm)
+    assert got.n_steps == ((10, 27), 4, 149)
+    assert got.path_samples == (3, 3, 6) and got.path_stride == 1
+    assert ms.warm_shooting(rk8, warm) == ms.shooting_options(rk8)
+    plain = ms.warm_shooting(rk4, {"n_steps": [27, 4, 149]})   # no samples recorded
+    assert plain.n_steps == (27, 4, 149)
+    assert plain.path_samples == ms.shooting_options(rk4).path_samples
