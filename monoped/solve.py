@@ -208,13 +208,17 @@ def solve_stride(config: Config, warm_start: dict[str, Any] | None = None,
     return best, candidates
 
 
+def result_scheme(doc: dict[str, Any]) -> str | None:
+    """The integrator scheme a result.json was solved with (None: not recorded)."""
+    return doc.get("config", {}).get("problem", {}).get("integrator", {}).get("scheme")
+
+
 def warm_shooting(config: Config, warm_start: dict[str, Any]) -> ShootingOptions:
     """The shooting options of a warm start: the step counts and constraint samples its
     NLP had, where it was integrated with this config's scheme (the NLP is then the one
     its multipliers belong to, and their accuracy is known); else this config's own."""
     own = shooting_options(config)
-    scheme = warm_start.get("scheme") or \
-        warm_start.get("config", {}).get("problem", {}).get("integrator", {}).get("scheme")
+    scheme = warm_start.get("scheme") or result_scheme(warm_start)
     if not warm_start.get("n_steps") or scheme not in (None, config.problem.integrator.scheme):
         return own
     steps = tuple(n if isinstance(n, int) else tuple(n) for n in warm_start["n_steps"])

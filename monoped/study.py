@@ -51,7 +51,13 @@ from pathlib import Path
 from typing import Any
 
 from monoped.config import Config, config_from_dict, config_to_dict
-from monoped.solve import report_rank, solve_stride, write_result, write_text_atomic
+from monoped.solve import (
+    report_rank,
+    result_scheme,
+    solve_stride,
+    write_result,
+    write_text_atomic,
+)
 
 Progress = Callable[[str], None]
 
@@ -142,10 +148,9 @@ def _record_attempt(folder: Path, record: dict[str, Any]) -> dict[str, Any]:
 
 def warm_document(doc: dict[str, Any], with_multipliers: bool = True) -> dict[str, Any]:
     """A result.json as a warm start (primal and dual, or primal only)."""
-    scheme = doc.get("config", {}).get("problem", {}).get("integrator", {}).get("scheme")
     warm = {"solution": dict(doc["solution"]), "n_steps": doc.get("n_steps"),
             "constraint_samples": doc.get("constraint_samples"),
-            "scheme": scheme, "velocity": doc.get("velocity"),
+            "scheme": result_scheme(doc), "velocity": doc.get("velocity"),
             "source": f"{doc.get('cost')} at v = "
             f"{doc.get('velocity')}"}
     if not with_multipliers:
