@@ -79,7 +79,8 @@ def main() -> None:
     for name in variants:
         got = [cot[f"{name}|{c}"] for c in a.configurations]
         cells = [f"{d['cot']:.5g}" + ("" if d.get("certified") else " (not certified)")
-                 if d.get("cot") is not None else "no result" for d in got]
+                 if d.get("cot") is not None else f"failed ({d.get('status', 'no result')})"
+                 for d in got]
         base = got[-1].get("cot")
         gap = [f"{100 * (d['cot'] / base - 1):+.1f} %" if d.get("cot") and base else "-"
                for d in got[:-1]]
