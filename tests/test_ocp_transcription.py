@@ -199,6 +199,43 @@ def test_a_section_guard_is_checked_at_the_phase_end_and_an_earlier_crossing_rep
         assert found["earlier_crossings"] == [pytest.approx((3 - np.sqrt(3)) / 6, abs=0.02)]
 
 
+def test_multipliers_carry_over_by_row_name_to_a_finer_nlp():
+    """A solution on 3 RK4 steps with path samples on 2 of them, carried to the NLP on 6
+    steps sampled at every step (other rows): the shared rows keep their multipliers, the
+    new ones start at 0, Ipopt starts warm and converges in a few iterations to nearly
+    the same objective, where a cold start from the same primal point takes more."""
+    import dataclasses
+
+    p = [1.2, 0.3, 0.8]
+
+    def nlp_on(n_steps, samples):
+        base = rich_nlp(n_steps=n_steps, path_samples=samples)
+        ocp = dataclasses.replace(base.ocp, parameter_lower=p, parameter_upper=p, point=())
+        return MultipleShooting(ocp, dataclasses.replace(base.options))
+
+    coarse, fine = nlp_on(3, 2), nlp_on(6, None)
+    assert fine.m != coarse.m
+    guess = coarse.unpack(np.clip(np.zeros(coarse.n), coarse.lower, coarse.upper))
+    guess.durations[:] = [0.7, 0.5]
+    guess.parameters[:] = p
+    first = solve(coarse, guess)
+    assert first.success, first.message
+    moved = fine.transfer(coarse, first.solution)
+    assert moved.layout == fine.layout_key
+    shared = set(coarse.row_names) & set(fine.row_names)
+    lam = dict(zip(fine.row_names, moved.multipliers.constraints, strict=True))
+    old = dict(zip(coarse.row_names, first.solution.multipliers.constraints, strict=True))
+    assert all(lam[name] == old[name] for name in shared)
+    assert all(lam[name] == 0.0 for name in set(fine.row_names) - shared)
+    warm = solve(fine, moved)
+    cold_guess = first.solution.copy()
+    cold_guess.multipliers, cold_guess.layout = None, ""
+    cold = solve(fine, cold_guess)
+    assert warm.warm_start and warm.success and cold.success
+    assert warm.iterations < cold.iterations
+    assert warm.objective == pytest.approx(cold.objective, rel=1e-6)
+
+
 def test_warm_start_survives_a_json_round_trip():
     """A solution written as JSON (as result.json holds it) and read back warm-starts the
     same NLP with its multipliers: Ipopt starts at the optimum and stops within a few
