@@ -24,10 +24,14 @@ from configurations import ROOT, run_one
 # MODEL.md's choices where the paper is silent, and what else they could have been
 VARIANTS: dict[str, tuple[str, ...]] = {
     "MODEL.md (base)": (),
+    "leg damping x2 (zeta_l 0.4)": ("model.parameters.zeta_l=0.4",),
     # leg damping relative to the whole mass instead of the lower leg: b_l = 2 zeta
     # sqrt(k_l m_o), i.e. zeta_l x sqrt(m_o / m3) = 0.2 x sqrt(10)
     "leg damping ref. m_o": ("model.parameters.zeta_l=0.632",),
-    "no damping": ("model.parameters.zeta_l=0.0", "model.parameters.zeta_alpha=0.0"),
+    "rotor inertia x0.1": ("model.parameters.j_unsc_alpha=0.0251",
+                           "model.parameters.j_unsc_l=0.0251"),
+    "rotor inertia x0.25": ("model.parameters.j_unsc_alpha=0.06275",
+                            "model.parameters.j_unsc_l=0.06275"),
     "rotor inertia x0.5": ("model.parameters.j_unsc_alpha=0.1255",
                            "model.parameters.j_unsc_l=0.1255"),
     "rotor inertia x2": ("model.parameters.j_unsc_alpha=0.502",
