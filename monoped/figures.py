@@ -70,6 +70,9 @@ def _save(fig: Any, folder: Path, name: str) -> list[Path]:
     return paths
 
 
+CLIP = 2.5   # Fig. 2's axis: this many times the median certified COT of the panel
+
+
 def study_figures(folder: Path) -> list[Path]:
     import matplotlib
 
@@ -85,26 +88,34 @@ def study_figures(folder: Path) -> list[Path]:
     paths: list[Path] = []
     fig, axes = plt.subplots(1, len(costs), figsize=(5 * len(costs), 4), squeeze=False)
     for ax, cost in zip(axes[0], costs, strict=True):
-        top = max((_f(r["cot"]) for conf in configs for r in tab.get((conf, cost), [])
-                   if r["certified"] == "1"), default=1.0)
+        cots = [_f(r["cot"]) for conf in configs for r in tab.get((conf, cost), [])
+                if r["certified"] == "1"]
+        # the slowest hops cost many times the rest: the axis ends at CLIP times the
+        # median COT, and a point above it is drawn on the edge with its value
+        top = CLIP * float(np.median(cots)) if cots else 1.0
         for row, conf in enumerate(configs):
             pts = tab.get((conf, cost), [])
             ok = [r for r in pts if r["certified"] == "1"]
             bad = [r for r in pts if r["certified"] != "1"]
             color, marker = STYLE[conf]
-            ax.plot([_f(r["velocity"]) for r in ok], [_f(r["cot"]) for r in ok], marker=marker,
-                    color=color, label=conf, ms=4)
+            ax.plot([_f(r["velocity"]) for r in ok], [min(_f(r["cot"]), top) for r in ok],
+                    marker=marker, color=color, label=conf, ms=4)
+            for r in ok:
+                if _f(r["cot"]) > top:
+                    ax.annotate(f"{_f(r['cot']):.3g}", (_f(r["velocity"]), top),
+                                xytext=(4, -10 - 9 * row), textcoords="offset points",
+                                color=color, fontsize=7)
             if bad:
                 # one strip per configuration below zero, so that no configuration's
                 # marks hide another's
                 ax.plot([_f(r["velocity"]) for r in bad], [-0.05 * top * (row + 1)] * len(bad),
                         "x", color=color, ms=6)
-        ax.set_ylim(bottom=-0.05 * top * (len(configs) + 1))
+        ax.set_ylim(bottom=-0.05 * top * (len(configs) + 1), top=1.02 * top)
         ax.set_title(COST_LABEL[cost])
         ax.set_xlabel("forward speed v [sqrt(g l_o)]")
         ax.set_ylabel("cost of transport [-]")
         ax.grid(alpha=0.3)
-    axes[0][0].legend(title="hip/leg (x: no certified optimum)")
+    axes[0][0].legend(title="hip/leg (x: no certified optimum)", loc="upper center")
     paths += _save(fig, folder, "fig2_cot")
     plt.close(fig)
 
