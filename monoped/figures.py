@@ -123,7 +123,10 @@ def study_figures(folder: Path) -> list[Path]:
              "collision")
     cost = "positive_motor_work"
     fig, axes = plt.subplots(1, len(configs), figsize=(4 * len(configs), 3.6), squeeze=False,
-                             sharey=True)
+                             sharex=True, sharey=True)
+    totals = [sum(_f(r[part]) for part in parts) / (_f(r["velocity"]) * _f(r["stride_time"]))
+              for conf in configs for r in tab.get((conf, cost), []) if r["certified"] == "1"]
+    top = CLIP * float(np.median(totals)) if totals else 1.0
     for ax, conf in zip(axes[0], configs, strict=True):
         pts = [r for r in tab.get((conf, cost), []) if r["certified"] == "1"]
         v = np.array([_f(r["velocity"]) for r in pts])
@@ -133,6 +136,11 @@ def study_figures(folder: Path) -> list[Path]:
                             for r in pts])
             ax.bar(v, val, width=0.07, bottom=bottom, label=part.replace("_", " "))
             bottom += val
+        for x, total in zip(v, bottom, strict=True):
+            if total > top:       # a bar past the axis: its total at the edge
+                ax.annotate(f"{total:.3g}", (x, top), xytext=(4, -10),
+                            textcoords="offset points", fontsize=7)
+        ax.set_ylim(0.0, 1.02 * top)
         ax.set_title(conf)
         ax.set_xlabel("forward speed v [sqrt(g l_o)]")
     axes[0][0].set_ylabel("loss as COT [-]")
