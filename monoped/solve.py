@@ -187,11 +187,15 @@ def solve_stride(config: Config, warm_start: dict[str, Any] | None = None,
             log(f"  certificate failed on the discretization ({'; '.join(cert.reasons)}):"
                 f" steps {steps_text(finer.n_steps)}, constraint samples "
                 f"{list(finer.path_samples or [])}, re-solving the last stage")
-            # a re-solve from the optimum on more steps: warm only
+            # a re-solve from the optimum on more steps: warm only. Its multipliers are
+            # not carried over by row name: the rows new to the finer NLP start at 0 while
+            # they are violated, and under the warm start's small barrier parameter Ipopt
+            # lost its way (PEA/SEA, 4/6/4 grid, v = 0.925: 625 iterations, not converged,
+            # where starting its barrier afresh converges)
             tighter = replace(final, integration_tolerance=final.integration_tolerance / 10,
                               restart=False)
             more = run_homotopy(model, spec, hom.result.solution, (tighter,), solver, finer,
-                                log=log, previous=hom.nlp)
+                                log=log)
             more.stages = hom.stages + more.stages
             more.seconds += hom.seconds
             hom = more
