@@ -177,13 +177,13 @@ class _Attempt:
 
 def _solve_stage(model: Monoped, spec: StrideSpec, stage: Stage, guess: Guess,
                  solver: SolverOptions, shoot: ShootingOptions, max_resolves: int,
-                 label: str, previous: MultipleShooting | None = None) -> _Attempt:
-    """Solve one stage from ``guess`` (a solution of ``previous`` if given); re-solve on
-    more steps until its integration error meets the stage's tolerance (multipliers
-    carried over by constraint name)."""
+                 label: str) -> _Attempt:
+    """Solve one stage from ``guess``; re-solve on more steps until its integration error
+    meets the stage's tolerance (multipliers carried over by constraint name)."""
     ts = time.perf_counter()
     iterations, resolves = 0, 0
     timing = {"first_evaluation": 0.0, "evaluation": 0.0, "ipopt": 0.0}
+    previous = None
     while True:
         nlp = transcribe(stride_ocp(model, spec), shoot)
         if previous is not None:
@@ -221,14 +221,11 @@ def _better(a: _Attempt) -> tuple[bool, float]:
 def run_homotopy(model: Monoped, base: StrideSpec, guess: Guess, stages: Sequence[Stage],
                  solver: SolverOptions, shooting: ShootingOptions, max_resolves: int = 3,
                  log: Callable[[str], None] | None = None,
-                 continue_on_iteration_limit: bool = True,
-                 previous: MultipleShooting | None = None) -> HomotopyResult:
+                 continue_on_iteration_limit: bool = True) -> HomotopyResult:
     """Run ``stages`` from ``guess``; stops at the first stage that fails (a stage before
     the last that ran out of iterations goes on, module docstring). A ``restart``
     stage is solved twice, warm from the previous stage and afresh (Ipopt's default
-    barrier, no multipliers), and the homotopy goes on from the better of the two.
-    ``previous``: the NLP ``guess`` solves (its multipliers are carried over by
-    constraint name where the first stage's NLP has other rows)."""
+    barrier, no multipliers), and the homotopy goes on from the better of the two."""
     t0 = time.perf_counter()
     records: list[StageRecord] = []
     shoot = shooting
@@ -238,7 +235,7 @@ def run_homotopy(model: Monoped, base: StrideSpec, guess: Guess, stages: Sequenc
             guess = resample(guess, stage.intervals)
         spec = stage_spec(base, stage, guess)
         attempts = [_solve_stage(model, spec, stage, guess, solver, shoot, max_resolves,
-                                 "warm", previous=previous if k == 0 else None)]
+                                 "warm")]
         if stage.restart:
             cold = guess.copy()
             cold.multipliers, cold.layout = None, ""

@@ -222,15 +222,12 @@ def warm_shooting(config: Config, warm_start: dict[str, Any]) -> ShootingOptions
     NLP had, where it was integrated with this config's scheme (the NLP is then the one
     its multipliers belong to, and their accuracy is known); else this config's own."""
     own = shooting_options(config)
-    scheme = warm_start.get("scheme") or result_scheme(warm_start)
-    if not warm_start.get("n_steps") or scheme not in (None, config.problem.integrator.scheme):
+    if not warm_start.get("n_steps") or \
+            result_scheme(warm_start) not in (None, config.problem.integrator.scheme):
         return own
-    steps = tuple(n if isinstance(n, int) else tuple(n) for n in warm_start["n_steps"])
     samples = warm_start.get("constraint_samples") or {}
-    per_interval = samples.get("per_interval", own.path_samples)
-    return replace(own, n_steps=steps,
-                   path_samples=None if per_interval is None else
-                   tuple(per_interval) if isinstance(per_interval, list) else per_interval,
+    return replace(own, n_steps=warm_start["n_steps"],
+                   path_samples=samples.get("per_interval", own.path_samples),
                    path_stride=samples.get("stride", own.path_stride))
 
 
@@ -363,9 +360,7 @@ def _samples(nlp: MultipleShooting | None) -> dict[str, Any] | None:
     """The constraint samples of the NLP the result solves (a warm start rebuilds it)."""
     if nlp is None:
         return None
-    samples = nlp.options.path_samples
-    return {"per_interval": list(samples) if isinstance(samples, tuple) else samples,
-            "stride": nlp.options.path_stride}
+    return {"per_interval": nlp.options.path_samples, "stride": nlp.options.path_stride}
 
 
 def _solver_failure(hom: HomotopyResult, worst: int = 3) -> list[str]:
@@ -511,7 +506,7 @@ def write_result(out: Path, best: Candidate, candidates: list[Candidate],
         u = []
         for ph in sim.phases:
             grid = _grid(sol, ph.index)
-            u.append(np.array([control_at(grid, t - ph.t0, 2) for t in ph.t_steps]))
+            u.append(control_at(grid, ph.t_steps - ph.t0, 2))
         tmp = npz.with_name(f"{npz.name}.{os.getpid()}.tmp")
         with tmp.open("wb") as fh:
             np.savez(fh, t=sim.t, x=np.asarray(sim.x), phase=sim.phase,

@@ -51,13 +51,7 @@ from pathlib import Path
 from typing import Any
 
 from monoped.config import Config, config_from_dict, config_to_dict
-from monoped.solve import (
-    report_rank,
-    result_scheme,
-    solve_stride,
-    write_result,
-    write_text_atomic,
-)
+from monoped.solve import report_rank, solve_stride, write_result, write_text_atomic
 
 Progress = Callable[[str], None]
 
@@ -150,7 +144,7 @@ def warm_document(doc: dict[str, Any], with_multipliers: bool = True) -> dict[st
     """A result.json as a warm start (primal and dual, or primal only)."""
     warm = {"solution": dict(doc["solution"]), "n_steps": doc.get("n_steps"),
             "constraint_samples": doc.get("constraint_samples"),
-            "scheme": result_scheme(doc), "velocity": doc.get("velocity"),
+            "config": doc.get("config", {}), "velocity": doc.get("velocity"),
             "source": f"{doc.get('cost')} at v = "
             f"{doc.get('velocity')}"}
     if not with_multipliers:
@@ -246,15 +240,9 @@ def _descends_from(donor: dict[str, Any], here: dict[str, Any]) -> bool:
 def _tried_from(folder: Path, label: str) -> bool:
     """Was the point warm-started from this donor before, by a sweep or a pass? Attempts
     recorded before labels carried the donor's COT match by its speed alone."""
-    speed = label.split("warm from ")[1].split(" (COT")[0]
-    for at in _attempts(folder):
-        old = at["label"]
-        if "warm from " not in old:
-            continue
-        tail = old.split("warm from ")[1]
-        if tail == label.split("warm from ")[1] or tail == speed:
-            return True
-    return False
+    donor = label.split("warm from ")[1]              # "v = 0.925 (COT 0.2)"
+    matches = (donor, donor.split(" (COT")[0])
+    return any(at["label"].partition("warm from ")[2] in matches for at in _attempts(folder))
 
 
 SPIKE = 1.25   # a COT this many times both neighbours' is worth another start

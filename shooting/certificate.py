@@ -30,6 +30,7 @@ from typing import Any
 
 import numpy as np
 
+from shooting._locate import crossed
 from shooting.guess import Guess
 from shooting.hybrid import ControlGrid, HybridSolution, control_at, simulate
 from shooting.ocp import bound_at
@@ -147,32 +148,26 @@ def _sections(nlp: MultipleShooting, solution: Guess, sim: Result,
         grid = ControlGrid(solution.node_times(i), solution.controls[i])
 
         def guard(t: np.ndarray, X: np.ndarray) -> np.ndarray:
-            U = np.array([control_at(grid, tt - ph.t0, nlp.nu) for tt in t])  # noqa: B023
-            g, _ = nlp._points(oph.guard.kernel, 1, t, X, U, solution.parameters,  # noqa: B023
-                               lay.system.data, False)  # noqa: B023
+            g, _ = nlp._points(oph.guard.kernel, 1, t, X,  # noqa: B023
+                               control_at(grid, t - ph.t0, nlp.nu),  # noqa: B023
+                               solution.parameters, lay.system.data, False)  # noqa: B023
             return g[:, 0]
 
+        def crossings_in(g: np.ndarray) -> list[int]:
+            d = oph.guard.direction  # noqa: B023
+            return [k for k in range(len(g) - 1) if crossed(g[k], g[k + 1], d)]
+
         t, g = ph.t_steps, guard(ph.t_steps, ph.x_steps)
-        d = oph.guard.direction
         crossings = []
-        for k in np.flatnonzero(_crossed(g[:-2], g[1:-1], d)):  # the last step: the section
+        for k in crossings_in(g[:-1]):           # the last step is the section itself
             fine = np.linspace(t[k], t[k + 1], 65)
             gf = guard(fine, HybridSolution([ph])(fine))
-            j = int(np.argmax(_crossed(gf[:-1], gf[1:], d)))
+            j = (crossings_in(gf) or [0])[0]
             crossings.append(float(fine[j] + (fine[j + 1] - fine[j]) * gf[j] /
                                    (gf[j] - gf[j + 1] or 1.0)))
         out[oph.name] = {"value": float(abs(g[-1])), "guard": oph.guard.name or "guard",
                          "earlier_crossings": crossings}
     return out
-
-
-def _crossed(a: np.ndarray, b: np.ndarray, direction: int) -> np.ndarray:
-    """Where a guard goes from ``a`` to ``b`` through zero in its direction."""
-    if direction < 0:
-        return (a > 0) & (b <= 0)
-    if direction > 0:
-        return (a < 0) & (b >= 0)
-    return np.sign(a) * np.sign(b) < 0
 
 
 def _node_deviation(nlp: MultipleShooting, solution: Guess, sim: Result,
@@ -211,7 +206,7 @@ def _constraint_violations(nlp: MultipleShooting, solution: Guess, sim: Result,
         dur = max(ph.t1 - ph.t0, 1e-300)
         tau = np.clip((t - ph.t0) / dur, 0.0, 1.0)
         grid = ControlGrid(solution.node_times(i), solution.controls[i])
-        U = np.array([control_at(grid, tt - ph.t0, nlp.nu) for tt in t])
+        U = control_at(grid, t - ph.t0, nlp.nu)
         lo = _row_bound(oph.state_lower, lay.nx, "state_lower")
         hi = _row_bound(oph.state_upper, lay.nx, "state_upper")
         viol = np.maximum(np.maximum(lo - X, X - hi), 0.0) / _row_bound(oph.state_scale,

@@ -247,12 +247,15 @@ def simulate(phases: Sequence[Phase], x0: Any, p: Any, *, t0: float = 0.0,
     )
 
 
-def control_at(grid: ControlGrid | None, tau: float, nu: int) -> np.ndarray:
+def control_at(grid: ControlGrid | None, tau: float | np.ndarray, nu: int) -> np.ndarray:
     """Control ``tau`` after the phase start: the grid's piecewise-linear value, held after
-    its last node (as the simulator does); zero without a grid."""
+    its last node (as the simulator does); zero without a grid. ``tau`` may be an array
+    of times: then one row per time."""
+    tau = np.asarray(tau, dtype=float)
     if grid is None:
-        return np.zeros(nu)
-    return np.array([np.interp(tau, grid.times, grid.values[:, j]) for j in range(nu)])
+        return np.zeros((*tau.shape, nu))
+    return np.stack([np.interp(tau, grid.times, grid.values[:, j]) for j in range(nu)],
+                    axis=-1)
 
 
 def _rates(sys_: OdeSystem, grid: ControlGrid | None, t_start: float, t: np.ndarray,

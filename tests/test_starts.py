@@ -98,8 +98,7 @@ def _stand_in_attempts(monkeypatch, outcomes):
 
     seen = []
 
-    def solve_stage(model, spec, stage, guess, solver, shoot, max_resolves, label,
-                    previous=None):
+    def solve_stage(model, spec, stage, guess, solver, shoot, max_resolves, label):
         seen.append((label, guess.multipliers is None))
         ok, obj = outcomes[label]
         result = SimpleNamespace(success=ok, objective=obj, status_name="Solve_Succeeded"
@@ -147,8 +146,7 @@ def per_stage(monkeypatch):
 
     solved, status, violation = [], {}, {}
 
-    def solve_stage(model, spec, stage, guess, solver, shoot, max_resolves, label,
-                    previous=None):
+    def solve_stage(model, spec, stage, guess, solver, shoot, max_resolves, label):
         solved.append(stage.name)
         name = status[stage.name]
         result = SimpleNamespace(success=name == "Solve_Succeeded", objective=1.0,
