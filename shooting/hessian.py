@@ -9,11 +9,14 @@ therefore the sum of small dense blocks on each piece's variables, the same bloc
 Jacobian's.
 
 Each interval block is the forward finite difference of the piece's *exact* gradient
-(the integrator's sensitivities) along each of its inputs, with all intervals of a phase
-perturbed at once in one :func:`integrate_intervals` call (every interval gets its own
-perturbed copy of its inputs, so the shared control nodes and parameters do not mix):
-one batched integration of N (1 + nz') intervals per phase and Hessian, nz' the inputs
-that are neither fixed variables nor the start time of an autonomous system. Node
+along each of its inputs, with all intervals of a phase perturbed at once (every interval
+gets its own perturbed copy of its inputs, so the shared control nodes and parameters do
+not mix): N (1 + nz') interval gradients per phase and Hessian, nz' the inputs that are
+neither fixed variables nor the start time of an autonomous system. With fixed steps the
+gradients come from the integrator's discrete adjoint (:func:`interval_gradients`: one
+plain integration and one backward sweep per copy); adaptive schemes take them from the
+forward sensitivities (nz columns per copy; on the default stride's last stage that was
+2.1x the Hessian's time: 290 against 139 ms per Hessian, measured). Node
 kernels, cheap, use central differences. The derivatives of the time grid (h = T_i / N,
 t0 = start + k h) are linear maps applied afterwards. Second derivatives come out to
 ~1e-7 relative; Ipopt's Newton steps need no more.
@@ -25,8 +28,14 @@ from typing import Any
 
 import numpy as np
 
-from shooting.integrate import integrate_intervals
-from shooting.transcription import EvaluationError, MultipleShooting, _PhaseLayout, _row_bound
+from shooting.integrate import integrate_intervals, interval_gradients
+from shooting.transcription import (
+    EvaluationError,
+    MultipleShooting,
+    _PhaseLayout,
+    _row_bound,
+    step_z,
+)
 
 
 class BlockHessian:
@@ -163,7 +172,6 @@ class BlockHessian:
         """Hessian blocks (N, L, L) of the intervals' part of the Lagrangian on their NLP
         columns: matching rows, step constraints, the Lagrange integrand (weight omega)."""
         nlp = self.nlp
-        opt = nlp.options
         N, nx, nu, npar = lay.N, lay.nx, nlp.nu, nlp.np
         nz = nx + 2 * nu + npar + 2
         S = w[lay.xcols]
@@ -182,18 +190,46 @@ class BlockHessian:
         Zc = np.repeat(Z[:, None, :], na + 1, axis=1)                     # (N, na + 1, nz)
         Zc[:, 1 + np.arange(na), active] += delta[active]
         Zc = Zc.reshape(-1, nz)
-        steps = [(c, blk_s) for c, _, _, blk_s in lay.path_blocks if blk_s is not None]
+        copies = na + 1
+        args = (lay, Zc, lam, omega, copies)
+        G = self._gradients_adjoint(*args) if lay.steps is not None else \
+            self._gradients_forward(*args)
+        G = G.reshape(N, copies, nz)
+        Hz = np.zeros((N, nz, nz))
+        Hz[:, active, :] = (G[:, 1:, :] - G[:, :1, :]) / delta[active][None, :, None]
+        # symmetric: a skipped (fixed or inert) direction keeps the row its partner wrote
+        Hz = np.where(np.isin(np.arange(nz), active)[None, :, None] &
+                      np.isin(np.arange(nz), active)[None, None, :],
+                      0.5 * (Hz + np.transpose(Hz, (0, 2, 1))),
+                      Hz + np.transpose(Hz, (0, 2, 1)))
+        return _map_time(Hz, lay.interval_tcoef)
+
+    def _integrate(self, lay: _PhaseLayout, Zc: np.ndarray, copies: int,
+                   sensitivities: bool, step_sensitivities: bool) -> Any:
+        nlp = self.nlp
+        opt = nlp.options
+        nx, nu, npar = lay.nx, nlp.nu, nlp.np
         i_u0, i_u1, i_p = nx, nx + nu, nx + 2 * nu
         r = integrate_intervals(lay.system, Zc[:, :nx], Zc[:, i_u0:i_u1], Zc[:, i_u1:i_p],
                                 Zc[:, i_p:i_p + npar], Zc[:, -2], Zc[:, -1], method=opt.method,
                                 n_steps=None if lay.steps is None else
-                                np.repeat(lay.steps, na + 1), rtol=opt.rtol, atol=opt.atol,
-                                max_steps=opt.max_steps, sensitivities=True,
-                                step_sensitivities=bool(steps))
+                                np.repeat(lay.steps, copies), rtol=opt.rtol, atol=opt.atol,
+                                max_steps=opt.max_steps, sensitivities=sensitivities,
+                                step_sensitivities=step_sensitivities)
         self.stats["integrations"] += 1
         if not r.success:
             raise EvaluationError(f"Hessian of phase {lay.phase.name}: {r.message}")
-        copies = na + 1
+        return r
+
+    def _gradients_forward(self, lay: _PhaseLayout, Zc: np.ndarray, lam: np.ndarray,
+                           omega: float, copies: int) -> np.ndarray:
+        """The intervals' Lagrangian gradient (M, nz) at every copy, from the forward
+        sensitivities (nz columns per copy; any scheme, adaptive ones included)."""
+        nlp = self.nlp
+        N, nx, nu, npar = lay.N, lay.nx, nlp.nu, nlp.np
+        i_u0, i_u1, i_p = nx, nx + nu, nx + 2 * nu
+        steps = [(c, blk_s) for c, _, _, blk_s in lay.path_blocks if blk_s is not None]
+        r = self._integrate(lay, Zc, copies, True, bool(steps))
         lam_m = np.repeat(lam[lay.matching.rows].reshape(N, nx), copies, axis=0)  # (M, nx)
         G = np.einsum("mx,mxz->mz", lam_m, r.jac)
         if lay.system.nquad:
@@ -206,15 +242,39 @@ class BlockHessian:
             rows, _, pos = lay.samples.flat(which)
             lam_s = lam[blk_s.rows].reshape(-1, c.m)[pos]              # (K', m)
             np.add.at(G, rows, np.einsum("km,kmz->kz", lam_s, R))
-        G = G.reshape(N, copies, nz)
-        Hz = np.zeros((N, nz, nz))
-        Hz[:, active, :] = (G[:, 1:, :] - G[:, :1, :]) / delta[active][None, :, None]
-        # symmetric: a skipped (fixed or inert) direction keeps the row its partner wrote
-        Hz = np.where(np.isin(np.arange(nz), active)[None, :, None] &
-                      np.isin(np.arange(nz), active)[None, None, :],
-                      0.5 * (Hz + np.transpose(Hz, (0, 2, 1))),
-                      Hz + np.transpose(Hz, (0, 2, 1)))
-        return _map_time(Hz, lay.interval_tcoef)
+        return G
+
+    def _gradients_adjoint(self, lay: _PhaseLayout, Zc: np.ndarray, lam: np.ndarray,
+                           omega: float, copies: int) -> np.ndarray:
+        """The same gradient by the integrator's discrete adjoint (fixed steps only): a
+        plain integration and one backward sweep per copy; the step constraints enter as
+        their multiplier-weighted linearization at each copy's own step states."""
+        nlp = self.nlp
+        N, nx, nu, npar = lay.N, lay.nx, nlp.nu, nlp.np
+        i_u0, i_u1, i_p = nx, nx + nu, nx + 2 * nu
+        U0, U1 = Zc[:, i_u0:i_u1], Zc[:, i_u1:i_p]
+        P = np.ascontiguousarray(Zc[:, i_p:i_p + npar])
+        r = self._integrate(lay, Zc, copies, False, False)
+        lam_m = np.repeat(lam[lay.matching.rows].reshape(N, nx), copies, axis=0)  # (M, nx)
+        which = np.repeat(np.arange(N), copies)
+        inj = np.zeros(r.x_steps.shape)
+        direct = np.zeros((Zc.shape[0], Zc.shape[1]))
+        for c, _, _, blk_s in lay.path_blocks:
+            if blk_s is None:
+                continue
+            _, J, rows, idx, s = nlp.step_kernel(lay, c, r, U0, U1, P, True, which)
+            pos = lay.samples.flat(which)[2]
+            lam_s = lam[blk_s.rows].reshape(-1, c.m)[pos]                    # (K', m)
+            v = np.einsum("km,kmc->kc", lam_s, J)                            # (K', ncolk)
+            np.add.at(inj, (rows, idx), v[:, :nx])
+            np.add.at(direct, rows, step_z(v[:, None, :], s, nx, nu)[:, 0, :])
+        w_q = np.zeros(lay.system.nquad)
+        if w_q.size:
+            w_q[0] = omega
+        return direct + interval_gradients(lay.system, r.x_steps, U0, U1, P, Zc[:, -2],
+                                           Zc[:, -1], lam_m, method=nlp.options.method,
+                                           n_steps=np.repeat(lay.steps, copies), w_q=w_q,
+                                           inj=inj)
 
     def _node_blocks(self, item: dict[str, Any], w: np.ndarray, lam: np.ndarray) -> np.ndarray:
         """Hessian blocks (n, L, L) of a node kernel's part of the Lagrangian."""

@@ -52,6 +52,7 @@ from typing import Any
 
 import numpy as np
 
+from shooting._adjoint import interval_gradients_core
 from shooting._core import integrate_batch_core, integrate_core
 from shooting._independent import integrate_independent_core
 from shooting.contract import kernel_address, null_kernel
@@ -354,6 +355,49 @@ def integrate_intervals(system: OdeSystem, X0: Any, U0: Any, U1: Any, P: Any, H:
 
     return _batch(core, system, X0_, nu, P_.shape[1], H, T0, method, n_steps, grids, rtol,
                   atol, first_step, max_steps, sensitivities, event, step_sensitivities)
+
+
+def interval_gradients(system: OdeSystem, x_steps: np.ndarray, U0: Any, U1: Any, P: Any,
+                       H: Any, T0: Any, lam_x: Any, *, method: str | Tableau,
+                       n_steps: int | Any, w_q: Any = None,
+                       inj: np.ndarray | None = None) -> np.ndarray:
+    """Exact gradients (M, nz) w.r.t. z = [x0 | u0 | u1 | p | h | t0] of
+    ``lam_x[i] . x_end + w_q . q + sum_k inj[i, k] . x_k`` for M independent fixed-step
+    intervals, by the discrete adjoint of the integrator (:mod:`shooting._adjoint`).
+
+    ``x_steps`` (M, >= n + 1, nx) are the intervals' states after each step, as
+    :func:`integrate_intervals` returns them for the same arguments; ``inj`` has the same
+    shape (default none). Only fixed step counts (``n_steps``), not adaptive schemes.
+    """
+    nx, nu = system.nx, system.nu
+    X = np.ascontiguousarray(x_steps, dtype=float)
+    M = X.shape[0]
+    U0_ = np.ascontiguousarray(U0, dtype=float)
+    U1_ = np.ascontiguousarray(U1, dtype=float)
+    P_ = np.ascontiguousarray(P, dtype=float)
+    if X.ndim != 3 or X.shape[2] != nx or U0_.shape != (M, nu) or U1_.shape != (M, nu) or \
+            P_.ndim != 2 or P_.shape[0] != M:
+        raise ValueError(f"expected x_steps ({M}, n + 1, {nx}), U0/U1 ({M}, {nu}), P ({M}, np),"
+                         f" got {X.shape}, {U0_.shape}, {U1_.shape}, {P_.shape}")
+    sch = _scheme(method, n_steps, None)
+    if sch.adaptive:
+        raise ValueError("interval_gradients needs fixed step counts (n_steps), not an "
+                         "adaptive scheme")
+    flat, ptr, cap = _phase_grids(sch, n_steps, None, M, 0)
+    if X.shape[1] < cap + 1:
+        raise ValueError(f"x_steps holds {X.shape[1]} states per interval, the grid {cap + 1}")
+    nq = system.nquad
+    wq = np.zeros(nq) if w_q is None else np.ascontiguousarray(w_q, dtype=float).reshape(nq)
+    lam = np.array(np.broadcast_to(np.asarray(lam_x, dtype=float), (M, nx)))
+    inj_ = np.zeros((M, X.shape[1], nx)) if inj is None else \
+        np.ascontiguousarray(inj, dtype=float)
+    if inj_.shape != X.shape:
+        raise ValueError(f"inj must have the shape of x_steps {X.shape}, got {inj_.shape}")
+    G = np.empty((M, nx + 2 * nu + P_.shape[1] + 2))
+    interval_gradients_core(_kernels(system, null_kernel), sch.tab.A, sch.tab.B, sch.tab.C,
+                            flat, ptr, _vec(T0, M, "T0"), _vec(H, M, "H"), X, U0_, U1_, P_,
+                            system.data, lam, wq, inj_, G)
+    return G
 
 
 def _batch(core: Any, system: OdeSystem, X0_: np.ndarray, nu: int, npar: int, H: Any, T0: Any,

@@ -713,10 +713,20 @@ class MultipleShooting:
         going U0 -> U1 and parameters p (np,) or (n, np): values (K, m) and their
         derivatives w.r.t. the rows' z = [x0 | u0 | u1 | p | h | t0], one per sample of
         every row, in the order of :meth:`_Samples.flat`."""
+        out, J, rows, idx, s = self.step_kernel(lay, c, r, U0, U1, p, want, intervals)
+        if not want:
+            return out, None
+        return out, step_z(J, s, lay.nx, self.nu, r.jac_steps[rows, idx])
+
+    def step_kernel(self, lay: _PhaseLayout, c: PathConstraint, r: Any, U0: np.ndarray,
+                    U1: np.ndarray, p: np.ndarray, want: bool,
+                    intervals: np.ndarray | None = None) -> tuple[np.ndarray, ...]:
+        """As :meth:`step_values`, but the kernel's own Jacobian (K, m, nx + nu + np + 1)
+        at the samples, not chained to z; also each sample's integration row, step index
+        and position s in its interval."""
         n = U0.shape[0]
         which = np.arange(n) if intervals is None else intervals
         rows, idx, _ = lay.samples.flat(which)
-        nx, nu = lay.nx, self.nu
         s = idx / lay.steps[which[rows]]
         X = r.x_steps[rows, idx, :]
         t = r.t_steps[rows, idx]
@@ -724,21 +734,7 @@ class MultipleShooting:
         P = p[rows] if p.ndim == 2 else p
         out, J = self._points(c.kernel, c.n_out, t, X, Uk, np.ascontiguousarray(P),
                               lay.system.data, want)
-        if not want:
-            return out[:, c.rows], None
-        J = J[:, c.rows, :]                                      # (K, m, ncolk)
-        Sx = r.jac_steps[rows, idx]                              # (K, nx, nz)
-        R = np.einsum("nmx,nxz->nmz", J[:, :, :nx], Sx)
-        npar = P.shape[-1]
-        ss = s[:, None]
-        Ju = J[:, :, nx:nx + nu]
-        R[:, :, nx:nx + nu] += (1.0 - ss)[:, :, None] * Ju
-        R[:, :, nx + nu:nx + 2 * nu] += ss[:, :, None] * Ju
-        R[:, :, nx + 2 * nu:nx + 2 * nu + npar] += J[:, :, nx + nu:nx + nu + npar]
-        gt = J[:, :, -1]
-        R[:, :, -2] += ss * gt
-        R[:, :, -1] += gt
-        return out[:, c.rows], R
+        return out[:, c.rows], (J[:, c.rows, :] if want else None), rows, idx, s
 
     # -- the five callbacks of cyipopt -----------------------------------------------------
     def objective(self, w: np.ndarray) -> float:
@@ -775,6 +771,28 @@ class MultipleShooting:
         if multipliers is not None:
             idx = idx[np.argsort(-np.abs(multipliers[idx]))]
         return [self.row_names[j] for j in idx]
+
+
+def step_z(J: np.ndarray, s: np.ndarray, nx: int, nu: int,
+           Sx: np.ndarray | None = None) -> np.ndarray:
+    """A kernel's Jacobian J (K, m, nx + nu + np + 1) at steps s (K,) of their intervals
+    (control (1 - s) u0 + s u1, time t0 + s h) chained to z = [x0 | u0 | u1 | p | h | t0]
+    (K, m, nz): through the step states' sensitivities Sx (K, nx, nz), or, without them,
+    only the direct dependence (the x0 columns left 0)."""
+    K, m, ncolk = J.shape
+    npar = ncolk - nx - nu - 1
+    nz = nx + 2 * nu + npar + 2
+    R = np.einsum("nmx,nxz->nmz", J[:, :, :nx], Sx) if Sx is not None else \
+        np.zeros((K, m, nz))
+    ss = s[:, None]
+    Ju = J[:, :, nx:nx + nu]
+    R[:, :, nx:nx + nu] += (1.0 - ss)[:, :, None] * Ju
+    R[:, :, nx + nu:nx + 2 * nu] += ss[:, :, None] * Ju
+    R[:, :, nx + 2 * nu:nx + 2 * nu + npar] += J[:, :, nx + nu:nx + nu + npar]
+    gt = J[:, :, -1]
+    R[:, :, -2] += ss * gt
+    R[:, :, -1] += gt
+    return R
 
 
 def phase_step_counts(steps: np.ndarray) -> int | tuple[int, ...]:

@@ -1,0 +1,165 @@
+"""Gradients of weighted interval outputs by the discrete adjoint of fixed-step Runge-Kutta.
+
+For interval i (start state, control u0 -> u1, parameters, h, t0: its z, as in
+:mod:`shooting._rk`) this returns the exact gradient with respect to z of
+
+    lam_x[i] . x_end  +  w_q . q  +  sum_k inj[i, k] . x_k
+
+(x_k the state after step k, held fixed as the weight of a linear term) for the *same*
+discrete map the forward integrator takes: one backward sweep per interval instead of
+the nz-column forward sensitivity. The block-wise exact Hessian (:mod:`shooting.hessian`)
+needs exactly this, the Lagrangian's gradient, at N (1 + nz') perturbed copies of a
+phase's intervals; there a forward sweep cost ~1.2 us per stage and copy, nz' + 1 times
+the work of the gradient it contracts (step constraints enter through ``inj``, their
+linearization at the copy's own steps, computed by the caller).
+
+Only for fixed grids: an adaptive step's length depends on z, which the forward
+sensitivity does not differentiate either, but the two would then differ.
+"""
+
+# ruff: noqa: ANN001, ANN201
+# (numba kernels: argument types come from the eager signature, not annotations)
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, types
+
+from shooting._core import _iv, _m, _t3, _v
+from shooting._rk import control, stage_state
+from shooting.contract import as_kernel
+
+_SIG = types.void(
+    _iv,                       # kernel addresses [rhs, quad]
+    _m, _v, _v,                # A, B, C
+    _v, _iv,                   # grid_flat, grid_ptr
+    _v, _v, _t3,               # t0s (M,), hs (M,), x_steps (M, cap + 1, nx)
+    _m, _m, _m, _v,            # U0, U1 (M, nu), P (M, np), data
+    _m, _v, _t3,               # lam_x (M, nx), w_q (nq,), inj (M, cap + 1, nx)
+    _m,                        # G (M, nz) out
+)
+
+
+@njit(cache=True, _nrt=False)
+def _sweep(rhs, quad, A, B, C, grid, t0, h, xs, u0, u1, p, data, lam_x, w_q, inj, g,
+           Y, F, J, Fb, xb, yb, u, fq, Jq):
+    """One interval's backward sweep; the work arrays are written before they are read."""
+    ns = B.shape[0]
+    nx = xs.shape[1]
+    nu = u0.shape[0]
+    npar = p.shape[0]
+    nq = w_q.shape[0]
+    iu0 = nx
+    iu1 = nx + nu
+    ip = nx + 2 * nu
+    ih = ip + npar
+    it0 = ih + 1
+    ju = nx
+    jp = nx + nu
+    jt = nx + nu + npar
+    use_q = False
+    for r in range(nq):
+        use_q = use_q or w_q[r] != 0.0
+    for c in range(g.shape[0]):
+        g[c] = 0.0
+    n = grid.shape[0] - 1
+    for k in range(nx):
+        xb[k] = lam_x[k] + inj[n, k]
+    for j in range(n - 1, -1, -1):
+        s = grid[j]
+        ds = grid[j + 1] - s
+        dsh = ds * h
+        x = xs[j]
+        # the step's stages, recomputed from its start state with their Jacobians
+        for i in range(ns):
+            stage_state(A, h, ds, x, F, i, Y[i])
+            control(u0, u1, s + C[i] * ds, u)
+            rhs(t0 + h * (s + C[i] * ds), Y[i], u, p, data, F[i], J[i], True)
+        # x_new = x + dsh sum_i B_i F_i
+        for i in range(ns):
+            acc = 0.0
+            for k in range(nx):
+                Fb[i, k] = dsh * B[i] * xb[k]
+                acc += F[i, k] * xb[k]
+            g[ih] += ds * B[i] * acc
+        for i in range(ns - 1, -1, -1):
+            si = s + C[i] * ds
+            # F_i = f(t0 + h s_i, Y_i, u(s_i), p), and the quadrature's stage term
+            for m in range(nx):
+                yb[m] = 0.0
+            gt = 0.0
+            for r in range(nx):
+                fb = Fb[i, r]
+                if fb != 0.0:
+                    Jr = J[i, r]
+                    for m in range(nx):
+                        yb[m] += Jr[m] * fb
+                    for a in range(nu):
+                        ua = Jr[ju + a] * fb
+                        g[iu0 + a] += (1.0 - si) * ua
+                        g[iu1 + a] += si * ua
+                    for b in range(npar):
+                        g[ip + b] += Jr[jp + b] * fb
+                    gt += Jr[jt] * fb
+            if use_q:
+                control(u0, u1, si, u)
+                quad(t0 + h * si, Y[i], u, p, data, fq, Jq, True)
+                for r in range(nq):
+                    wr = w_q[r]
+                    if wr != 0.0:
+                        qb = dsh * B[i] * wr
+                        g[ih] += ds * B[i] * wr * fq[r]
+                        for m in range(nx):
+                            yb[m] += Jq[r, m] * qb
+                        for a in range(nu):
+                            ua = Jq[r, ju + a] * qb
+                            g[iu0 + a] += (1.0 - si) * ua
+                            g[iu1 + a] += si * ua
+                        for b in range(npar):
+                            g[ip + b] += Jq[r, jp + b] * qb
+                        gt += Jq[r, jt] * qb
+            g[it0] += gt
+            g[ih] += si * gt
+            # Y_i = x + dsh sum_{l < i} A_il F_l
+            for k in range(nx):
+                xb[k] += yb[k]
+            for la in range(i):
+                a = A[i, la]
+                if a != 0.0:
+                    acc = 0.0
+                    for k in range(nx):
+                        Fb[la, k] += dsh * a * yb[k]
+                        acc += F[la, k] * yb[k]
+                    g[ih] += ds * a * acc
+        for k in range(nx):
+            xb[k] += inj[j, k]
+    for k in range(nx):
+        g[k] = xb[k]
+
+
+@njit(_SIG, cache=True)
+def interval_gradients_core(kernels, A, B, C, grid_flat, grid_ptr, t0s, hs, x_steps, U0, U1,
+                            Pm, data, lam_x, w_q, inj, G):
+    """The gradient (module docstring) of every interval i into G[i]."""
+    rhs = as_kernel(kernels[0])
+    quad = as_kernel(kernels[1])
+    ns = B.shape[0]
+    nx = x_steps.shape[2]
+    nu = U0.shape[1]
+    npar = Pm.shape[1]
+    nq = w_q.shape[0]
+    ncolk = nx + nu + npar + 1
+    Y = np.zeros((ns, nx))
+    F = np.zeros((ns, nx))
+    J = np.zeros((ns, nx, ncolk))
+    Fb = np.zeros((ns, nx))
+    xb = np.zeros(nx)
+    yb = np.zeros(nx)
+    u = np.zeros(nu)
+    fq = np.zeros(max(nq, 1))
+    Jq = np.zeros((max(nq, 1), ncolk))
+    for i in range(x_steps.shape[0]):
+        grid = grid_flat[grid_ptr[i]:grid_ptr[i + 1]]
+        _sweep(rhs, quad, A, B, C, grid, t0s[i], hs[i], x_steps[i], U0[i], U1[i], Pm[i], data,
+               lam_x[i], w_q, inj[i], G[i], Y, F, J, Fb, xb, yb, u, fq, Jq)
+
