@@ -241,7 +241,7 @@ class BlockHessian:
                                    intervals=which)
             rows, _, pos = lay.samples.flat(which)
             lam_s = lam[blk_s.rows].reshape(-1, c.m)[pos]              # (K', m)
-            np.add.at(G, rows, np.einsum("km,kmz->kz", lam_s, R))
+            _add_rows(G, rows, np.einsum("km,kmz->kz", lam_s, R))
         return G
 
     def _gradients_adjoint(self, lay: _PhaseLayout, Zc: np.ndarray, lam: np.ndarray,
@@ -259,15 +259,15 @@ class BlockHessian:
         which = np.repeat(np.arange(N), copies)
         inj = np.zeros(r.x_steps.shape)
         direct = np.zeros((Zc.shape[0], Zc.shape[1]))
+        memo: dict = {}
         for c, _, _, blk_s in lay.path_blocks:
             if blk_s is None:
                 continue
-            _, J, rows, idx, s = nlp.step_kernel(lay, c, r, U0, U1, P, True, which)
-            pos = lay.samples.flat(which)[2]
+            _, J, rows, idx, pos, s = nlp.step_kernel(lay, c, r, U0, U1, P, True, which, memo)
             lam_s = lam[blk_s.rows].reshape(-1, c.m)[pos]                    # (K', m)
             v = np.einsum("km,kmc->kc", lam_s, J)                            # (K', ncolk)
-            np.add.at(inj, (rows, idx), v[:, :nx])
-            np.add.at(direct, rows, step_z(v[:, None, :], s, nx, nu)[:, 0, :])
+            inj[rows, idx] += v[:, :nx]          # one sample per (row, step)
+            _add_rows(direct, rows, step_z(v[:, None, :], s, nx, nu)[:, 0, :])
         w_q = np.zeros(lay.system.nquad)
         if w_q.size:
             w_q[0] = omega
@@ -315,6 +315,15 @@ class BlockHessian:
         out[:, k:, :k] = np.transpose(out[:, :k, k:], (0, 2, 1))
         out[:, k:, k:] = Hy[:, k:, k:] * coef[:, :, None] * coef[:, None, :]
         return out
+
+
+def _add_rows(out: np.ndarray, rows: np.ndarray, vals: np.ndarray) -> None:
+    """``out[rows[k]] += vals[k]`` for rows in ascending runs (as :meth:`_Samples.flat`
+    gives them), faster than np.add.at's general path."""
+    if rows.size == 0:
+        return
+    start = np.flatnonzero(np.r_[True, rows[1:] != rows[:-1]])
+    out[rows[start]] += np.add.reduceat(vals, start, axis=0)
 
 
 def _map_time(Hz: np.ndarray, tcoef: np.ndarray) -> np.ndarray:

@@ -607,6 +607,7 @@ class MultipleShooting:
                     grad_l += np.bincount(np.broadcast_to(lay.interval_cols[:, None, :],
                                                           gl.shape).ravel(),
                                           weights=gl.ravel(), minlength=self.n)
+            memo: dict = {}
             for c, nodes, blk_n, blk_s in lay.path_blocks:
                 if blk_n is not None:
                     tk = t_start[lay.index] + T[lay.index] * nodes / N
@@ -617,7 +618,7 @@ class MultipleShooting:
                         jac[blk_n.jac] = self._node_local(lay, J[:, c.rows, :],
                                                           nodes).ravel()
                 if blk_s is not None:
-                    self._step_constraint(lay, c, r, U, p, want, g, jac, blk_s)
+                    self._step_constraint(lay, c, r, U, p, want, g, jac, blk_s, memo)
         for lay in self.layouts:
             ph, N = lay.phase, lay.N
             tN = t_start[lay.index] + T[lay.index]
@@ -697,44 +698,55 @@ class MultipleShooting:
 
     def _step_constraint(self, lay: _PhaseLayout, c: PathConstraint, r: Any, U: np.ndarray,
                          p: np.ndarray, want: bool, g: np.ndarray, jac: np.ndarray | None,
-                         blk: Any) -> None:
+                         blk: Any, memo: dict | None = None) -> None:
         """A path constraint at the sampled interior steps of every interval."""
-        out, R = self.step_values(lay, c, r, U[:-1], U[1:], p, want)
+        out, R = self.step_values(lay, c, r, U[:-1], U[1:], p, want, memo=memo)
         g[blk.rows] = out.ravel()
         if want:
             jac[blk.jac] = self._interval_local(lay, R, lay.samples.interval).ravel()
 
     def step_values(self, lay: _PhaseLayout, c: PathConstraint, r: Any, U0: np.ndarray,
                     U1: np.ndarray, p: np.ndarray, want: bool,
-                    intervals: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray | None]:
+                    intervals: np.ndarray | None = None,
+                    memo: dict | None = None) -> tuple[np.ndarray, np.ndarray | None]:
         """Path constraint c at the sampled interior steps (``lay.samples``) of n
         integrations (a result ``r`` with step sensitivities when ``want``; row i integrates
         the phase's interval ``intervals[i]``, by default row i), each with its control
         going U0 -> U1 and parameters p (np,) or (n, np): values (K, m) and their
         derivatives w.r.t. the rows' z = [x0 | u0 | u1 | p | h | t0], one per sample of
-        every row, in the order of :meth:`_Samples.flat`."""
-        out, J, rows, idx, s = self.step_kernel(lay, c, r, U0, U1, p, want, intervals)
+        every row, in the order of :meth:`_Samples.flat`. ``memo`` (a dict, one per
+        result r) shares the kernel's evaluation between constraints on the same kernel."""
+        out, J, rows, idx, _, s = self.step_kernel(lay, c, r, U0, U1, p, want, intervals,
+                                                   memo)
         if not want:
             return out, None
         return out, step_z(J, s, lay.nx, self.nu, r.jac_steps[rows, idx])
 
     def step_kernel(self, lay: _PhaseLayout, c: PathConstraint, r: Any, U0: np.ndarray,
                     U1: np.ndarray, p: np.ndarray, want: bool,
-                    intervals: np.ndarray | None = None) -> tuple[np.ndarray, ...]:
+                    intervals: np.ndarray | None = None,
+                    memo: dict | None = None) -> tuple[np.ndarray, ...]:
         """As :meth:`step_values`, but the kernel's own Jacobian (K, m, nx + nu + np + 1)
-        at the samples, not chained to z; also each sample's integration row, step index
-        and position s in its interval."""
-        n = U0.shape[0]
-        which = np.arange(n) if intervals is None else intervals
-        rows, idx, _ = lay.samples.flat(which)
-        s = idx / lay.steps[which[rows]]
-        X = r.x_steps[rows, idx, :]
-        t = r.t_steps[rows, idx]
-        Uk = (1.0 - s)[:, None] * U0[rows] + s[:, None] * U1[rows]
-        P = p[rows] if p.ndim == 2 else p
-        out, J = self._points(c.kernel, c.n_out, t, X, Uk, np.ascontiguousarray(P),
-                              lay.system.data, want)
-        return out[:, c.rows], (J[:, c.rows, :] if want else None), rows, idx, s
+        at the samples, not chained to z; also each sample's integration row, step index,
+        position among the phase's samples and position s in its interval."""
+        key = (id(c.kernel), want)
+        hit = None if memo is None else memo.get(key)
+        if hit is None:
+            n = U0.shape[0]
+            which = np.arange(n) if intervals is None else intervals
+            rows, idx, pos = lay.samples.flat(which)
+            s = idx / lay.steps[which[rows]]
+            X = r.x_steps[rows, idx, :]
+            t = r.t_steps[rows, idx]
+            Uk = (1.0 - s)[:, None] * U0[rows] + s[:, None] * U1[rows]
+            P = p[rows] if p.ndim == 2 else p
+            out, J = self._points(c.kernel, c.n_out, t, X, Uk, np.ascontiguousarray(P),
+                                  lay.system.data, want)
+            hit = (out, J, rows, idx, pos, s)
+            if memo is not None:
+                memo[key] = hit
+        out, J, rows, idx, pos, s = hit
+        return out[:, c.rows], (J[:, c.rows, :] if want else None), rows, idx, pos, s
 
     # -- the five callbacks of cyipopt -----------------------------------------------------
     def objective(self, w: np.ndarray) -> float:
