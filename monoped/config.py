@@ -182,7 +182,10 @@ def _default_homotopy() -> list[StageConfig]:
     """The built-in stages (why these: monoped.homotopy module docstring, README)."""
     stages = [StageConfig("settle", objective="effort", parameters="fixed", motor_limits=False,
                           proximal_durations=10.0)]
-    stages += [StageConfig(f"limits{r:g}", smoothing=1.0, limit_scale=r)
+    # limits10 frees the morphology: a weak proximal term on the durations keeps Ipopt
+    # from wandering (PEA/SEA at 1.025: 78 iterations for 344, the same limits5 optimum)
+    stages += [StageConfig(f"limits{r:g}", smoothing=1.0, limit_scale=r,
+                           proximal_durations=0.1 if r == 10.0 else 0.0)
                for r in (10.0, 5.0, 3.0, 2.0, 1.5, 1.2, 1.0)]
     stages += [StageConfig("cost0.1", smoothing=0.1),
                StageConfig("cost0.01", smoothing=0.01, integration_tolerance=1e-6),
