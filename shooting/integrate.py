@@ -339,16 +339,9 @@ def integrate_intervals(system: OdeSystem, X0: Any, U0: Any, U1: Any, P: Any, H:
     """M independent intervals in one jitted call: interval i from ``X0[i]`` with the
     control going from ``U0[i]`` to ``U1[i]`` and parameters ``P[i]`` (M, np); results as
     :func:`integrate_phase`. For directional perturbations of many intervals at once."""
-    nx, nu = system.nx, system.nu
+    nu = system.nu
     X0_ = np.ascontiguousarray(X0, dtype=float)
-    M = X0_.shape[0]
-    U0_ = np.ascontiguousarray(U0, dtype=float)
-    U1_ = np.ascontiguousarray(U1, dtype=float)
-    P_ = np.ascontiguousarray(P, dtype=float)
-    if X0_.shape != (M, nx) or U0_.shape != (M, nu) or U1_.shape != (M, nu) or \
-            P_.ndim != 2 or P_.shape[0] != M:
-        raise ValueError(f"expected X0 ({M}, {nx}), U0/U1 ({M}, {nu}), P ({M}, np), got "
-                         f"{X0_.shape}, {U0_.shape}, {U1_.shape}, {P_.shape}")
+    U0_, U1_, P_ = _independent_inputs(system, X0_, "X0", (system.nx,), U0, U1, P)
 
     def core(*args: Any) -> None:
         integrate_independent_core(*args[:19], U0_, U1_, P_, *args[19:])
@@ -372,13 +365,7 @@ def interval_gradients(system: OdeSystem, x_steps: np.ndarray, U0: Any, U1: Any,
     nx, nu = system.nx, system.nu
     X = np.ascontiguousarray(x_steps, dtype=float)
     M = X.shape[0]
-    U0_ = np.ascontiguousarray(U0, dtype=float)
-    U1_ = np.ascontiguousarray(U1, dtype=float)
-    P_ = np.ascontiguousarray(P, dtype=float)
-    if X.ndim != 3 or X.shape[2] != nx or U0_.shape != (M, nu) or U1_.shape != (M, nu) or \
-            P_.ndim != 2 or P_.shape[0] != M:
-        raise ValueError(f"expected x_steps ({M}, n + 1, {nx}), U0/U1 ({M}, {nu}), P ({M}, np),"
-                         f" got {X.shape}, {U0_.shape}, {U1_.shape}, {P_.shape}")
+    U0_, U1_, P_ = _independent_inputs(system, X, "x_steps", (-1, nx), U0, U1, P)
     sch = _scheme(method, n_steps, None)
     if sch.adaptive:
         raise ValueError("interval_gradients needs fixed step counts (n_steps), not an "
@@ -398,6 +385,24 @@ def interval_gradients(system: OdeSystem, x_steps: np.ndarray, U0: Any, U1: Any,
                             flat, ptr, _vec(T0, M, "T0"), _vec(H, M, "H"), X, U0_, U1_, P_,
                             system.data, lam, wq, inj_, G)
     return G
+
+
+def _independent_inputs(system: OdeSystem, X: np.ndarray, name: str, tail: tuple[int, ...],
+                        U0: Any, U1: Any, P: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """U0, U1 (M, nu) and P (M, np) as contiguous arrays for M = len(X), X of shape
+    (M, *tail) (-1 in tail: any length), or a ValueError naming every shape."""
+    M, nu = X.shape[0], system.nu
+    U0_ = np.ascontiguousarray(U0, dtype=float)
+    U1_ = np.ascontiguousarray(U1, dtype=float)
+    P_ = np.ascontiguousarray(P, dtype=float)
+    shape_ok = X.ndim == 1 + len(tail) and all(t in (-1, n) for t, n in zip(tail, X.shape[1:],
+                                                                          strict=True))
+    if not shape_ok or U0_.shape != (M, nu) or U1_.shape != (M, nu) or P_.ndim != 2 or \
+            P_.shape[0] != M:
+        want = ", ".join("n" if t == -1 else str(t) for t in tail)
+        raise ValueError(f"expected {name} ({M}, {want}), U0/U1 ({M}, {nu}), P ({M}, np), "
+                         f"got {X.shape}, {U0_.shape}, {U1_.shape}, {P_.shape}")
+    return U0_, U1_, P_
 
 
 def _batch(core: Any, system: OdeSystem, X0_: np.ndarray, nu: int, npar: int, H: Any, T0: Any,
