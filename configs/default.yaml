@@ -24,7 +24,7 @@ problem:
     friction_cone: false      # stance |lambda_x| <= mu lambda_y (off, as in the paper)
     friction_coefficient: 1.0
     samples_per_interval: 3   # bounds, clearance and lambda_y >= 0 between nodes: at least this many integrator steps per interval (null: every step)
-    sample_stride: 4          # ... and at least one every this many steps (null: no such floor)
+    sample_stride: 2          # ... and at least one every this many steps (null: no such floor)
   smoothing: 0.001            # width of the smooth max(., 0) used while solving
   integrator:
     scheme: rk4               # rk4 | rk8 (fixed steps) | rkf45 | dopri5 (error-controlled)

@@ -99,7 +99,7 @@ class ConstraintsConfig:
     # hold between nodes: at least samples_per_interval (null: every step) and at least
     # one every sample_stride steps (null: no such floor).
     samples_per_interval: int | None = field(default=3, metadata=_bounds(1, 10000))
-    sample_stride: int | None = field(default=4, metadata=_bounds(1, 10000))
+    sample_stride: int | None = field(default=2, metadata=_bounds(1, 10000))
 
 
 @dataclass(frozen=True)
