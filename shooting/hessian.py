@@ -15,8 +15,8 @@ not mix): N (1 + nz') interval gradients per phase and Hessian, nz' the inputs t
 neither fixed variables nor the start time of an autonomous system. With fixed steps the
 gradients come from the integrator's discrete adjoint (:func:`interval_gradients`: one
 plain integration and one backward sweep per copy); adaptive schemes take them from the
-forward sensitivities (nz columns per copy; on the default stride's last stage that was
-2.1x the Hessian's time: 290 against 139 ms per Hessian, measured). Node
+forward sensitivities (nz columns per copy: on the default monoped problem's last stage
+that route took 290 ms per Hessian, the adjoint 139 ms, measured). Node
 kernels, cheap, use central differences. The derivatives of the time grid (h = T_i / N,
 t0 = start + k h) are linear maps applied afterwards. Second derivatives come out to
 ~1e-7 relative; Ipopt's Newton steps need no more.
