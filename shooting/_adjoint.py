@@ -26,7 +26,7 @@ import numpy as np
 from numba import njit, types
 
 from shooting._core import _iv, _m, _t3, _v
-from shooting._rk import control, stage_state
+from shooting._rk import control, stage_state, z_columns
 from shooting.contract import as_kernel
 
 _SIG = types.void(
@@ -40,6 +40,23 @@ _SIG = types.void(
 )
 
 
+@njit(cache=True, _nrt=False, inline="always")
+def _pull(Jrow, w, si, nx, nu, npar, yb, g):
+    """Adjoint of one kernel output at a stage, weighted by w: its x-derivative into the
+    stage state's adjoint yb, its u-derivative through u(s_i) = (1 - s_i) u0 + s_i u1 and
+    its p-derivative into g; returns its t-derivative (for t0 and, with s_i, for h)."""
+    iu0, iu1, ip, _, _, _, ju, jp, jt = z_columns(nx, nu, npar)
+    for m in range(nx):
+        yb[m] += Jrow[m] * w
+    for a in range(nu):
+        ua = Jrow[ju + a] * w
+        g[iu0 + a] += (1.0 - si) * ua
+        g[iu1 + a] += si * ua
+    for b in range(npar):
+        g[ip + b] += Jrow[jp + b] * w
+    return Jrow[jt] * w
+
+
 @njit(cache=True, _nrt=False)
 def _sweep(rhs, quad, A, B, C, grid, t0, h, xs, u0, u1, p, data, lam_x, w_q, inj, g,
            Y, F, J, Fb, xb, yb, u, fq, Jq):
@@ -49,14 +66,7 @@ def _sweep(rhs, quad, A, B, C, grid, t0, h, xs, u0, u1, p, data, lam_x, w_q, inj
     nu = u0.shape[0]
     npar = p.shape[0]
     nq = w_q.shape[0]
-    iu0 = nx
-    iu1 = nx + nu
-    ip = nx + 2 * nu
-    ih = ip + npar
-    it0 = ih + 1
-    ju = nx
-    jp = nx + nu
-    jt = nx + nu + npar
+    _, _, _, ih, it0, _, _, _, _ = z_columns(nx, nu, npar)
     use_q = False
     for r in range(nq):
         use_q = use_q or w_q[r] != 0.0
@@ -89,35 +99,16 @@ def _sweep(rhs, quad, A, B, C, grid, t0, h, xs, u0, u1, p, data, lam_x, w_q, inj
                 yb[m] = 0.0
             gt = 0.0
             for r in range(nx):
-                fb = Fb[i, r]
-                if fb != 0.0:
-                    Jr = J[i, r]
-                    for m in range(nx):
-                        yb[m] += Jr[m] * fb
-                    for a in range(nu):
-                        ua = Jr[ju + a] * fb
-                        g[iu0 + a] += (1.0 - si) * ua
-                        g[iu1 + a] += si * ua
-                    for b in range(npar):
-                        g[ip + b] += Jr[jp + b] * fb
-                    gt += Jr[jt] * fb
+                if Fb[i, r] != 0.0:
+                    gt += _pull(J[i, r], Fb[i, r], si, nx, nu, npar, yb, g)
             if use_q:
                 control(u0, u1, si, u)
                 quad(t0 + h * si, Y[i], u, p, data, fq, Jq, True)
                 for r in range(nq):
                     wr = w_q[r]
                     if wr != 0.0:
-                        qb = dsh * B[i] * wr
                         g[ih] += ds * B[i] * wr * fq[r]
-                        for m in range(nx):
-                            yb[m] += Jq[r, m] * qb
-                        for a in range(nu):
-                            ua = Jq[r, ju + a] * qb
-                            g[iu0 + a] += (1.0 - si) * ua
-                            g[iu1 + a] += si * ua
-                        for b in range(npar):
-                            g[ip + b] += Jq[r, jp + b] * qb
-                        gt += Jq[r, jt] * qb
+                        gt += _pull(Jq[r], dsh * B[i] * wr, si, nx, nu, npar, yb, g)
             g[it0] += gt
             g[ih] += si * gt
             # Y_i = x + dsh sum_{l < i} A_il F_l

@@ -157,6 +157,15 @@ def dense_eval(P, F, h, ds, x, theta, out):
         out[k] = x[k] + ds * h * acc
 
 
+@njit(cache=True, _nrt=False, inline="always")
+def z_columns(nx, nu, npar):
+    """Column offsets of z = [x0 | u0 | u1 | p | h | t0 | tau] (iu0, iu1, ip, ih, it0,
+    itau) and of a kernel Jacobian [d/dx | d/du | d/dp | d/dt] (ju, jp, jt)."""
+    ip = nx + 2 * nu
+    ih = ip + npar
+    return nx, nx + nu, ip, ih, ih + 1, ih + 2, nx, nx + nu, nx + nu + npar
+
+
 @njit(cache=True, _nrt=False)
 def linearized_stage(Jm, fm, dX, out, h, si, ci, u0, u1, nx, nu, npar, with_tau):
     """Derivative of the scaled stage value h*g(t_i, X_i, u(s_i), p) in every column.
@@ -167,15 +176,7 @@ def linearized_stage(Jm, fm, dX, out, h, si, ci, u0, u1, nx, nu, npar, with_tau)
     """
     nout = out.shape[0]
     ncols = out.shape[1]
-    iu0 = nx
-    iu1 = nx + nu
-    ip = nx + 2 * nu
-    ih = ip + npar
-    it0 = ih + 1
-    itau = it0 + 1
-    ju = nx
-    jp = nx + nu
-    jt = nx + nu + npar
+    iu0, iu1, ip, ih, it0, itau, ju, jp, jt = z_columns(nx, nu, npar)
     for r in range(nout):
         for c in range(ncols):
             out[r, c] = 0.0
