@@ -50,7 +50,7 @@ from concurrent.futures import Executor, Future, ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
-from monoped.config import Config, config_from_dict, config_to_dict
+from monoped.config import COSTS, Config, config_from_dict, config_to_dict
 from monoped.solve import report_rank, solve_stride, write_result, write_text_atomic
 
 Progress = Callable[[str], None]
@@ -372,7 +372,8 @@ def run_study(config: Config, progress: Progress | None = None,
                 doc = load_result(point_dir(out, c, k, v))
                 if doc is not None and doc.get("certified"):
                     continue
-                donor = next((d for d in config.study.costs if d != k and (
+                # any cost's solution in the folder: also from a launch on other costs
+                donor = next((d for d in COSTS if d != k and (
                     load_result(point_dir(out, c, d, v)) or {}).get("certified")), None)
                 if donor is not None:
                     repairs.append(pool.submit(repair_across_costs, cd, src, c, k, v, donor,
@@ -384,7 +385,9 @@ def run_study(config: Config, progress: Progress | None = None,
         if own:
             pool.shutdown() if hasattr(pool, "shutdown") else pool.close()
     rows = write_index(out, todo)
-    summary = {"problems": total, "certified": sum(1 for r in rows if r["certified"] == "1"),
+    launched = rows[:total]        # the index also keeps rows of chains not launched here
+    summary = {"problems": total,
+               "certified": sum(1 for r in launched if r["certified"] == "1"),
                "seconds": time.perf_counter() - t0, "compile_seconds": compile_s,
                "solves": len(records),
                "retries": sum(1 for r in records if r["label"].startswith(("retry",
@@ -523,21 +526,26 @@ def append_index(out: Path, row: dict[str, Any]) -> None:
 
 
 def write_index(out: Path, todo: Iterable[tuple[str, str, list[float]]]) -> list[dict]:
-    """index.csv with exactly one row per problem (never-solved points say so)."""
+    """index.csv with exactly one row per problem (never-solved points say so). A launch
+    on a subset of the chains (``--set study.configurations=...``) keeps the rows of the
+    other problems already in the index, re-read from their folders."""
+    points = [(c, k, v) for c, k, vs in todo for v in vs]
+    listed = set(points)
+    points += sorted(key for key in ((r["configuration"], r["cost"], float(r["velocity"]))
+                                     for r in read_index(out)) if key not in listed)
     rows = []
-    for c, k, vs in todo:
-        for v in vs:
-            doc = load_result(point_dir(out, c, k, v))
-            if doc is None:
-                tried = _attempts(point_dir(out, c, k, v))
-                row = {"configuration": c, "cost": k, "velocity": v, "status": "not solved",
-                       "certified": 0, "attempts": len(tried),
-                       "reason": "; ".join(tried[-1]["reasons"]) if tried else ""}
-            else:
-                row = index_row(doc)
-                if not doc.get("certified"):
-                    row["status"] = f"infeasible or failed ({doc.get('status')})"
-            rows.append(row)
+    for c, k, v in points:
+        doc = load_result(point_dir(out, c, k, v))
+        if doc is None:
+            tried = _attempts(point_dir(out, c, k, v))
+            row = {"configuration": c, "cost": k, "velocity": v, "status": "not solved",
+                   "certified": 0, "attempts": len(tried),
+                   "reason": "; ".join(tried[-1]["reasons"]) if tried else ""}
+        else:
+            row = index_row(doc)
+            if not doc.get("certified"):
+                row["status"] = f"infeasible or failed ({doc.get('status')})"
+        rows.append(row)
     text = ",".join(INDEX_FIELDS) + "\n" + "".join(_csv_line(r) for r in rows)
     write_text_atomic(out / "index.csv", text)
     return [{k: str(v) for k, v in r.items()} for r in rows]

@@ -169,6 +169,34 @@ def test_upward_sweep_gives_up_after_failures_in_a_row(tmp_path, monkeypatch):
     assert calls == []
 
 
+def test_a_launch_on_some_chains_keeps_the_other_rows_of_the_index(tmp_path):
+    """index.csv is rewritten at the end of a launch; a launch restricted to one chain
+    keeps the other chain's rows, and re-reads its own from the point folders."""
+    from monoped import study as st
+
+    def solved(configuration, v, cot):
+        folder = st.point_dir(tmp_path, configuration, "positive_motor_work", v)
+        folder.mkdir(parents=True, exist_ok=True)
+        hip, leg = configuration.split("/")
+        (folder / "result.json").write_text(json.dumps({
+            "configuration": {"hip": hip, "leg": leg}, "cost": "positive_motor_work",
+            "velocity": v, "status": "Solve_Succeeded", "certified": True, "cot": cot}))
+
+    both = [("PEA/SEA", "positive_motor_work", [0.5, 0.6]),
+            ("SEA/SEA", "positive_motor_work", [0.5, 0.6])]
+    solved("PEA/SEA", 0.5, 0.2)
+    solved("SEA/SEA", 0.5, 0.3)
+    st.write_index(tmp_path, both)
+    solved("SEA/SEA", 0.6, 0.4)                   # solved by the launch on SEA/SEA alone
+    rows = st.write_index(tmp_path, both[1:])
+    got = {(r["configuration"], float(r["velocity"])): (r["status"], r["cot"])
+           for r in st.read_index(tmp_path)}
+    assert len(rows) == 4 and len(got) == 4
+    assert got[("PEA/SEA", 0.5)] == ("Solve_Succeeded", "0.2")
+    assert got[("PEA/SEA", 0.6)][0] == "not solved"
+    assert got[("SEA/SEA", 0.6)] == ("Solve_Succeeded", "0.4")
+
+
 def test_a_chain_starts_at_start_velocity_and_sweeps_up_then_down(tmp_path, monkeypatch):
     from monoped import study as st
 
@@ -321,3 +349,43 @@ def test_progress_shows_each_new_attempt_and_the_count(tmp_path):
     assert attempts == ["SEA/SEA electrical_losses v = 1.125 (warm from v = 1.025): "
                         "Infeasible (settle: infeasible), 12 s"]
     assert lines[0].startswith("1/2 points") and lines[-1].startswith("2/2 points")
+
+
+def test_a_failed_point_starts_from_another_costs_solution_at_its_speed(tmp_path,
+                                                                        monkeypatch):
+    """The constraints do not depend on the cost: where a chain fails, the point is
+    warm-started from a certified solution of another cost at the same speed, also one
+    left in the output folder by a launch on other costs."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    import monoped.study as st
+
+    calls = []
+
+    def solve_point(config, configuration, cost, v, root, warm, label):
+        calls.append((cost, v, label))
+        ok = label.startswith("from the positive_motor_work solution")
+        folder = st.point_dir(root, configuration, cost, v)
+        folder.mkdir(parents=True, exist_ok=True)
+        (folder / "result.json").write_text(json.dumps({
+            "configuration": {"hip": "SEA", "leg": "SEA"}, "cost": cost, "velocity": v,
+            "status": "Solve_Succeeded" if ok else "Infeasible_Problem_Detected",
+            "certified": ok, "cot": 0.1 if ok else None}))
+        return st._record_attempt(folder, {"label": label, "certified": ok, "reasons": []})
+
+    donor = st.point_dir(tmp_path, "SEA/SEA", "positive_motor_work", 0.5)
+    donor.mkdir(parents=True)
+    (donor / "result.json").write_text(json.dumps({
+        "configuration": {"hip": "SEA", "leg": "SEA"}, "cost": "positive_motor_work",
+        "velocity": 0.5, "status": "Solve_Succeeded", "certified": True, "cot": 0.2,
+        "solution": {}}))
+    monkeypatch.setattr(st, "solve_point", solve_point)
+    monkeypatch.setattr(st, "warm_up", lambda config: 0.0)
+    cfg = config_from_dict({"study": {
+        "velocities": [0.5], "configurations": ["SEA/SEA"], "costs": ["electrical_losses"],
+        "output": str(tmp_path)}})
+    with ThreadPoolExecutor(1) as pool:
+        summary = st.run_study(cfg, executor=pool)
+    assert calls[-1] == ("electrical_losses", 0.5,
+                         "from the positive_motor_work solution at this speed")
+    assert summary["certified"] == 1 and summary["problems"] == 1
