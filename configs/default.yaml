@@ -21,6 +21,7 @@ problem:
     motor_force: true         # |F| <= c_lim P_max / ubar
     motor_velocity: true      # |w| <= ubar (1 - c_lim)
     swing_clearance: 0.01     # flight: y_f - r_foot >= c s(tau), cubic taper at contact, 0 disables
+    touchdown_speed: 0.05     # the foot descends at touchdown at least this fast (a transversal event; README: Departures)
     friction_cone: false      # stance |lambda_x| <= mu lambda_y (off, as in the paper)
     friction_coefficient: 1.0
     samples_per_interval: 3   # bounds, clearance and lambda_y >= 0 between nodes: at least this many integrator steps per interval (null: every step)

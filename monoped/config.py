@@ -93,6 +93,9 @@ class ConstraintsConfig:
     motor_force: bool = True  # |F| <= c_lim P_max / ubar
     motor_velocity: bool = True  # |w| <= ubar (1 - c_lim)
     swing_clearance: float = field(default=0.01, metadata=_bounds(0.0, 1.0))
+    # the foot's downward speed at touchdown, at least (section 4: "foot descending"; a
+    # margin makes touchdown an event the re-simulation can locate, README: Departures)
+    touchdown_speed: float = field(default=0.05, metadata=_bounds(0.0, 10.0))
     friction_cone: bool = False
     friction_coefficient: float = field(default=1.0, metadata=_bounds(0.0, open_lo=True))
     # Interior integrator steps per interval where the bounds, clearance and lambda_y >= 0

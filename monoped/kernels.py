@@ -27,6 +27,7 @@ Kernel signature of the contract (docs/kernel-contract.md):
 
 Contract kernels:      flight_rhs, stance_rhs, touchdown_guard, liftoff_guard, impact_jump.
 Further kernels (same signature), out sizes:
+    touchdown_rate   (1,)  d/dt of touchdown_guard: the foot's vertical velocity
     impact_impulse   (2,)  touchdown impulse [Lambda_x, Lambda_y] of the impact map
     impact_loss      (1,)  collision loss qd-^T M qd- / 2 - qd+^T M qd+ / 2 (touchdown)
     contact_force    (2,)  stance [lambda_x, lambda_y]
@@ -647,6 +648,28 @@ def touchdown_guard(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data:
         jac[0, Q_Y] = 1.0
         jac[0, Q_PHI] = jac[0, Q_ALPHA] = x[Q_L] * sg
         jac[0, Q_L] = -c
+
+
+@njit(cache=True, error_model="numpy")
+def touchdown_rate(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray,
+                   out: np.ndarray, jac: np.ndarray, want_jac: bool) -> None:
+    """d/dt of the touchdown guard: the foot's vertical velocity. Section 4's switching
+    has the foot descending at touchdown; a foot rising through the ground at the NLP's
+    touchdown dipped below it before, where the motion really touched down."""
+    nq = n_coordinates(data)
+    ncol = _jac_columns(nq)
+    g = x[Q_PHI] + x[Q_ALPHA]
+    c, sg = math.cos(g), math.sin(g)
+    gd = x[nq + Q_PHI] + x[nq + Q_ALPHA]
+    out[0] = x[nq + Q_Y] - x[nq + Q_L] * c + x[Q_L] * sg * gd
+    if want_jac:
+        for col in range(ncol):
+            jac[0, col] = 0.0
+        jac[0, Q_PHI] = jac[0, Q_ALPHA] = x[nq + Q_L] * sg + x[Q_L] * c * gd
+        jac[0, Q_L] = sg * gd
+        jac[0, nq + Q_Y] = 1.0
+        jac[0, nq + Q_L] = -c
+        jac[0, nq + Q_PHI] = jac[0, nq + Q_ALPHA] = x[Q_L] * sg
 
 
 # ---------------------------------------------------------------------------------------

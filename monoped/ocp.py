@@ -54,7 +54,8 @@ class StrideSpec:
     motor force and speed rows, ``limit_scale`` r > 1 loosens them to r times MODEL.md's,
     ``limit_slack`` s > 0 by s absolute (relaxed homotopy stages); ``clearance`` is c of the swing
     clearance (0: plain y_f >= r_foot), tapered over ``taper`` of a phase at the
-    touchdown and liftoff ends; ``friction`` is mu (0: no friction cone).
+    touchdown and liftoff ends; ``touchdown_speed`` the least downward speed of the foot
+    at touchdown; ``friction`` is mu (0: no friction cone).
     """
 
     objective: str = "positive_motor_work"
@@ -70,6 +71,7 @@ class StrideSpec:
     limit_slack: float = 0.0
     clearance: float = 0.01
     taper: float = 0.25
+    touchdown_speed: float = 0.05
     friction: float = 0.0
     parameter_lower: tuple[float, ...] = ()
     parameter_upper: tuple[float, ...] = ()
@@ -248,7 +250,14 @@ def stride_ocp(model: Monoped, spec: StrideSpec) -> Ocp:
         parameter_names=model.parameter_names, control_names=("F_alpha", "F_l"),
         periodic=True, periodic_shift=shift, periodic_controls=True,
         point=[PointConstraint(PHASE_NAMES[0], kn.impact_impulse, 2, node=-1, rows=[1],
-                               lower=0.0, upper=INF, name="touchdown_impulse")],
+                               lower=0.0, upper=INF, name="touchdown_impulse"),
+               # the guard crosses zero downward (section 4: the foot descending), by a
+               # margin: an optimum with electrical losses (SEA/PEA, v = 1.025) landed
+               # with the foot rising after a dip below the ground between the clearance
+               # samples, and held to "descending" it landed grazing, where a height
+               # error of 2e-7 moved the re-simulated touchdown by 6 ms
+               PointConstraint(PHASE_NAMES[0], kn.touchdown_rate, 1, node=-1, lower=-INF,
+                               upper=-spec.touchdown_speed, name="touchdown_descending")],
         per_duration=True, objective_weight=weight, control_scale=np.ones(model.nu),
         parameter_scale=np.asarray(spec.parameter_scale, float), duration_scale=0.3,
         objective_scale=spec.objective_scale, name=f"{model.hip}/{model.leg} stride",

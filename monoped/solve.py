@@ -14,6 +14,8 @@ Model checks added to the generic certificate (MODEL.md section 4):
 * ``contact_drift`` (reported): the largest |g(q)| of the rolling contact over stance;
 * ``peak_friction_ratio`` (reported): the largest |lambda_x| / lambda_y over stance,
   where lambda_y is at least 1 % of its peak (it vanishes at liftoff);
+* ``touchdown_foot_velocity`` (reported): the foot's vertical velocity just before the
+  re-simulated touchdown (the NLP holds it at ``-touchdown_speed`` or below);
 * the exact costs of transport, integrated with max(., 0) on the re-simulated motion.
 """
 
@@ -82,7 +84,8 @@ def base_spec(config: Config, model: Monoped) -> StrideSpec:
         objective=p.cost, velocity=p.velocity, intervals=(iv.descent, iv.stance, iv.ascent),
         smoothing=p.smoothing, leg_length=c.leg_length, motor_position=c.motor_position,
         motor_force=c.motor_force, motor_velocity=c.motor_velocity,
-        clearance=c.swing_clearance, friction=c.friction_coefficient if c.friction_cone else 0.0,
+        clearance=c.swing_clearance, touchdown_speed=c.touchdown_speed,
+        friction=c.friction_coefficient if c.friction_cone else 0.0,
         parameter_lower=tuple(lo), parameter_upper=tuple(hi))
 
 
@@ -396,7 +399,7 @@ def _physics(config: Config, model: Monoped, sol: Guess, cert: Result | None) ->
     empty = {"cot": nan, "costs": {}, "losses": {}, "positive_work": {},
              "electrical_losses": {}, "energy_balance_residual": nan,
              "resimulation_max_error": nan, "contact_drift": nan, "peak_friction_ratio": nan,
-             "certified": False,
+             "touchdown_foot_velocity": nan, "certified": False,
              "certificate": {"success": False, "checks": {},
                              "reasons": []}}   # no certificate: stride_report says why
     if cert is None:
@@ -439,9 +442,18 @@ def _physics(config: Config, model: Monoped, sol: Guess, cert: Result | None) ->
         "energy_balance_residual": residual,
         "resimulation_max_error": float(checks["node_states"]["value"]),
         "contact_drift": drift, "peak_friction_ratio": friction,
-        "certified": bool(success),
+        "touchdown_foot_velocity": _foot_velocity(model, td, p), "certified": bool(success),
         "certificate": {"success": bool(success), "checks": checks, "reasons": reasons},
     }
+
+
+def _foot_velocity(model: Monoped, x: np.ndarray, p: np.ndarray) -> float:
+    """The foot's vertical velocity in state ``x`` (just before touchdown: negative)."""
+    out = np.empty(1)
+    kn.touchdown_rate(0.0, np.ascontiguousarray(x, float), np.zeros(model.nu),
+                      np.ascontiguousarray(p, float), model.data, out, np.empty((1, 1)),
+                      False)
+    return float(out[0])
 
 
 def _stance_checks(model: Monoped, sim: Result, sol: Guess) -> tuple[float, float]:

@@ -22,6 +22,7 @@ KERNELS = {
     "flight_rhs": (lambda m: m.nx, {}),
     "stance_rhs": (lambda m: m.nx, {"contact": 0.3}),
     "touchdown_guard": (lambda m: 1, {}),
+    "touchdown_rate": (lambda m: 1, {}),
     "liftoff_guard": (lambda m: 1, {"contact": 0.3}),
     "impact_jump": (lambda m: m.nx, {}),
     "impact_loss": (lambda m: 1, {}),
@@ -101,3 +102,18 @@ def test_jacobian_matches_central_differences(hip, leg, name):
             f"{name} {hip}/{leg}: max rel. error {err.max():.2e} at (row, col) "
             f"{np.unravel_index(err.argmax(), err.shape)}"
         )
+
+
+@pytest.mark.parametrize(("hip", "leg"), CONFIGS)
+def test_touchdown_rate_is_the_guards_time_derivative(hip, leg):
+    """touchdown_rate = d/dt touchdown_guard along any motion: the guard's position
+    gradient times the velocities (the guard depends on positions only)."""
+    model = Monoped(hip, leg)
+    rng = np.random.default_rng(7)
+    nq = model.nq
+    for _ in range(3):
+        x, u, p = random_arguments(model, rng)
+        _, dg = evaluate(kn.touchdown_guard, 1, 0.0, x, u, p, model.data)
+        rate, _ = evaluate(kn.touchdown_rate, 1, 0.0, x, u, p, model.data)
+        assert np.all(dg[0, nq:] == 0.0)
+        assert rate[0] == pytest.approx(dg[0, :nq] @ x[nq:], rel=1e-12, abs=1e-14)

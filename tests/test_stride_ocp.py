@@ -134,3 +134,18 @@ def test_a_certificate_failure_refines_only_what_can_help():
                                            tolerance=1e-6)
     finer = _refined(nlp, early)
     assert finer.n_steps == (8, 8, (8, 18, 8)) and finer.path_samples == (3, 6, 3)
+
+
+def test_touchdown_row_holds_the_foot_descending_by_the_margin():
+    """The NLP's `touchdown_descending` row is the foot's vertical velocity at the last
+    descent node (the guard's rate: its gradient times the node's velocities), bounded
+    above by -touchdown_speed (section 4: the foot descending at touchdown)."""
+    model, nlp, w = stride_point("SEA", "PEA")
+    row = nlp.row_names.index("touchdown_descending[0]")
+    assert nlp.cl[row] == -np.inf
+    assert nlp.cu[row] == pytest.approx(-StrideSpec().touchdown_speed)
+    x = nlp.unpack(w).states[0][-1]
+    nq = model.nq
+    foot = lambda q: model.foot_position(q)[1]           # noqa: E731
+    rate = central_fd(lambda q: np.array([foot(q)]), x[:nq].copy())[0] @ x[nq:]
+    assert nlp.evaluate(w, derivatives=False).g[row] == pytest.approx(rate, rel=1e-7)

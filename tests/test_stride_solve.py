@@ -41,6 +41,8 @@ def test_coarse_default_problem_is_certified(coarse_default):
     assert rep["energy_balance_residual"] <= 1e-5
     assert rep["constraint_violation"] <= 1e-7
     assert rep["contact_drift"] <= 1e-9
+    # the re-simulated foot lands descending, at least as fast as the NLP demands
+    assert rep["touchdown_foot_velocity"] <= -config.problem.constraints.touchdown_speed + 1e-6
 
 
 def test_coarse_default_optimum_is_physical(coarse_default):
