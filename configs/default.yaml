@@ -46,7 +46,7 @@ solver:                       # Ipopt, through a staged homotopy (README: Solvin
   - {k_l: 25.0, flight_time: 0.6, stance_fraction: 0.8, leg_length: 1.0, speed_margin: 1.5, k_alpha: 0.01, ubar_alpha: null, ubar_l: null, fallback: false}
   - {k_l: 50.0, flight_time: 0.9, stance_fraction: 0.8, leg_length: 1.0, speed_margin: 1.5, k_alpha: 0.01, ubar_alpha: null, ubar_l: null, fallback: false}
   - {k_l: 25.0, flight_time: 0.6, stance_fraction: 0.8, leg_length: 1.0, speed_margin: 1.5, k_alpha: null, ubar_alpha: null, ubar_l: null, fallback: true}
-  - {k_l: 25.0, flight_time: 0.8, stance_fraction: 0.8, leg_length: 1.0, speed_margin: 1.5, k_alpha: null, ubar_alpha: null, ubar_l: null, fallback: true}
+  - {k_l: 100.0, flight_time: 0.6, stance_fraction: 0.8, leg_length: 1.0, speed_margin: 1.5, k_alpha: null, ubar_alpha: null, ubar_l: null, fallback: true}
   homotopy:                   # stages, each from the previous one's solution (smoothing null: problem.smoothing)
   - {name: settle, objective: effort, smoothing: null, parameters: fixed, durations: free, motor_limits: false, limit_scale: 1.0, limit_slack: 0.0, proximal_durations: 10.0, intervals: null, max_iterations: null, tolerance: null, integration_tolerance: 1.0e-3, restart: false}
   - {name: limits10, objective: cost, smoothing: 1.0, parameters: free, durations: free, motor_limits: true, limit_scale: 10.0, limit_slack: 0.0, proximal_durations: 0.1, intervals: null, max_iterations: null, tolerance: null, integration_tolerance: 1.0e-3, restart: false}

@@ -175,13 +175,13 @@ class StartConfig:
 def _default_starts() -> list[StartConfig]:
     # A weak hip spring (k_alpha 0.01) is the better basin for most configurations; with
     # a series hip it can leave the first stage infeasible (the motor holds still, so the
-    # swing must come from the spring): then the spring tuned to the flight time, for
-    # two flight times (SEA/SEA with electrical losses at v = 1.025: the first of them
-    # ended infeasible in limits5, the second was certified).
+    # swing must come from the spring): then the spring tuned to the flight time, with a
+    # soft and a stiff leg (SEA/SEA with electrical losses at v = 1.025: the soft one
+    # ended infeasible in limits5, the stiff one was certified).
     return [StartConfig(flight_time=0.6, k_alpha=0.01),
             StartConfig(flight_time=0.9, k_l=50.0, k_alpha=0.01),
             StartConfig(flight_time=0.6, fallback=True),
-            StartConfig(flight_time=0.8, fallback=True)]
+            StartConfig(flight_time=0.6, k_l=100.0, fallback=True)]
 
 
 def _default_homotopy() -> list[StageConfig]:
