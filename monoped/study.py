@@ -16,10 +16,12 @@ along the velocity grid:
    follows one basin of local optima; a neighbour in a lower basin carries it over);
    with no passes, only points still failing or spiking (a COT over 1.25 times both
    certified neighbours') get them;
-4. across costs (after all chains): the constraints do not depend on the cost, so a speed
-   solved for one cost is feasible for the others; a point still failing is warm-started
-   from another cost's certified solution at that speed (primal only: another NLP's
-   multipliers mean nothing here).
+4. across costs: the constraints do not depend on the cost, so a speed solved for one
+   cost is feasible for the others; where a sweep's warm start fails, the point is
+   warm-started from another cost's certified solution at that speed (primal only:
+   another NLP's multipliers mean nothing here) before the fresh retry, and after all
+   chains every point still failing gets the same from each cost it was not started
+   from (those chains may have finished since).
 
 Every attempt of a point is kept in its ``attempts.json``; its best certified optimum
 (lowest COT) is its ``result.json``, written the moment it is known (atomically), and one
@@ -295,6 +297,13 @@ def _sweep(config: Config, configuration: str, cost: str, speeds: list[float], r
                 rec = solve_point(config, configuration, cost, v, root, warm_document(prev),
                                   warm_label(prev))
                 log.append(rec)
+            if rec is not None and not rec["certified"]:
+                # one warm stage from another cost's optimum here is cheaper than the
+                # multi-start homotopy, and its point is feasible (the same constraints)
+                other = _from_other_cost(config, configuration, cost, v, root)
+                if other is not None:
+                    rec = other
+                    log.append(rec)
             if rec is None or not rec["certified"]:
                 rec = solve_point(config, configuration, cost, v, root, None,
                                   "built-in guess" if prev is None else
@@ -307,13 +316,33 @@ def _sweep(config: Config, configuration: str, cost: str, speeds: list[float], r
         failures = 0 if certified else failures + reached
 
 
+def cross_cost_label(donor_cost: str) -> str:
+    return f"from the {donor_cost} solution at this speed"
+
+
+def other_cost_donor(root: Path, configuration: str, cost: str, v: float) -> str | None:
+    """A cost (any, also one outside this launch) with a certified solution of this
+    configuration at this speed that this point was not yet started from."""
+    folder = point_dir(root, configuration, cost, v)
+    tried = {at["label"] for at in _attempts(folder)}
+    return next((d for d in COSTS if d != cost and cross_cost_label(d) not in tried and (
+        load_result(point_dir(root, configuration, d, v)) or {}).get("certified")), None)
+
+
+def _from_other_cost(config: Config, configuration: str, cost: str, v: float,
+                     root: Path) -> dict[str, Any] | None:
+    donor = other_cost_donor(root, configuration, cost, v)
+    if donor is None:
+        return None
+    doc = load_result(point_dir(root, configuration, donor, v))
+    return solve_point(config, configuration, cost, v, root,
+                       warm_document(doc, with_multipliers=False), cross_cost_label(donor))
+
+
 def repair_across_costs(config_dict: dict[str, Any], source: str, configuration: str,
-                        cost: str, v: float, donor_cost: str, out: str) -> dict[str, Any]:
+                        cost: str, v: float, out: str) -> dict[str, Any] | None:
     config = config_from_dict(config_dict, source=source)
-    donor = load_result(point_dir(Path(out), configuration, donor_cost, v))
-    return solve_point(config, configuration, cost, v, Path(out),
-                       warm_document(donor, with_multipliers=False),
-                       f"from the {donor_cost} solution at this speed")
+    return _from_other_cost(config, configuration, cost, v, Path(out))
 
 
 # -- the study --------------------------------------------------------------------------
@@ -372,15 +401,12 @@ def run_study(config: Config, progress: Progress | None = None,
                 doc = load_result(point_dir(out, c, k, v))
                 if doc is not None and doc.get("certified"):
                     continue
-                # any cost's solution in the folder: also from a launch on other costs
-                donor = next((d for d in COSTS if d != k and (
-                    load_result(point_dir(out, c, d, v)) or {}).get("certified")), None)
-                if donor is not None:
-                    repairs.append(pool.submit(repair_across_costs, cd, src, c, k, v, donor,
+                if other_cost_donor(out, c, k, v) is not None:
+                    repairs.append(pool.submit(repair_across_costs, cd, src, c, k, v,
                                                str(out)))
         if repairs:
             say(f"across costs: {len(repairs)} points from another cost's solution")
-        records += [f.result() for f in repairs]
+        records += [r for r in (f.result() for f in repairs) if r is not None]
     finally:
         if own:
             pool.shutdown() if hasattr(pool, "shutdown") else pool.close()

@@ -389,3 +389,36 @@ def test_a_failed_point_starts_from_another_costs_solution_at_its_speed(tmp_path
     assert calls[-1] == ("electrical_losses", 0.5,
                          "from the positive_motor_work solution at this speed")
     assert summary["certified"] == 1 and summary["problems"] == 1
+
+
+def test_a_sweep_tries_another_costs_solution_before_a_fresh_retry(tmp_path, monkeypatch):
+    """Where the warm step of a sweep fails at a speed another cost has solved, the point
+    starts from that solution (one warm stage) and, certified so, needs no multi-start
+    retry; a resume does not repeat the attempt."""
+    import monoped.study as st
+
+    calls = []
+
+    def solve_point(config, configuration, cost, v, root, warm, label):
+        calls.append((v, label))
+        ok = label == "built-in guess" or label.startswith("from the positive_motor_work")
+        folder = st.point_dir(root, configuration, cost, v)
+        folder.mkdir(parents=True, exist_ok=True)
+        (folder / "result.json").write_text(json.dumps({
+            "configuration": {"hip": "SEA", "leg": "PEA"}, "cost": cost, "velocity": v,
+            "status": "Solve_Succeeded", "certified": ok, "cot": 0.1 if ok else None,
+            "solution": {}}))
+        return st._record_attempt(folder, {"label": label, "certified": ok, "reasons": []})
+
+    donor = st.point_dir(tmp_path, "SEA/PEA", "positive_motor_work", 0.6)
+    donor.mkdir(parents=True)
+    (donor / "result.json").write_text(json.dumps({
+        "cost": "positive_motor_work", "velocity": 0.6, "certified": True, "cot": 0.2,
+        "solution": {}}))
+    monkeypatch.setattr(st, "solve_point", solve_point)
+    cd = config_to_dict(config_from_dict({"study": {"start_velocity": 0.5,
+                                                    "neighbour_passes": 0}}))
+    st.run_chain(cd, "test", "SEA/PEA", "electrical_losses", [0.5, 0.6], str(tmp_path))
+    assert calls == [(0.5, "built-in guess"), (0.6, "warm from v = 0.5 (COT 0.1)"),
+                     (0.6, "from the positive_motor_work solution at this speed")]
+    assert st.other_cost_donor(tmp_path, "SEA/PEA", "electrical_losses", 0.6) is None
