@@ -215,6 +215,8 @@ class CasadiMonoped:
         x = self.x
         self.foot_height = ca.Function("foot_height", [x], [self.foot[1] - f.r_foot],
                                        ["x"], ["height"])
+        self.foot_velocity = ca.Function(
+            "foot_velocity", [x], [ca.jtimes(self.foot[1], self.q, self.qd)], ["x"], ["vy"])
         self.flight_rhs = ca.Function("flight_rhs", [x, u, p], [ca.vertcat(qd, qdd_flight)],
                                       ["x", "u", "p"], ["xdot"])
         self.stance_rhs = ca.Function("stance_rhs", [x, u, p], [ca.vertcat(qd, qdd_stance)],

@@ -25,8 +25,9 @@ The NLP (the same as our own transcription poses, see `build` for the details):
   [0.02, 3.0]; collocation adds the states at its points;
 * dynamics: interval continuity (collocation: defects and the continuity of the
   interpolating polynomial; shooting: node = integrated end state);
-* apex start x(0) = 0, ydot(0) = 0; touchdown y_f - r_foot = 0 at the descent end,
-  stance start = impact map of the descent end, impulse Lambda_y >= 0; liftoff
+* apex start x(0) = 0, ydot(0) = 0; touchdown y_f - r_foot = 0 at the descent end, the
+  foot descending at touchdown_speed or faster (README: Departures), stance start =
+  impact map of the descent end, impulse Lambda_y >= 0; liftoff
   lambda_y = 0 at the stance end, ascent start = stance end; periodicity ascent end =
   descent start except x_end = x_0 + v (Td + Ts + Ta);
 * path constraints (`point_constraints`, `force_constraints`) and simple state bounds;
@@ -428,7 +429,7 @@ def build(hip: str = "PEA", leg: str = "SEA", cost: str = "positive_motor_work",
           parameter_bounds: Mapping[str, Any] | None = None,
           duration_bounds: Mapping[str, Any] | None = None,
           apex_height_bounds: tuple[float, float] = (-math.inf, math.inf),
-          clearance: float = 0.01, mu: float = 0.0,
+          clearance: float = 0.01, mu: float = 0.0, touchdown_speed: float = 0.05,
           degree: int = 3, collocation_scheme: str = "legendre",
           integrator: str = "rk", steps: int = 4,
           integrator_options: Mapping[str, Any] | None = None,
@@ -572,6 +573,8 @@ def build(hip: str = "PEA", leg: str = "SEA", cost: str = "positive_motor_work",
     nlp.constrain("touchdown:foot_height", model.foot_height(x_td))
     nlp.constrain("touchdown:impact_map", X["stance"][:, 0] - x_plus)
     nlp.constrain("touchdown:impulse", Lambda[1], 0.0, math.inf)
+    nlp.constrain("touchdown:descending", model.foot_velocity(x_td), -math.inf,
+                  -touchdown_speed)
     x_lo = X["stance"][:, -1]
     nlp.constrain("liftoff:lambda_y", model.contact_force(x_lo, control(first_node["ascent"]),
                                                           P)[1])

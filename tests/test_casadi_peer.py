@@ -83,6 +83,7 @@ def _peer_values(cm, x, u, p):
         "impact_jump": (cm.nx, x_plus),
         "impact_loss": (1, loss),
         "touchdown_guard": (1, cm.foot_height(x)),
+        "touchdown_rate": (1, cm.foot_velocity(x)),
         "cost_quad": (3, cm.cost_rates(x, u, p, EPS)),
         "cost_exact_quad": (3, cm.cost_rates(x, u, p, 0.0)),
         "loss_quad": (4, cm.loss_rates(x, u, p)),
@@ -118,6 +119,7 @@ def test_jacobians_match_kernels(pair):
         "contact_force": cm.contact_force(cm.x, cm.u, cm.p),
         "impact_jump": cm.impact(cm.x, cm.p)[0],
         "cost_quad": cm.cost_rates(cm.x, cm.u, cm.p, EPS),
+        "touchdown_rate": cm.foot_velocity(cm.x),
     }
     jac = {name: ca.Function(name, [cm.x, cm.u, cm.p], [ca.jacobian(e, z)])
            for name, e in exprs.items()}
