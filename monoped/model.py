@@ -214,6 +214,11 @@ class Monoped:
         """Foot centre (x_f, y_f) = (x, y) + l e."""
         return self._contact(q, None)[0]
 
+    def foot_velocity(self, q: Any, qd: Any) -> float:
+        """The foot's vertical velocity (the touchdown guard's time derivative)."""
+        return float(self._call(kn.touchdown_rate, 1, self.state(q, qd), np.zeros(2),
+                                np.zeros(self.np))[0])
+
     def contact_constraints(self, q: Any, c: float) -> np.ndarray:
         """g(q) = [x_f + r_foot gamma - c, y_f - r_foot] (zero in stance)."""
         return self._contact(q, None, c)[1]

@@ -442,18 +442,10 @@ def _physics(config: Config, model: Monoped, sol: Guess, cert: Result | None) ->
         "energy_balance_residual": residual,
         "resimulation_max_error": float(checks["node_states"]["value"]),
         "contact_drift": drift, "peak_friction_ratio": friction,
-        "touchdown_foot_velocity": _foot_velocity(model, td, p), "certified": bool(success),
+        "touchdown_foot_velocity": model.foot_velocity(td[:model.nq], td[model.nq:]),
+        "certified": bool(success),
         "certificate": {"success": bool(success), "checks": checks, "reasons": reasons},
     }
-
-
-def _foot_velocity(model: Monoped, x: np.ndarray, p: np.ndarray) -> float:
-    """The foot's vertical velocity in state ``x`` (just before touchdown: negative)."""
-    out = np.empty(1)
-    kn.touchdown_rate(0.0, np.ascontiguousarray(x, float), np.zeros(model.nu),
-                      np.ascontiguousarray(p, float), model.data, out, np.empty((1, 1)),
-                      False)
-    return float(out[0])
 
 
 def _stance_checks(model: Monoped, sim: Result, sol: Guess) -> tuple[float, float]:

@@ -117,3 +117,7 @@ def test_touchdown_rate_is_the_guards_time_derivative(hip, leg):
         rate, _ = evaluate(kn.touchdown_rate, 1, 0.0, x, u, p, model.data)
         assert np.all(dg[0, nq:] == 0.0)
         assert rate[0] == pytest.approx(dg[0, :nq] @ x[nq:], rel=1e-12, abs=1e-14)
+        # the model's method, against the contact Jacobian's row of the foot height
+        vy = model.contact_jacobian(x[:nq])[1] @ x[nq:]
+        assert model.foot_velocity(x[:nq], x[nq:]) == pytest.approx(vy, rel=1e-12,
+                                                                    abs=1e-14)
