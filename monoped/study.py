@@ -317,24 +317,31 @@ def _sweep(config: Config, configuration: str, cost: str, speeds: list[float], r
 
 
 def cross_cost_label(donor_cost: str) -> str:
+    """How an attempt started from another cost's solution at its speed is labelled."""
     return f"from the {donor_cost} solution at this speed"
 
 
-def other_cost_donor(root: Path, configuration: str, cost: str, v: float) -> str | None:
+def other_cost_donor(root: Path, configuration: str, cost: str,
+                     v: float) -> tuple[str, dict[str, Any]] | None:
     """A cost (any, also one outside this launch) with a certified solution of this
-    configuration at this speed that this point was not yet started from."""
-    folder = point_dir(root, configuration, cost, v)
-    tried = {at["label"] for at in _attempts(folder)}
-    return next((d for d in COSTS if d != cost and cross_cost_label(d) not in tried and (
-        load_result(point_dir(root, configuration, d, v)) or {}).get("certified")), None)
+    configuration at this speed that this point was not yet started from, and that
+    solution's result."""
+    tried = {at["label"] for at in _attempts(point_dir(root, configuration, cost, v))}
+    for donor in COSTS:
+        if donor == cost or cross_cost_label(donor) in tried:
+            continue
+        doc = load_result(point_dir(root, configuration, donor, v))
+        if doc is not None and doc.get("certified"):
+            return donor, doc
+    return None
 
 
 def _from_other_cost(config: Config, configuration: str, cost: str, v: float,
                      root: Path) -> dict[str, Any] | None:
-    donor = other_cost_donor(root, configuration, cost, v)
-    if donor is None:
+    found = other_cost_donor(root, configuration, cost, v)
+    if found is None:
         return None
-    doc = load_result(point_dir(root, configuration, donor, v))
+    donor, doc = found
     return solve_point(config, configuration, cost, v, root,
                        warm_document(doc, with_multipliers=False), cross_cost_label(donor))
 

@@ -31,6 +31,20 @@ def command(*args):
     return [*base, *args]
 
 
+def fake_result(root, configuration, cost, v, certified, cot=None):
+    """A stand-in solver's result.json for one point (certified or not); its folder."""
+    from monoped.study import point_dir
+
+    folder = point_dir(root, configuration, cost, v)
+    folder.mkdir(parents=True, exist_ok=True)
+    hip, leg = configuration.split("/")
+    (folder / "result.json").write_text(json.dumps({
+        "configuration": {"hip": hip, "leg": leg}, "cost": cost, "velocity": v,
+        "status": "Solve_Succeeded" if certified else "Infeasible_Problem_Detected",
+        "certified": certified, "cot": cot if certified else None, "solution": {}}))
+    return folder
+
+
 @pytest.fixture(scope="module")
 def study(tmp_path_factory):
     folder = tmp_path_factory.mktemp("study")
@@ -175,12 +189,7 @@ def test_a_launch_on_some_chains_keeps_the_other_rows_of_the_index(tmp_path):
     from monoped import study as st
 
     def solved(configuration, v, cot):
-        folder = st.point_dir(tmp_path, configuration, "positive_motor_work", v)
-        folder.mkdir(parents=True, exist_ok=True)
-        hip, leg = configuration.split("/")
-        (folder / "result.json").write_text(json.dumps({
-            "configuration": {"hip": hip, "leg": leg}, "cost": "positive_motor_work",
-            "velocity": v, "status": "Solve_Succeeded", "certified": True, "cot": cot}))
+        fake_result(tmp_path, configuration, "positive_motor_work", v, True, cot)
 
     both = [("PEA/SEA", "positive_motor_work", [0.5, 0.6]),
             ("SEA/SEA", "positive_motor_work", [0.5, 0.6])]
@@ -365,20 +374,10 @@ def test_a_failed_point_starts_from_another_costs_solution_at_its_speed(tmp_path
     def solve_point(config, configuration, cost, v, root, warm, label):
         calls.append((cost, v, label))
         ok = label.startswith("from the positive_motor_work solution")
-        folder = st.point_dir(root, configuration, cost, v)
-        folder.mkdir(parents=True, exist_ok=True)
-        (folder / "result.json").write_text(json.dumps({
-            "configuration": {"hip": "SEA", "leg": "SEA"}, "cost": cost, "velocity": v,
-            "status": "Solve_Succeeded" if ok else "Infeasible_Problem_Detected",
-            "certified": ok, "cot": 0.1 if ok else None}))
+        folder = fake_result(root, configuration, cost, v, ok, 0.1)
         return st._record_attempt(folder, {"label": label, "certified": ok, "reasons": []})
 
-    donor = st.point_dir(tmp_path, "SEA/SEA", "positive_motor_work", 0.5)
-    donor.mkdir(parents=True)
-    (donor / "result.json").write_text(json.dumps({
-        "configuration": {"hip": "SEA", "leg": "SEA"}, "cost": "positive_motor_work",
-        "velocity": 0.5, "status": "Solve_Succeeded", "certified": True, "cot": 0.2,
-        "solution": {}}))
+    fake_result(tmp_path, "SEA/SEA", "positive_motor_work", 0.5, True, 0.2)
     monkeypatch.setattr(st, "solve_point", solve_point)
     monkeypatch.setattr(st, "warm_up", lambda config: 0.0)
     cfg = config_from_dict({"study": {
@@ -402,19 +401,10 @@ def test_a_sweep_tries_another_costs_solution_before_a_fresh_retry(tmp_path, mon
     def solve_point(config, configuration, cost, v, root, warm, label):
         calls.append((v, label))
         ok = label == "built-in guess" or label.startswith("from the positive_motor_work")
-        folder = st.point_dir(root, configuration, cost, v)
-        folder.mkdir(parents=True, exist_ok=True)
-        (folder / "result.json").write_text(json.dumps({
-            "configuration": {"hip": "SEA", "leg": "PEA"}, "cost": cost, "velocity": v,
-            "status": "Solve_Succeeded", "certified": ok, "cot": 0.1 if ok else None,
-            "solution": {}}))
+        folder = fake_result(root, configuration, cost, v, ok, 0.1)
         return st._record_attempt(folder, {"label": label, "certified": ok, "reasons": []})
 
-    donor = st.point_dir(tmp_path, "SEA/PEA", "positive_motor_work", 0.6)
-    donor.mkdir(parents=True)
-    (donor / "result.json").write_text(json.dumps({
-        "cost": "positive_motor_work", "velocity": 0.6, "certified": True, "cot": 0.2,
-        "solution": {}}))
+    fake_result(tmp_path, "SEA/PEA", "positive_motor_work", 0.6, True, 0.2)
     monkeypatch.setattr(st, "solve_point", solve_point)
     cd = config_to_dict(config_from_dict({"study": {"start_velocity": 0.5,
                                                     "neighbour_passes": 0}}))
