@@ -194,6 +194,12 @@ def _solve_stage(model: Monoped, spec: StrideSpec, stage: Stage, guess: Guess,
                        if stage.max_iterations is None else stage.max_iterations,
                        tolerance=solver.tolerance if stage.tolerance is None
                        else stage.tolerance)
+        if previous is not None and guess.multipliers is not None and \
+                guess.multipliers.mu is not None:
+            # the same stage on more steps: its optimum moves by the integration error,
+            # so the barrier goes on from where it ended; started at warm_start_mu (set
+            # for the next stage's other problem) it walks away from the optimum and back
+            opts = replace(opts, warm_start_mu=guess.multipliers.mu)
         result = solve(nlp, guess, opts)
         iterations += result.iterations
         for key in timing:

@@ -193,6 +193,14 @@ class CondensedShooting:
     # the lifted NLP's methods that read only sizes, bounds, names and evaluate()
     clip_to_bounds = MultipleShooting.clip_to_bounds
     transfer = MultipleShooting.transfer
+
+    def step_samples(self) -> dict[str, tuple[np.ndarray, np.ndarray, float]]:
+        """:meth:`MultipleShooting.step_samples` in this NLP's rows (none is a matching
+        condition, so all of them are kept)."""
+        row = np.full(self.lifted.m, -1, dtype=np.int64)
+        row[self.other] = np.arange(self.other.size)
+        return {key: (row[rows], pos, spacing)
+                for key, (rows, pos, spacing) in self.lifted.step_samples().items()}
     violations = MultipleShooting.violations
     binding = MultipleShooting.binding
 

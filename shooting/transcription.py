@@ -414,8 +414,8 @@ class MultipleShooting:
                     taus = (sm.interval + sm.step / lay.steps[sm.interval]) / N
                     lo = np.concatenate([bound_at(c.lower, t, m, c.name) for t in taus])
                     hi = np.concatenate([bound_at(c.upper, t, m, c.name) for t in taus])
-                    # named by the sample's ordinal: a refined integration keeps the
-                    # names, so the multipliers carry over
+                    # named by the sample's ordinal; a re-solve on other steps carries
+                    # their multipliers by position instead (transfer)
                     names = [f"{ph.name}.{n}@step{k}.{j}" for k, j in
                              zip(sm.interval.tolist(), sm.ordinal.tolist(), strict=True)
                              for n in rn]
@@ -505,9 +505,17 @@ class MultipleShooting:
         self._proximal = (self.pack(reference), rho * self.x_scaling**2)
 
     def transfer(self, other: MultipleShooting, guess: Guess) -> Guess:
-        """``guess`` (a solution of ``other``) with its multipliers carried over to this NLP:
-        constraint multipliers by row name (rows new here start at 0), bound multipliers
-        where the variables are the same; for a re-solve on other step counts."""
+        """``guess`` (a solution of ``other``) with its multipliers carried over to this NLP,
+        for a re-solve on other step counts or constraint samples: bound multipliers where
+        the variables are the same; constraint multipliers by row name (rows new here
+        start at 0), except those of the path constraints held at integrator steps.
+
+        A sampled path constraint's multipliers approximate its multiplier density
+        times the samples' spacing, so they go over by position in the interval: the
+        density interpolated at the new samples times the new spacing, which keeps the
+        constraint's total force where the samples get denser (carried by sample ordinal,
+        the 5th of 14 samples would hand its multiplier to the 5th of 74, a fifth of the
+        way along, and an active arc's force would multiply)."""
         mult = guess.multipliers
         out = guess.copy()
         out.multipliers, out.layout = None, ""
@@ -519,8 +527,35 @@ class MultipleShooting:
             j = index.get(name)
             if j is not None:
                 lam[i] = mult.constraints[j]
+        before = other.step_samples()
+        for key, (rows, pos, spacing) in self.step_samples().items():
+            old = before.get(key)
+            if old is None or old[0].size == 0:
+                lam[rows] = 0.0
+                continue
+            lam[rows] = np.interp(pos, old[1], mult.constraints[old[0]] / old[2]) * spacing
         out.multipliers = Multipliers(lam, mult.lower.copy(), mult.upper.copy(), mult.mu)
         out.layout = self.layout_key
+        return out
+
+    def step_samples(self) -> dict[str, tuple[np.ndarray, np.ndarray, float]]:
+        """The rows of the path constraints held at integrator steps, by constraint row
+        and interval (``"ascent.l_max@step3"``): their row indices, their positions in
+        the interval (0 .. 1), and the mean spacing of the interval's samples."""
+        out: dict[str, tuple[np.ndarray, np.ndarray, float]] = {}
+        for lay in self.layouts:
+            sm = lay.samples
+            for c, _nodes, _blk_n, blk_s in lay.path_blocks:
+                if blk_s is None:
+                    continue
+                rows = np.arange(blk_s.rows.start, blk_s.rows.stop).reshape(sm.size, c.m)
+                pos = sm.step / lay.steps[sm.interval]
+                for k in range(lay.N):
+                    sel = slice(int(sm.offsets[k]), int(sm.offsets[k + 1]))
+                    spacing = 1.0 / (int(sm.counts[k]) + 1)
+                    for j, name in enumerate(c.names()):
+                        out[f"{lay.phase.name}.{name}@step{k}"] = (rows[sel, j], pos[sel],
+                                                                   spacing)
         return out
 
     def clip_to_bounds(self, w: np.ndarray) -> np.ndarray:

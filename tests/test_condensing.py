@@ -15,6 +15,7 @@ from test_stride_ocp import SMALL, stride_point
 from monoped import Monoped
 from monoped.ocp import StrideSpec, stride_ocp
 from shooting.condensing import CondensedShooting, transcribe
+from shooting.guess import Multipliers
 from shooting.transcription import ShootingOptions
 
 STEPS = (3, (3, 5, 4, 7), 4)
@@ -76,3 +77,32 @@ def test_condensed_point_is_a_consistent_lifted_point():
     np.testing.assert_allclose(ev_c.g[nlp.other.size:], w[nlp.elim[nlp.bounded]])
     assert ev_c.f == ev_l.f
     assert nlp.row_names[:nlp.other.size] == [lifted.row_names[i] for i in nlp.other]
+
+
+def test_condensed_multipliers_carry_over_as_the_lifted_ones():
+    """A re-solve on more steps and samples carries the condensed NLP's multipliers over
+    as the lifted NLP carries its own (the step samples by position, the rest by name):
+    the condensed rows are the lifted NLP's non-matching rows, then the state bounds."""
+    lifted, nlp, wc = condensed_point()
+    finer_steps = (6, (6, 10, 8, 14), 8)
+    spec = StrideSpec(velocity=0.8, intervals=SMALL, smoothing=0.05,
+                      objective="positive_electrical_work")
+    ocp = stride_ocp(Monoped("SEA", "SEA"), spec)
+    finer = transcribe(ocp, ShootingOptions("rk4", finer_steps, path_samples=4,
+                                            transcription="condensed"))
+    finer_lifted = transcribe(ocp, ShootingOptions("rk4", finer_steps, path_samples=4))
+    assert finer.m != nlp.m
+    rng = np.random.default_rng(5)
+    lam = rng.normal(size=lifted.m)
+    sol_l = lifted.unpack(nlp.lifted_point(wc))
+    sol_l.multipliers = Multipliers(lam, np.zeros(lifted.n), np.zeros(lifted.n), 1e-7)
+    sol_l.layout = lifted.layout_key
+    lam_c = np.concatenate([lam[nlp.other], rng.normal(size=nlp.bounded.size)])
+    sol_c = nlp.unpack(wc)
+    sol_c.multipliers = Multipliers(lam_c, np.zeros(nlp.n), np.zeros(nlp.n), 1e-7)
+    sol_c.layout = nlp.layout_key
+    moved_l = finer_lifted.transfer(lifted, sol_l).multipliers.constraints
+    moved_c = finer.transfer(nlp, sol_c).multipliers.constraints
+    assert finer.transfer(nlp, sol_c).layout == finer.layout_key
+    np.testing.assert_array_equal(moved_c[:finer.other.size], moved_l[finer.other])
+    np.testing.assert_array_equal(moved_c[finer.other.size:], lam_c[nlp.other.size:])

@@ -31,9 +31,9 @@ from shooting.examples import (
     time_effort_quad,
     velocity_scaling_jump,
 )
-from shooting.guess import Guess
+from shooting.guess import Guess, Multipliers
 from shooting.ocp import Ocp, OcpPhase, PathConstraint, PointConstraint
-from shooting.solve import IpoptProblem, solve
+from shooting.solve import IpoptProblem, SolverOptions, solve
 from shooting.transcription import EvaluationError, MultipleShooting, ShootingOptions
 
 
@@ -199,11 +199,13 @@ def test_a_section_guard_is_checked_at_the_phase_end_and_an_earlier_crossing_rep
         assert found["earlier_crossings"] == [pytest.approx((3 - np.sqrt(3)) / 6, abs=0.02)]
 
 
-def test_multipliers_carry_over_by_row_name_to_a_finer_nlp():
+def test_multipliers_carry_over_to_a_finer_nlp():
     """A solution on 3 RK4 steps with path samples on 2 of them, carried to the NLP on 6
-    steps sampled at every step (other rows): the shared rows keep their multipliers, the
-    new ones start at 0, Ipopt starts warm and converges in a few iterations to nearly
-    the same objective, where a cold start from the same primal point takes more."""
+    steps sampled at every step (other rows): the rows of both NLPs other than the step
+    samples keep their multipliers; Ipopt starts warm and converges to nearly the same
+    objective in fewer iterations than a cold start from the same primal point, also with
+    its barrier going on from where the solution's ended (what the homotopy's re-solve on
+    more steps does)."""
     import dataclasses
 
     p = [1.2, 0.3, 0.8]
@@ -222,18 +224,55 @@ def test_multipliers_carry_over_by_row_name_to_a_finer_nlp():
     assert first.success, first.message
     moved = fine.transfer(coarse, first.solution)
     assert moved.layout == fine.layout_key
-    shared = set(coarse.row_names) & set(fine.row_names)
+    sampled = {fine.row_names[i] for rows, _, _ in fine.step_samples().values() for i in rows}
+    shared = (set(coarse.row_names) & set(fine.row_names)) - sampled
+    assert shared and sampled
     lam = dict(zip(fine.row_names, moved.multipliers.constraints, strict=True))
     old = dict(zip(coarse.row_names, first.solution.multipliers.constraints, strict=True))
     assert all(lam[name] == old[name] for name in shared)
-    assert all(lam[name] == 0.0 for name in set(fine.row_names) - shared)
     warm = solve(fine, moved)
+    same_mu = solve(fine, moved, dataclasses.replace(
+        SolverOptions(), warm_start_mu=moved.multipliers.mu))
     cold_guess = first.solution.copy()
     cold_guess.multipliers, cold_guess.layout = None, ""
     cold = solve(fine, cold_guess)
-    assert warm.warm_start and warm.success and cold.success
-    assert warm.iterations < cold.iterations
+    assert warm.warm_start and warm.success and same_mu.success and cold.success
+    assert same_mu.iterations <= warm.iterations < cold.iterations
     assert warm.objective == pytest.approx(cold.objective, rel=1e-6)
+    assert same_mu.objective == pytest.approx(cold.objective, rel=1e-6)
+
+
+def test_step_sample_multipliers_carry_over_by_position_and_spacing():
+    """Sampled path-constraint multipliers are a multiplier density times the samples'
+    spacing: carried to denser samples (7 steps, 2 samples per interval, to 12 steps at
+    every step), a density linear in the position within the interval comes back at the
+    new positions times the new spacing; rows of the same NLP carry over unchanged."""
+    import dataclasses
+
+    coarse, fine = rich_nlp(n_steps=7, path_samples=2), rich_nlp(n_steps=12)
+    w = np.clip(np.zeros(coarse.n), coarse.lower, coarse.upper)
+    sol = coarse.unpack(w)
+    lam = np.linspace(-1.0, 2.0, coarse.m)
+    slope = {}
+    for key, (rows, pos, spacing) in coarse.step_samples().items():
+        slope[key] = 1.0 + len(slope)
+        lam[rows] = slope[key] * (0.5 + pos) * spacing
+    sol.multipliers = Multipliers(lam, np.zeros(coarse.n), np.zeros(coarse.n), 1e-7)
+    sol.layout = coarse.layout_key
+    moved = fine.transfer(coarse, sol).multipliers
+    checked = 0
+    for key, (rows, pos, spacing) in fine.step_samples().items():
+        old_pos = coarse.step_samples()[key][1]
+        inside = (pos >= old_pos.min()) & (pos <= old_pos.max())
+        np.testing.assert_allclose(moved.constraints[rows][inside],
+                                   slope[key] * (0.5 + pos[inside]) * spacing, rtol=1e-12)
+        checked += int(inside.sum())
+        assert spacing < coarse.step_samples()[key][2]
+    assert checked > 0
+    assert moved.mu == 1e-7
+    same = dataclasses.replace(coarse.options)
+    again = MultipleShooting(coarse.ocp, same).transfer(coarse, sol).multipliers
+    np.testing.assert_array_equal(again.constraints, lam)
 
 
 def test_warm_start_survives_a_json_round_trip():
