@@ -41,6 +41,7 @@ solver:                       # Ipopt, through a staged homotopy (README: Solvin
   max_iterations: 500         # per stage
   hessian_approximation: exact  # exact (block-wise, from the sensitivities) | limited-memory
   print_level: 0              # Ipopt's own output (0: only one line per stage)
+  warm_start_mu: 1.0e-6       # Ipopt's mu_init for a stage started warm from the previous one
   options: {}                 # any further Ipopt option, e.g. {mu_strategy: adaptive}
   starts:                     # multi-start: the built-in hop guess with these knobs (null: derived); a fallback start runs only when no start before it is certified
   - {k_l: 25.0, flight_time: 0.6, stance_fraction: 0.8, leg_length: 1.0, speed_margin: 1.5, k_alpha: 0.01, ubar_alpha: null, ubar_l: null, fallback: false}

@@ -210,6 +210,9 @@ class SolverConfig:
     max_iterations: int = field(default=500, metadata=_bounds(0, 1_000_000))  # per stage
     hessian_approximation: Hessian = "exact"
     print_level: int = field(default=0, metadata=_bounds(0, 12))
+    # Ipopt's mu_init when a stage starts warm from the previous stage's primal-dual
+    # solution (README: Solving)
+    warm_start_mu: float = field(default=1e-6, metadata=_bounds(0.0, 1.0, open_lo=True))
     # Further Ipopt options, passed as they are (Ipopt rejects unknown names at solve time).
     options: dict[str, int | float | str] = field(default_factory=dict)
     # Multi-start: the built-in guess with each of these knobs; the best certified optimum

@@ -177,13 +177,14 @@ class _Attempt:
 
 def _solve_stage(model: Monoped, spec: StrideSpec, stage: Stage, guess: Guess,
                  solver: SolverOptions, shoot: ShootingOptions, max_resolves: int,
-                 label: str) -> _Attempt:
+                 label: str, previous: MultipleShooting | None = None) -> _Attempt:
     """Solve one stage from ``guess``; re-solve on more steps until its integration error
-    meets the stage's tolerance (multipliers carried over by constraint name)."""
+    meets the stage's tolerance, each re-solve warm from the solution before it
+    (:meth:`MultipleShooting.transfer`). ``previous``: the NLP ``guess`` solved, when this
+    stage is its re-solve on another discretization (warm from it too)."""
     ts = time.perf_counter()
     iterations, resolves = 0, 0
     timing = {"first_evaluation": 0.0, "evaluation": 0.0, "ipopt": 0.0}
-    previous = None
     while True:
         nlp = transcribe(stride_ocp(model, spec), shoot)
         if previous is not None:
@@ -227,11 +228,14 @@ def _better(a: _Attempt) -> tuple[bool, float]:
 def run_homotopy(model: Monoped, base: StrideSpec, guess: Guess, stages: Sequence[Stage],
                  solver: SolverOptions, shooting: ShootingOptions, max_resolves: int = 3,
                  log: Callable[[str], None] | None = None,
-                 continue_on_iteration_limit: bool = True) -> HomotopyResult:
+                 continue_on_iteration_limit: bool = True,
+                 resolve_of: MultipleShooting | None = None) -> HomotopyResult:
     """Run ``stages`` from ``guess``; stops at the first stage that fails (a stage before
     the last that ran out of iterations goes on, module docstring). A ``restart``
     stage is solved twice, warm from the previous stage and afresh (Ipopt's default
-    barrier, no multipliers), and the homotopy goes on from the better of the two."""
+    barrier, no multipliers), and the homotopy goes on from the better of the two.
+    ``resolve_of``: the NLP ``guess`` is a solution of, when the first stage re-solves it
+    on another discretization (it starts warm, as a re-solve on more steps does)."""
     t0 = time.perf_counter()
     records: list[StageRecord] = []
     shoot = shooting
@@ -241,7 +245,7 @@ def run_homotopy(model: Monoped, base: StrideSpec, guess: Guess, stages: Sequenc
             guess = resample(guess, stage.intervals)
         spec = stage_spec(base, stage, guess)
         attempts = [_solve_stage(model, spec, stage, guess, solver, shoot, max_resolves,
-                                 "warm")]
+                                 "warm", resolve_of if k == 0 else None)]
         if stage.restart:
             cold = guess.copy()
             cold.multipliers, cold.layout = None, ""

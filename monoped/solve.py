@@ -105,7 +105,8 @@ def solver_options(config: Config) -> SolverOptions:
     return SolverOptions(tolerance=s.tolerance, constraint_tolerance=s.constraint_tolerance,
                          max_iterations=s.max_iterations,
                          hessian_approximation=s.hessian_approximation,
-                         print_level=s.print_level, options=dict(s.options))
+                         print_level=s.print_level, warm_start_mu=s.warm_start_mu,
+                         options=dict(s.options))
 
 
 def shooting_options(config: Config, n_steps: Any = None) -> ShootingOptions:
@@ -190,15 +191,15 @@ def solve_stride(config: Config, warm_start: dict[str, Any] | None = None,
             log(f"  certificate failed on the discretization ({'; '.join(cert.reasons)}):"
                 f" steps {steps_text(finer.n_steps)}, constraint samples "
                 f"{list(finer.path_samples or [])}, re-solving the last stage")
-            # a re-solve from the optimum on more steps: warm only. Its multipliers are
-            # not carried over by row name: the rows new to the finer NLP start at 0 while
-            # they are violated, and under the warm start's small barrier parameter Ipopt
-            # lost its way (PEA/SEA, 4/6/4 grid, v = 0.925: 625 iterations, not converged,
-            # where starting its barrier afresh converges)
+            # a re-solve of the optimum on the finer discretization, warm (its barrier
+            # going on from the solution's, the samples' multipliers carried by position):
+            # the optimum only has to close what slipped between the samples. Started
+            # afresh, Ipopt wandered: PEA/PEA, positive motor work, v = 1.025, went from
+            # 0.256909 to 0.262615 in 608 iterations (106 s), or to 0.475231
             tighter = replace(final, integration_tolerance=final.integration_tolerance / 10,
                               restart=False)
             more = run_homotopy(model, spec, hom.result.solution, (tighter,), solver, finer,
-                                log=log)
+                                log=log, resolve_of=hom.nlp)
             more.stages = hom.stages + more.stages
             more.seconds += hom.seconds
             hom = more
