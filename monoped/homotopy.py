@@ -245,7 +245,7 @@ def run_homotopy(model: Monoped, base: StrideSpec, guess: Guess, stages: Sequenc
             guess = resample(guess, stage.intervals)
         spec = stage_spec(base, stage, guess)
         attempts = [_solve_stage(model, spec, stage, guess, solver, shoot, max_resolves,
-                                 "warm", resolve_of if k == 0 else None)]
+                                 "warm", previous=resolve_of if k == 0 else None)]
         if stage.restart:
             cold = guess.copy()
             cold.multipliers, cold.layout = None, ""

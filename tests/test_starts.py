@@ -98,7 +98,8 @@ def _stand_in_attempts(monkeypatch, outcomes):
 
     seen = []
 
-    def solve_stage(model, spec, stage, guess, solver, shoot, max_resolves, label):
+    def solve_stage(model, spec, stage, guess, solver, shoot, max_resolves, label,
+                    previous=None):
         seen.append((label, guess.multipliers is None))
         ok, obj = outcomes[label]
         result = SimpleNamespace(success=ok, objective=obj, status_name="Solve_Succeeded"
@@ -146,7 +147,8 @@ def per_stage(monkeypatch):
 
     solved, status, violation = [], {}, {}
 
-    def solve_stage(model, spec, stage, guess, solver, shoot, max_resolves, label):
+    def solve_stage(model, spec, stage, guess, solver, shoot, max_resolves, label,
+                    previous=None):
         solved.append(stage.name)
         name = status[stage.name]
         result = SimpleNamespace(success=name == "Solve_Succeeded", objective=1.0,
@@ -227,3 +229,50 @@ def test_a_warm_start_rebuilds_its_nlp_only_for_its_own_scheme():
     plain = ms.warm_shooting(rk4, {"n_steps": [27, 4, 149]})   # no samples recorded
     assert plain.n_steps == (27, 4, 149)
     assert plain.path_samples == ms.shooting_options(rk4).path_samples
+
+
+def test_a_re_solve_on_a_finer_discretization_starts_warm_on_the_solutions_barrier(
+        monkeypatch):
+    """`_solve_stage`'s re-solve on more steps (and `run_homotopy(resolve_of=...)`, the
+    certificate's re-solve) hands Ipopt the solution's multipliers carried over to the
+    new NLP, with mu_init the barrier parameter the solution ended on; the stage's first
+    solve from another stage's solution starts at `warm_start_mu`. Ipopt is a stand-in."""
+    import dataclasses
+
+    import monoped.homotopy as mh
+    from shooting.guess import Multipliers
+
+    calls = []
+
+    def solve(nlp, guess, opts):
+        calls.append((nlp, guess, opts))
+        sol = guess.copy()
+        sol.multipliers = Multipliers(np.full(nlp.m, 0.5), np.zeros(nlp.n), np.zeros(nlp.n),
+                                      3e-8)
+        sol.layout = nlp.layout_key
+        return SimpleNamespace(success=True, solution=sol, iterations=5, objective=1.0,
+                               status_name="Solve_Succeeded", constraint_violation=0.0,
+                               timing={"first_evaluation": 0.0, "evaluation": 0.0,
+                                       "ipopt": 0.0})
+
+    errors = iter([1.0, 0.0, 0.0])
+    monkeypatch.setattr(mh, "solve", solve)
+    monkeypatch.setattr(mh, "integration_error", lambda nlp, sol: [np.array([next(errors)])])
+    monkeypatch.setattr(mh, "steps_for_tolerance", lambda nlp, err, tol: (4, 4, 12))
+    cfg = config_from_dict({})
+    model = ms.build_model(cfg)
+    spec = ms.base_spec(cfg, model)
+    guess = ms.hop_guess(model, spec.velocity, spec.intervals)
+    solver = dataclasses.replace(ms.solver_options(cfg), warm_start_mu=1e-6)
+    stage = mh.Stage("cost", integration_tolerance=1e-3)
+    hom = mh.run_homotopy(model, spec, guess, (stage,), solver, ms.shooting_options(cfg))
+    (first_nlp, first, first_opts), (finer_nlp, again, again_opts) = calls
+    assert first.multipliers is None and first_opts.warm_start_mu == 1e-6
+    assert again.layout == finer_nlp.layout_key != first_nlp.layout_key
+    assert again_opts.warm_start_mu == 3e-8
+    assert hom.stages[-1].resolves == 1
+    calls.clear()
+    mh.run_homotopy(model, spec, hom.result.solution, (stage,), solver,
+                    ms.shooting_options(cfg, (6, 4, 14)), resolve_of=hom.nlp)
+    (nlp, warm, opts), = calls
+    assert warm.layout == nlp.layout_key and opts.warm_start_mu == 3e-8
