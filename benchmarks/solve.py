@@ -1,14 +1,15 @@
 """Solver timing on the default problem (PEA hip, SEA leg, positive motor work, v = 1.025).
 
-    python benchmarks/solve.py [--starts 1] [--json PATH]
+    python benchmarks/solve.py [--starts 1] [--skip-hessian] [--json PATH]
 
 * cold: `solve_stride` from the built-in guess (the first ``--starts`` starts), wall time
   split into kernel loading (first evaluations), evaluation (functions, derivatives,
   Hessians) and Ipopt's own time, iterations, time per iteration, per stage;
 * warm: from that optimum, a 0.1 speed step (v = 1.125) warm-started with its primal and
-  dual solution (one stage, Ipopt's warm-start options, mu_init 1e-4);
-* Hessian: the last stage re-solved from the previous stage's solution with the block-wise
-  exact Hessian and with Ipopt's limited-memory quasi-Newton (same NLP, same start).
+  dual solution (one stage, Ipopt's warm-start options, mu_init `solver.warm_start_mu`);
+* Hessian (unless ``--skip-hessian``: limited-memory can take 3000 iterations, 20 min): the
+  last stage re-solved from the previous stage's solution with the block-wise exact
+  Hessian and with Ipopt's limited-memory quasi-Newton (same NLP, same start).
 
 Numbers go to stdout (and to --json); run it on a quiet machine, twice (the first run of
 a fresh checkout also compiles).
@@ -21,6 +22,7 @@ import dataclasses
 import json
 import time
 from pathlib import Path
+from typing import Any
 
 from monoped.config import config_from_dict
 from monoped.homotopy import run_homotopy
@@ -37,6 +39,7 @@ from monoped.solve import (
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--starts", type=int, default=1)
+    ap.add_argument("--skip-hessian", action="store_true")
     ap.add_argument("--json", type=Path, default=None)
     a = ap.parse_args()
     base = config_from_dict({})
@@ -74,12 +77,20 @@ def main() -> None:
     print(f"warm 0.1 step (v = 1.125): {warm:.1f} s, {wbest.report['iterations']} "
           f"iterations, COT {wbest.report['cot']:.6g}, certified {wbest.report['certified']}")
 
+    if not a.skip_hessian:
+        out["hessian"] = hessian_comparison(config, best, rep)
+    if a.json:
+        a.json.write_text(json.dumps(out, indent=1))
+
+
+def hessian_comparison(config: Any, best: Any, rep: dict) -> dict:
+    """The last stage from the previous stage's solution, once per Hessian."""
     model = build_model(config)
     spec = base_spec(config, model)
     stages = stages_of(config)
     pre = run_homotopy(model, spec, best.homotopy.result.solution, stages[-2:-1],
                        solver_options(config), shooting_options(config, tuple(rep["n_steps"])))
-    out["hessian"] = {}
+    out = {}
     for hess in ("exact", "limited-memory"):
         opts = dataclasses.replace(solver_options(config), hessian_approximation=hess,
                                    max_iterations=3000)
@@ -92,14 +103,13 @@ def main() -> None:
                          shooting_options(config, tuple(rep["n_steps"])), max_resolves=0)
         dt = time.perf_counter() - t
         r = h.result
-        out["hessian"][hess] = {"status": r.status_name, "iterations": r.iterations,
-                                "wall_s": dt, "objective": r.objective,
-                                "ms_per_iteration": 1e3 * dt / max(r.iterations, 1)}
+        out[hess] = {"status": r.status_name, "iterations": r.iterations, "wall_s": dt,
+                     "objective": r.objective,
+                     "ms_per_iteration": 1e3 * dt / max(r.iterations, 1)}
         print(f"last stage, {hess:<14}: {r.status_name}, {r.iterations} iterations, "
               f"{dt:.2f} s ({1e3 * dt / max(r.iterations, 1):.0f} ms each), "
               f"objective {r.objective:.8g}")
-    if a.json:
-        a.json.write_text(json.dumps(out, indent=1))
+    return out
 
 
 if __name__ == "__main__":
