@@ -521,19 +521,19 @@ class MultipleShooting:
         out.multipliers, out.layout = None, ""
         if mult is None or other.n != self.n or mult.constraints.shape[0] != other.m:
             return out
-        index = {name: i for i, name in enumerate(other.row_names)}
         lam = np.zeros(self.m)
-        for i, name in enumerate(self.row_names):
-            j = index.get(name)
-            if j is not None:
-                lam[i] = mult.constraints[j]
+        by_name = np.ones(self.m, dtype=bool)
         before = other.step_samples()
         for key, (rows, pos, spacing) in self.step_samples().items():
+            by_name[rows] = False
             old = before.get(key)
-            if old is None or old[0].size == 0:
-                lam[rows] = 0.0
-                continue
-            lam[rows] = np.interp(pos, old[1], mult.constraints[old[0]] / old[2]) * spacing
+            if old is not None and old[0].size:
+                lam[rows] = np.interp(pos, old[1], mult.constraints[old[0]] / old[2]) * spacing
+        index = {name: i for i, name in enumerate(other.row_names)}
+        for i in np.flatnonzero(by_name).tolist():
+            j = index.get(self.row_names[i])
+            if j is not None:
+                lam[i] = mult.constraints[j]
         out.multipliers = Multipliers(lam, mult.lower.copy(), mult.upper.copy(), mult.mu)
         out.layout = self.layout_key
         return out
