@@ -78,6 +78,7 @@ INDEX_FIELDS = (
 MOTION_KEYS = ("configuration", "cost", "velocity", "coordinates", "initial_state",
                "controls", "parameters", "phase_durations", "cot", "sensitivities")
 SPIKE = 1.25   # a COT this many times both neighbours' is worth another start
+CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")   # Ipopt found an optimum
 
 
 def point_dir(out: Path, configuration: str, cost: str, v: float) -> Path:
@@ -363,8 +364,15 @@ class StudyRun:
         if doc is not None:
             front.donor, front.donor_task = doc, self.produced.get(p)
             front.failures, front.reached = 0, True
-        else:
-            front.failures += front.reached
+            return
+        front.failures += front.reached
+        doc = self._doc(p)
+        if front.donor is None and doc is not None and doc.get("solution") and \
+                doc.get("status") in CONVERGED:
+            # an optimum whose certificate failed narrowly (a seed's node deviation of
+            # a few 1e-6) is still the best start of its neighbours, whose own
+            # certificates decide; without it the chain would start cold at every speed
+            front.donor, front.donor_task = doc, self.produced.get(p)
 
     def _advance(self, front: _Front) -> None:
         limit = self.config.study.give_up_after

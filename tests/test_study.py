@@ -166,7 +166,8 @@ def test_a_study_runs_on_a_local_dask_cluster(tmp_path):
 def stand_in(outcome, calls):
     """A stand-in of `monoped.continuation.solve_task`: tries the task's starts in its
     order (donor, alternates, built-in guess; stopping at the first certified one) with
-    ``outcome(v, label, donor) -> (certified, cot, basin)``, each call logged."""
+    ``outcome(v, label, donor) -> (certified, cot, basin[, converged])`` (an uncertified
+    start converged with ``converged`` true, else infeasible), each call logged."""
     from monoped.solve import report_rank
 
     def solve_task(task):
@@ -177,11 +178,12 @@ def stand_in(outcome, calls):
             starts.append((task.get("cold_label", "built-in guess"), None))
         for label, donor in starts:
             calls.append((task["cost"], v, label))
-            ok, cot, basin = outcome(v, label, donor)
+            ok, cot, basin, *converged = outcome(v, label, donor)
+            converged = ok or bool(converged and converged[0])
             hip, leg = task["configuration"].split("/")
             doc = {"configuration": {"hip": hip, "leg": leg}, "cost": task["cost"],
-                   "velocity": v, "certified": ok, "cot": cot if ok else None,
-                   "status": "Solve_Succeeded" if ok else "Infeasible_Problem_Detected",
+                   "velocity": v, "certified": ok, "cot": cot if converged else None,
+                   "status": "Solve_Succeeded" if converged else "Infeasible_Problem_Detected",
                    "start": label, "solution": {"basin": basin}}
             attempts.append({"label": label, "certified": ok, "cot": doc["cot"],
                              "status": doc["status"], "seconds": 1.0,
@@ -272,6 +274,21 @@ def test_a_sweep_gives_up_after_failures_in_a_row(tmp_path, monkeypatch):
         assert "2 speeds before failed in a row" in rows[v]["reason"]
     assert "neighbour pass: warm from v = 0.2 (COT 0.2)" in \
         [lab for _, v, lab in calls if v == 0.1]
+
+
+def test_a_converged_seed_whose_certificate_failed_still_starts_its_chain(tmp_path,
+                                                                          monkeypatch):
+    """The seed converges but is not certified: the sweeps start warm from it (each
+    step's own certificate decides), not from the built-in guess at every speed."""
+    calls, summary = run_stand_in(
+        tmp_path, monkeypatch,
+        lambda v, lab, d: (abs(v - 0.3) > 1e-9, 0.25 if abs(v - 0.3) < 1e-9 else 0.2, "a",
+                           True),
+        {"velocities": [0.2, 0.3, 0.4], "start_velocity": 0.3, "neighbour_passes": 0})
+    first = {v: lab for _, v, lab in reversed(calls)}
+    assert first[0.4] == first[0.2] == "warm from v = 0.3 (COT 0.25)", calls
+    assert not any("built-in" in lab for _, v, lab in calls if v != 0.3)
+    assert summary["certified"] == 2
 
 
 def test_basin_passes_carry_a_lower_basin_along_the_chain(tmp_path, monkeypatch):
