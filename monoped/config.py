@@ -20,6 +20,7 @@ from typing import Any, Literal
 
 import yaml
 
+from monoped.knobs import HopGuess, Stage
 from monoped.parameters import (
     FIXED_BOUNDS,
     FREE_PARAMETER_NAMES,
@@ -136,44 +137,58 @@ class ProblemConfig:
     transcription: Transcription = "lifted"
 
 
+# the library's knobs, whose defaults the YAML's are (one definition, monoped.knobs)
+_STAGE, _START = Stage("stage"), HopGuess()
+
+
 @dataclass(frozen=True)
 class StageConfig:
-    """One homotopy stage (monoped.homotopy.Stage); null keeps the problem's value."""
+    """One homotopy stage (monoped.knobs.Stage, whose defaults these are); null keeps the
+    problem's value."""
 
-    name: str = "stage"
-    objective: Literal["cost", "effort"] = "cost"
-    smoothing: float | None = field(default=None, metadata=_bounds(0.0, 100.0, open_lo=True))
-    parameters: Literal["free", "fixed"] = "free"
-    durations: Literal["free", "fixed"] = "free"
-    motor_limits: bool = True
-    limit_scale: float = field(default=1.0, metadata=_bounds(1.0, 1e6))
-    limit_slack: float = field(default=0.0, metadata=_bounds(0.0, 1e6))
-    proximal_durations: float = field(default=0.0, metadata=_bounds(0.0, 1e9))
+    name: str = _STAGE.name
+    objective: Literal["cost", "effort"] = _STAGE.objective  # type: ignore[assignment]
+    smoothing: float | None = field(default=_STAGE.smoothing,
+                                    metadata=_bounds(0.0, 100.0, open_lo=True))
+    parameters: Literal["free", "fixed"] = _STAGE.parameters  # type: ignore[assignment]
+    durations: Literal["free", "fixed"] = _STAGE.durations  # type: ignore[assignment]
+    motor_limits: bool = _STAGE.motor_limits
+    limit_scale: float = field(default=_STAGE.limit_scale, metadata=_bounds(1.0, 1e6))
+    limit_slack: float = field(default=_STAGE.limit_slack, metadata=_bounds(0.0, 1e6))
+    proximal_durations: float = field(default=_STAGE.proximal_durations,
+                                      metadata=_bounds(0.0, 1e9))
     intervals: IntervalsConfig | None = None
-    max_iterations: int | None = field(default=None, metadata=_bounds(0, 1_000_000))
+    max_iterations: int | None = field(default=_STAGE.max_iterations,
+                                       metadata=_bounds(0, 1_000_000))
     # Ipopt's tol for this stage (null: solver.tolerance); a stage that only finds the way
     # needs no tight optimum
-    tolerance: float | None = field(default=None, metadata=_bounds(0.0, 1.0, open_lo=True))
-    # the integration error its solution must meet (state-scale units); .inf: unchecked
-    integration_tolerance: float = field(default=1e-3, metadata=_bounds(0.0, math.inf,
-                                                                         open_lo=True))
+    tolerance: float | None = field(default=_STAGE.tolerance,
+                                    metadata=_bounds(0.0, 1.0, open_lo=True))
+    # the integration error its solution must meet (state-scale units); .inf (the
+    # default): unchecked
+    integration_tolerance: float = field(default=_STAGE.integration_tolerance,
+                                         metadata=_bounds(0.0, math.inf, open_lo=True))
     # also solved afresh (Ipopt's default barrier, no multipliers) beside the warm solve;
     # the homotopy goes on from the better of the two
-    restart: bool = False
+    restart: bool = _STAGE.restart
 
 
 @dataclass(frozen=True)
 class StartConfig:
-    """Knobs of the built-in hop guess (monoped.guess.HopGuess); null: derived."""
+    """Knobs of the built-in hop guess (monoped.knobs.HopGuess, whose defaults these are);
+    null: derived."""
 
-    k_l: float = field(default=25.0, metadata=_bounds(1e-4, 1000.0))
-    flight_time: float = field(default=0.6, metadata=_bounds(0.0, 10.0, open_lo=True))
-    stance_fraction: float = field(default=0.8, metadata=_bounds(0.0, 10.0, open_lo=True))
-    leg_length: float = field(default=1.0, metadata=_bounds(0.0, 10.0, open_lo=True))
-    speed_margin: float = field(default=1.5, metadata=_bounds(1.0, 100.0))
-    k_alpha: float | None = field(default=None, metadata=_bounds(1e-4, 1000.0))
-    ubar_alpha: float | None = field(default=None, metadata=_bounds(1e-4, 10.0))
-    ubar_l: float | None = field(default=None, metadata=_bounds(1e-4, 10.0))
+    k_l: float = field(default=_START.k_l, metadata=_bounds(1e-4, 1000.0))
+    flight_time: float = field(default=_START.flight_time,
+                               metadata=_bounds(0.0, 10.0, open_lo=True))
+    stance_fraction: float = field(default=_START.stance_fraction,
+                                   metadata=_bounds(0.0, 10.0, open_lo=True))
+    leg_length: float = field(default=_START.leg_length,
+                              metadata=_bounds(0.0, 10.0, open_lo=True))
+    speed_margin: float = field(default=_START.speed_margin, metadata=_bounds(1.0, 100.0))
+    k_alpha: float | None = field(default=_START.k_alpha, metadata=_bounds(1e-4, 1000.0))
+    ubar_alpha: float | None = field(default=_START.ubar_alpha, metadata=_bounds(1e-4, 10.0))
+    ubar_l: float | None = field(default=_START.ubar_l, metadata=_bounds(1e-4, 10.0))
     # tried only when no start before it returned a certified optimum
     fallback: bool = False
 
@@ -192,14 +207,16 @@ def _default_starts() -> list[StartConfig]:
 
 def _default_homotopy() -> list[StageConfig]:
     """The built-in stages (why these: docs/design.md, Homotopy)."""
+    way = 1e-3     # the integration error of a stage that only finds the way
     stages = [StageConfig("settle", objective="effort", parameters="fixed", motor_limits=False,
-                          proximal_durations=10.0)]
+                          proximal_durations=10.0, integration_tolerance=way)]
     # limits10 frees the morphology: a weak proximal term on the durations keeps Ipopt
     # from wandering through restoration phases on the way to the same optimum
     stages += [StageConfig(f"limits{r:g}", smoothing=1.0, limit_scale=r,
-                           proximal_durations=0.1 if r == 10.0 else 0.0)
+                           proximal_durations=0.1 if r == 10.0 else 0.0,
+                           integration_tolerance=way)
                for r in (10.0, 5.0, 3.0, 2.0, 1.5, 1.2, 1.0)]
-    stages += [StageConfig("cost0.1", smoothing=0.1),
+    stages += [StageConfig("cost0.1", smoothing=0.1, integration_tolerance=way),
                StageConfig("cost0.01", smoothing=0.01, integration_tolerance=1e-6),
                # warm from eps = 0.01, Ipopt stays in the basin it was in; afresh it can
                # reach a lower one (on the default problem the stiff-leg optimum the CasADi

@@ -27,32 +27,15 @@ a multi-start varies them.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
 from monoped import kernels as kn
+from monoped.knobs import HopGuess
 from monoped.model import Monoped
 from monoped.parameters import FREE_PARAMETER_INDEX
 from shooting.guess import Guess
-
-
-@dataclass(frozen=True)
-class HopGuess:
-    """Knobs of the built-in guess (module docstring). ``k_alpha``/``ubar_*`` of None are
-    derived from the hop's timing; a number overrides."""
-
-    k_l: float = 25.0
-    flight_time: float = 0.3
-    stance_fraction: float = 0.8
-    leg_length: float = 1.0
-    speed_margin: float = 1.5
-    k_alpha: float | None = None
-    ubar_alpha: float | None = None
-    ubar_l: float | None = None
-
-    def but(self, **changes: float) -> HopGuess:
-        return replace(self, **changes)
 
 
 @dataclass(frozen=True)

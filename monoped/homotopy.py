@@ -38,6 +38,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any
 
+from monoped.knobs import Stage
 from monoped.model import Monoped
 from monoped.ocp import EFFORT, StrideSpec, stride_ocp
 from shooting.condensing import transcribe
@@ -45,34 +46,6 @@ from shooting.guess import Guess, resample
 from shooting.refine import integration_error, largest, steps_for_tolerance
 from shooting.solve import OcpResult, SolverOptions, solve
 from shooting.transcription import MultipleShooting, ShootingOptions
-
-
-@dataclass(frozen=True)
-class Stage:
-    """One homotopy stage (module docstring). ``objective``: "cost" (the problem's) or
-    "effort"; ``smoothing`` None keeps the problem's; ``parameters``/``durations``:
-    "free" or "fixed" (at the stage's start values); ``intervals`` re-grids first;
-    ``integration_tolerance`` is what the stage's solution must meet (the integration
-    error estimate of :mod:`shooting.refine`, state-scale units), strict only where an
-    optimum is handed out, loose where a stage only finds the way; ``tolerance`` is Ipopt's
-    ``tol`` for the stage (None: the solver's); ``restart`` also solves
-    the stage afresh (default barrier, no multipliers) beside the warm solve and goes on
-    from the better (the warm solve tends to stay in the previous stage's basin)."""
-
-    name: str
-    objective: str = "cost"
-    smoothing: float | None = None
-    parameters: str = "free"
-    durations: str = "free"
-    motor_limits: bool = True
-    limit_scale: float = 1.0
-    limit_slack: float = 0.0
-    proximal_durations: float = 0.0
-    intervals: tuple[int, int, int] | None = None
-    max_iterations: int | None = None
-    integration_tolerance: float = float("inf")
-    restart: bool = False
-    tolerance: float | None = None   # Ipopt's tol (None: the solver's)
 
 
 @dataclass

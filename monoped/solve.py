@@ -26,7 +26,7 @@ import math
 import os
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -94,9 +94,8 @@ def stages_of(config: Config) -> tuple[Stage, ...]:
     def one(s: StageConfig) -> Stage:
         iv = None if s.intervals is None else (s.intervals.descent, s.intervals.stance,
                                                s.intervals.ascent)
-        return Stage(s.name, s.objective, s.smoothing, s.parameters, s.durations,
-                     s.motor_limits, s.limit_scale, s.limit_slack, s.proximal_durations, iv,
-                     s.max_iterations, s.integration_tolerance, s.restart, s.tolerance)
+        return Stage(**{f.name: getattr(s, f.name) for f in fields(Stage)
+                        if f.name != "intervals"}, intervals=iv)
 
     return tuple(one(s) for s in config.solver.homotopy)
 

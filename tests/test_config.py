@@ -30,6 +30,22 @@ def test_default_yaml_states_exactly_the_schema_defaults():
     assert raw == config_to_dict(Config())
 
 
+def test_a_stage_or_start_entry_left_out_takes_the_librarys_default():
+    """One definition of each knob's default (monoped.knobs): a YAML stage or start that
+    omits a key gets what `Stage` / `HopGuess` give a library user, and the config turns
+    into exactly those objects."""
+    from monoped.knobs import HopGuess, Stage
+    from monoped.solve import stages_of
+
+    cfg = config_from_dict({"solver": {"homotopy": [{"name": "only"}], "starts": [{}]}})
+    assert stages_of(cfg) == (Stage("only"),)
+    start = {f.name: getattr(cfg.solver.starts[0], f.name)
+             for f in dataclasses.fields(HopGuess)}
+    assert HopGuess(**start) == HopGuess()
+    shipped = stages_of(load_config(CONFIGS / "default.yaml"))
+    assert [s.integration_tolerance for s in shipped][-3:] == [1e-3, 1e-6, 1e-7]
+
+
 def test_default_run_is_the_papers_headline_case():
     """Issue 2: the default config is PEA hip, SEA leg, positive motor work, v = 1.025."""
     c = load_config(CONFIGS / "default.yaml")
