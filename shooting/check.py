@@ -6,7 +6,9 @@ d/dp | d/dt]``; a wrong entry does not stop Ipopt, it converges to a wrong point
 
 * :func:`check_kernel` compares one kernel's Jacobian with central differences of its
   values at user-given points and at random points, and reports the worst entries by
-  name (output row, and the state, control or parameter column);
+  name (output row, and the state, control or parameter column); it also fails a kernel
+  that reads past the end of its ``data`` (compiled code has no bounds checks: such a
+  kernel silently computes with whatever lies behind the array);
 * :func:`check_ocp` checks every kernel of an :class:`~shooting.ocp.Ocp` (dynamics,
   Lagrange integrands, guards, jump maps, path, point and terminal kernels) with the
   Ocp's names, at the nodes of a guess and at random perturbations of them;
@@ -79,7 +81,8 @@ def check_kernel(kernel: Any, nx: int, nu: int, npar: int, n_out: int,
     ``output_names`` the outputs.
 
     Returns a :class:`~shooting.result.Result`: ``success``, ``max_error``, ``worst``
-    (the largest errors, :class:`Entry` s), ``points`` (checked), ``skipped``, ``name``
+    (the largest errors, :class:`Entry` s), ``points`` (checked), ``skipped``,
+    ``reads_past_data`` (and ``data_size``), ``name``
     and ``table`` (the worst entries as text).
     """
     data = np.zeros(0) if data is None else np.ascontiguousarray(data, dtype=float)
@@ -124,9 +127,11 @@ def check_kernel(kernel: Any, nx: int, nu: int, npar: int, n_out: int,
                                  float(err[r, c])))
     entries.sort(key=lambda e: -e.error)
     top = _distinct(entries, worst)
-    res = Result(success=bool(checked > 0 and max_error <= tolerance), name=name or
-                 getattr(kernel, "__name__", "kernel"), max_error=max_error,
-                 tolerance=tolerance, worst=top, points=checked, skipped=skipped)
+    past = _reads_past(address, Y, nx, nu, npar, n_out, data)
+    res = Result(success=bool(checked > 0 and max_error <= tolerance and not past),
+                 name=name or getattr(kernel, "__name__", "kernel"), max_error=max_error,
+                 tolerance=tolerance, worst=top, points=checked, skipped=skipped,
+                 reads_past_data=past, data_size=int(data.size))
     res.table = _table(res)
     return res
 
@@ -174,7 +179,8 @@ def check_once(ocp: Any, guess: Any) -> None:
     ``guess``; raises :class:`DerivativeError` with the tables of the failed ones."""
     failed = [r for r in check_ocp(ocp, guess, skip=_checked) if not r.success]
     if failed:
-        raise DerivativeError("kernel Jacobians disagree with central differences:\n" +
+        raise DerivativeError("kernels fail their check (a Jacobian that disagrees with "
+                              "central differences, or a read past the end of data):\n" +
                               "\n".join(r.table for r in failed))
 
 
@@ -235,6 +241,26 @@ def _evaluate(address: int, Y: np.ndarray, nx: int, nu: int, npar: int, n_out: i
     return out, jac
 
 
+def _reads_past(address: int, Y: list[np.ndarray], nx: int, nu: int, npar: int,
+                n_out: int, data: np.ndarray) -> bool:
+    """Does the kernel read past the end of ``data``? Compiled code does not check
+    bounds, so such a kernel returns whatever lies behind the array. It is handed
+    ``data`` as the head of a longer buffer, whose tail is NaN once and a number once:
+    a kernel that reads only ``data`` returns the same values and Jacobian as from
+    ``data`` alone."""
+    if not Y:
+        return False
+    rows = np.array(Y)
+    ref = _evaluate(address, rows, nx, nu, npar, n_out, data, True)
+    for fill in (np.nan, 7.25):
+        buf = np.concatenate([data, np.full(64, fill)])
+        got = _evaluate(address, rows, nx, nu, npar, n_out, buf[:data.size], True)
+        if not all(np.array_equal(a, b, equal_nan=True) for a, b in zip(ref, got,
+                                                                         strict=True)):
+            return True
+    return False
+
+
 def _distinct(entries: list[Entry], k: int) -> list[Entry]:
     """The k worst entries, one per (output, column) pair (its worst point)."""
     seen: set[tuple[str, str]] = set()
@@ -251,6 +277,9 @@ def _distinct(entries: list[Entry], k: int) -> list[Entry]:
 def _table(res: Result) -> str:
     head = (f"{res.name}: {'ok' if res.success else 'WRONG'} (max error {res.max_error:.2e}, "
             f"tolerance {res.tolerance:.0e}, {res.points} points, {res.skipped} skipped)")
+    if res.get("reads_past_data"):
+        head += (f"\n  reads past the end of its data ({res.data_size} entries): its values "
+                 "change with what lies behind the array")
     if not res.worst:
         return head
     lines = [head, f"  {'output':<16} {'column':<16} {'point':>5} {'analytic':>13} "

@@ -28,6 +28,14 @@ def wrong_pendulum_rhs(t, x, u, p, data, out, jac, want_jac):  # noqa: ANN001, A
         jac[1, 0] *= 2.0
 
 
+@njit(cache=True)
+def overrunning_pendulum_rhs(t, x, u, p, data, out, jac, want_jac):  # noqa: ANN001, ANN201
+    """pendulum_rhs plus a term from data[1], one past the end of its one-entry data (a
+    kernel written for a longer data layout than the phase hands it)."""
+    pendulum_rhs(t, x, u, p, data, out, jac, want_jac)
+    out[1] += 0.0 * x[0] + data[1]
+
+
 PENDULUM_DATA = np.array([0.5])                  # the drive amplitude a
 P = [9.81, 0.1, 1.0]                             # g/l, damping, gain
 NAMES = ["theta", "omega", "torque", "g/l", "damping", "gain"]
@@ -51,6 +59,19 @@ def test_a_wrong_entry_is_caught_and_named():
         {("omega'", "theta")}
     assert "omega'" in bad.table and "theta" in bad.table and "WRONG" in bad.table
     assert bad.points == 5          # the given point and 4 random ones
+
+
+def test_a_kernel_reading_past_its_data_is_caught():
+    """Compiled code has no bounds checks: a kernel reading data[1] of a one-entry data
+    computes with whatever lies behind the array. Its Jacobian is right (the term is
+    constant), so only the read past the end can fail it, and the table says so."""
+    ok = check_kernel(pendulum_rhs, 2, 1, 3, 2, PENDULUM_DATA)
+    assert ok.success and not ok.reads_past_data
+    bad = check_kernel(overrunning_pendulum_rhs, 2, 1, 3, 2, PENDULUM_DATA)
+    assert bad.reads_past_data and not bad.success
+    assert "reads past the end of its data (1 entries)" in bad.table
+    # given the data it reads, the same kernel passes
+    assert check_kernel(overrunning_pendulum_rhs, 2, 1, 3, 2, np.array([0.5, 0.0])).success
 
 
 def test_random_points_catch_what_a_given_point_hides():

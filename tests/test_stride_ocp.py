@@ -161,3 +161,20 @@ def test_touchdown_row_holds_the_foot_descending_by_the_margin():
     foot = lambda q: model.foot_position(q)[1]           # noqa: E731
     rate = central_fd(lambda q: np.array([foot(q)]), x[:nq].copy())[0] @ x[nq:]
     assert nlp.evaluate(w, derivatives=False).g[row] == pytest.approx(rate, rel=1e-7)
+
+
+@pytest.mark.parametrize(("hip", "leg"), [("PEA", "SEA"), ("SEA", "PEA")])
+def test_every_stride_kernel_passes_the_librarys_check(hip, leg):
+    """shooting.check_ocp on the stride OCP: every hand-written kernel Jacobian (dynamics,
+    costs, guards, impact, path and point constraints of the three phases) agrees with
+    central differences at the guess's nodes and off them, and none reads past the end
+    of its phase's data."""
+    from shooting.check import check_ocp
+
+    model, nlp, _ = stride_point(hip, leg)
+    guess = hop_guess(model, 0.8, SMALL, HopGuess(flight_time=0.5, k_alpha=3.0))
+    results = check_ocp(nlp.ocp, guess)
+    assert len(results) >= 3 * 4
+    assert all(r.points > 0 for r in results)
+    failed = [r.table for r in results if not r.success]
+    assert not failed, "\n".join(failed)
