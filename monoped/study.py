@@ -332,11 +332,26 @@ class StudyRun:
     def _count(self) -> None:
         done = sum(1 for p in self.points if self._doc(p) is not None)
         el = time.perf_counter() - self.t0
-        now = done - self.done_before
-        left = f"~{el / now * (len(self.points) - done):.0f} s left" if now > 0 and \
-            done < len(self.points) else "estimating time left" if done < len(self.points) \
-            else "all points have a result"
-        self.say(f"{done}/{len(self.points)} points, {el:.0f} s, {left}")
+        self.say(f"{done}/{len(self.points)} points, {el:.0f} s, "
+                 f"{self._left(len(self.points) - done)}")
+
+    def _left(self, points_left: int) -> str:
+        """The sweeps' time left: the seeds in flight at the seeds' median cost, every
+        other point without a result at the steps' (the seeds' until a step is done; a
+        cold seed costs ten warm steps, so one rate for both misjudged it by hours), over
+        the workers. The basin passes come after and are not in it."""
+        if points_left == 0:
+            return "all points have a result"
+        med = {k: statistics.median(v) for k in ("seed", "step")
+               if (v := [t["seconds"] for t in self.tasks if t["kind"] == k])}
+        if not med:
+            return "estimating time left"
+        seeds = sum(1 for t in self.pending.values() if t.kind == "seed")
+        per = med.get("step", med.get("seed", 0.0))
+        n = self.workers or (len(self.pool.scheduler_info().get("workers", ()))
+                             if self._dask else 1)
+        est = (seeds * med.get("seed", per) + max(points_left - seeds, 0) * per) / max(n, 1)
+        return f"~{est:.0f} s left in the sweeps"
 
     # -- sweeps -----------------------------------------------------------------------
     def sweeps(self) -> None:
