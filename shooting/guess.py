@@ -3,7 +3,8 @@
 A :class:`Guess` holds what the NLP's variables are made of: per phase the node states
 (N + 1, nx) and control node values (N + 1, nu), the free parameters and the phase
 durations, and optionally the multipliers of an earlier solve of the *same* NLP (primal-
-dual warm start). :func:`resample` moves a guess onto other grids.
+dual warm start). :func:`resample` moves a guess onto other grids, uniform or not
+(``grids``: node times in normalized phase time, as :attr:`shooting.ocp.OcpPhase.grid`).
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from shooting.ocp import Ocp
+from shooting.ocp import Ocp, node_taus
 
 
 @dataclass
@@ -48,6 +49,8 @@ class Guess:
     multipliers: Multipliers | None = None
     layout: str = ""
     """The NLP layout the multipliers belong to (the transcription's ``layout_key``)."""
+    grids: list[np.ndarray] | None = None
+    """Per phase the node times in normalized phase time (None: uniform grids)."""
 
     def __post_init__(self) -> None:
         self.states = [np.array(s, dtype=float, ndmin=2) for s in self.states]
@@ -60,6 +63,10 @@ class Guess:
         for s, c in zip(self.states, self.controls, strict=True):
             if s.shape[0] != c.shape[0] or s.shape[0] < 2:
                 raise ValueError("states and controls need the same N + 1 >= 2 nodes per phase")
+        if self.grids is not None:
+            self.grids = [np.array(g, dtype=float).reshape(-1) for g in self.grids]
+            if [g.shape[0] for g in self.grids] != [s.shape[0] for s in self.states]:
+                raise ValueError("one grid of N + 1 node times per phase")
 
     @property
     def intervals(self) -> tuple[int, ...]:
@@ -68,16 +75,20 @@ class Guess:
     def copy(self) -> Guess:
         return Guess([s.copy() for s in self.states], [c.copy() for c in self.controls],
                      self.parameters.copy(), self.durations.copy(), self.multipliers,
-                     self.layout)
+                     self.layout, None if self.grids is None else [g.copy() for g in self.grids])
 
     def with_parameters(self, parameters: np.ndarray) -> Guess:
         return replace(self.copy(), parameters=np.asarray(parameters, float).copy(),
                        multipliers=None)
 
+    def taus(self, phase: int) -> np.ndarray:
+        """Node times of a phase in normalized phase time (0 .. 1)."""
+        return node_taus(self.states[phase].shape[0] - 1,
+                         None if self.grids is None else self.grids[phase])
+
     def node_times(self, phase: int) -> np.ndarray:
         """Node times of a phase, relative to its start."""
-        n = self.states[phase].shape[0] - 1
-        return np.linspace(0.0, self.durations[phase], n + 1)
+        return self.durations[phase] * self.taus(phase)
 
     @classmethod
     def from_functions(cls, ocp: Ocp, durations: Sequence[float], parameters: Sequence[float],
@@ -87,13 +98,14 @@ class Guess:
         Ocp's grids; controls default to zero."""
         states, controls = [], []
         for i, ph in enumerate(ocp.phases):
-            taus = np.linspace(0.0, 1.0, ph.intervals + 1)
+            taus = ph.taus
             states.append(np.array([state(i, t) for t in taus], dtype=float))
             if control is None:
                 controls.append(np.zeros((taus.shape[0], ocp.nu)))
             else:
                 controls.append(np.array([control(i, t) for t in taus], dtype=float))
-        return cls(states, controls, np.asarray(parameters, float), np.asarray(durations, float))
+        return cls(states, controls, np.asarray(parameters, float), np.asarray(durations, float),
+                   grids=_grids([ph.taus for ph in ocp.phases]))
 
     def to_dict(self, phase_names: Sequence[str]) -> dict[str, Any]:
         out: dict[str, Any] = {
@@ -112,31 +124,48 @@ class Guess:
     @classmethod
     def from_dict(cls, d: dict[str, Any], phase_names: Sequence[str]) -> Guess:
         phases = d["phases"]
+        durations = np.asarray([d["durations"][n] for n in phase_names], float)
+        # the node times tell a non-uniform grid (older files: uniform, or no times)
+        times = [np.asarray(phases[n].get("times", []), float) for n in phase_names]
+        taus = [t / t[-1] if t.size > 1 and t[-1] > 0 else np.linspace(0, 1, len(
+            phases[n]["states"])) for t, n in zip(times, phase_names, strict=True)]
         g = cls([np.asarray(phases[n]["states"], float) for n in phase_names],
                 [np.asarray(phases[n]["controls"], float) for n in phase_names],
-                np.asarray(d["parameters"], float),
-                np.asarray([d["durations"][n] for n in phase_names], float))
+                np.asarray(d["parameters"], float), durations, grids=_grids(taus))
         if "multipliers" in d:
             g.multipliers = Multipliers.from_dict(d["multipliers"])
             g.layout = str(d.get("layout", ""))
         return g
 
 
-def resample(guess: Guess, intervals: Sequence[int]) -> Guess:
-    """The guess on uniform grids of ``intervals[i]`` intervals per phase: node states and
-    control values interpolated linearly in normalized phase time (exact for the controls
-    where the new grid contains the old nodes). Multipliers are dropped (other NLP)."""
-    if len(intervals) != len(guess.states):
-        raise ValueError("one interval count per phase")
-    states, controls = [], []
-    for s, c, n in zip(guess.states, guess.controls, intervals, strict=True):
-        old = np.linspace(0.0, 1.0, s.shape[0])
-        new = np.linspace(0.0, 1.0, int(n) + 1)
+def _grids(taus: Sequence[np.ndarray]) -> list[np.ndarray] | None:
+    """``taus`` as :attr:`Guess.grids`: None where every one is uniform (the common case
+    stays the plain one)."""
+    uniform = all(np.allclose(t, np.linspace(0.0, 1.0, t.shape[0]), rtol=0.0, atol=1e-12)
+                  for t in taus)
+    return None if uniform else [np.asarray(t, float) for t in taus]
+
+
+def resample(guess: Guess, intervals: Sequence[int],
+             grids: Sequence[Sequence[float] | None] | None = None) -> Guess:
+    """The guess on grids of ``intervals[i]`` intervals per phase (uniform, or the node
+    times ``grids[i]`` in normalized phase time): node states and control values
+    interpolated linearly in normalized phase time (exact for the controls where the new
+    grid contains the old nodes). Multipliers are dropped (other NLP)."""
+    if len(intervals) != len(guess.states) or (grids is not None and
+                                               len(grids) != len(intervals)):
+        raise ValueError("one interval count (and grid) per phase")
+    states, controls, taus = [], [], []
+    for i, (s, c, n) in enumerate(zip(guess.states, guess.controls, intervals, strict=True)):
+        old = guess.taus(i)
+        new = node_taus(int(n), None if grids is None else grids[i])
         states.append(np.stack([np.interp(new, old, s[:, j]) for j in range(s.shape[1])],
                                axis=1))
         controls.append(np.stack([np.interp(new, old, c[:, j]) for j in range(c.shape[1])],
                                  axis=1))
-    return Guess(states, controls, guess.parameters.copy(), guess.durations.copy())
+        taus.append(new)
+    return Guess(states, controls, guess.parameters.copy(), guess.durations.copy(),
+                 grids=_grids(taus))
 
 
 __all__ = ["Guess", "Multipliers", "resample"]

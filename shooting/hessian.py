@@ -21,8 +21,8 @@ kernels, cheap, use central differences of their exact Jacobians: the constraint
 kernels and the objective's terminal (Mayer) terms alike (:class:`~shooting.ocp.TerminalCost`,
 weighted by ``sigma * sign * weight``; the minimum-time term is linear and adds nothing;
 ``sense="maximize"`` flips the sign of every objective block, not the proximal term's).
-The derivatives of the time grid (h = T_i / N,
-t0 = start + k h) are linear maps applied afterwards. Second derivatives come out to
+The derivatives of the time grid (h_k = T_i (tau_k+1 - tau_k),
+t0_k = start + T_i tau_k) are linear maps applied afterwards. Second derivatives come out to
 ~1e-7 relative; Ipopt's Newton steps need no more.
 """
 
@@ -191,10 +191,9 @@ class BlockHessian:
         U = Ug[lay.gidx]
         p = w[nlp.pcols]
         T = w[nlp.tcols]
-        h = T[lay.index] / N
-        t_start = float(T[:lay.index].sum())
-        Z = np.hstack([S[:-1], U[:-1], U[1:], np.tile(p, (N, 1)), np.full((N, 1), h),
-                       (t_start + h * np.arange(N))[:, None]])          # (N, nz)
+        H, T0 = lay.interval_times(T, np.concatenate([[0.0], np.cumsum(T)[:-1]]))
+        Z = np.hstack([S[:-1], U[:-1], U[1:], np.tile(p, (N, 1)), H[:, None],
+                       T0[:, None]])                                    # (N, nz)
         delta = self._deltas(lay)
         active = self._active_z(lay)
         na = active.size
@@ -300,7 +299,7 @@ class BlockHessian:
         n = nodes.size
         T = w[nlp.tcols]
         Ug = w[nlp.uoff:nlp.uoff + nlp.n_controls * nu].reshape(-1, nu)
-        t = float(T[:lay.index].sum()) + T[lay.index] * nodes / lay.N
+        t = float(T[:lay.index].sum()) + T[lay.index] * lay.taus[nodes]
         Y = np.hstack([w[lay.xcols[nodes]], Ug[lay.gidx[nodes]],
                        np.tile(w[nlp.pcols], (n, 1)), t[:, None]])           # (n, ncol)
         d = self._deltas(lay)

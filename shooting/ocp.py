@@ -62,6 +62,13 @@ def _validate(owner: str, m: int, **bounds: Any) -> None:
             _row_bound(value, m, f"{owner}: {name}")
 
 
+def node_taus(intervals: int, grid: Sequence[float] | None = None) -> np.ndarray:
+    """Node times in normalized phase time: ``grid``, or ``intervals`` uniform ones."""
+    if grid is None:
+        return np.linspace(0.0, 1.0, intervals + 1)
+    return np.asarray(grid, dtype=float)
+
+
 def bound_at(bound: BoundProfile, tau: float, m: int, what: str = "bound") -> np.ndarray:
     """The value of a bound (profile) at normalized phase time ``tau``: (m,)."""
     if callable(bound):
@@ -181,7 +188,11 @@ class OcpPhase:
     """One phase: dynamics, shooting grid, duration and state bounds, constraints, cost.
 
     * ``system``: the dynamics (its own ``quad`` is ignored; the integrand is ``lagrange``).
-    * ``intervals``: number of shooting intervals N (uniform in normalized time).
+    * ``intervals``: number of shooting intervals N (uniform in normalized time, unless
+      ``grid`` says otherwise).
+    * ``grid``: the N + 1 node times in normalized phase time, increasing from 0 to 1
+      (None: uniform); :mod:`shooting.regrid` makes such grids where the solution needs
+      them. The lifted transcription only: the condensed one assumes uniform intervals.
     * ``duration``: (lower, upper) bounds of the free duration; equal values fix it.
     * ``state_lower``/``state_upper``: bounds on every node state; ``initial_*`` and
       ``final_*`` tighten them at the first and last node (None: no extra bound).
@@ -221,10 +232,18 @@ class OcpPhase:
     jump: Jump | None = None
     entry_data: Callable[[float, np.ndarray], np.ndarray] | None = None
     state_scale: Bound = 1.0
+    grid: Sequence[float] | None = None
 
     def __post_init__(self) -> None:
         if self.intervals < 1:
             raise ValueError(f"phase {self.name!r}: intervals must be >= 1")
+        if self.grid is not None:
+            tau = np.asarray(self.grid, dtype=float).reshape(-1)
+            if tau.shape[0] != self.intervals + 1 or tau[0] != 0.0 or tau[-1] != 1.0 or \
+                    np.any(np.diff(tau) <= 0.0):
+                raise ValueError(f"phase {self.name!r}: grid needs {self.intervals + 1} "
+                                 "increasing node times from 0 to 1")
+            object.__setattr__(self, "grid", tuple(tau.tolist()))
         lo, hi = (float(v) for v in self.duration)
         if not 0.0 <= lo <= hi:
             raise ValueError(f"phase {self.name!r}: duration bounds need 0 <= lower <= upper,"
@@ -248,6 +267,11 @@ class OcpPhase:
     @property
     def nx(self) -> int:
         return self.system.nx
+
+    @property
+    def taus(self) -> np.ndarray:
+        """The node times in normalized phase time (N + 1,)."""
+        return node_taus(self.intervals, self.grid)
 
     def as_hybrid(self) -> Phase:
         """The phase as the hybrid simulator sees it (ended by its guard, or by its grid
@@ -367,4 +391,4 @@ class Ocp:
 
 
 __all__ = ["INF", "SENSES", "Bound", "BoundProfile", "Ocp", "OcpPhase", "PathConstraint",
-           "PointConstraint", "TerminalCost", "bound_at"]
+           "PointConstraint", "TerminalCost", "bound_at", "node_taus"]

@@ -33,9 +33,7 @@ def integration_error(nlp: MultipleShooting, solution: Guess) -> list[np.ndarray
         if lay.steps is None:
             out.append(np.zeros(N))
             continue
-        h = T[lay.index] / N
-        H = np.full(N, h)
-        T0 = t_start[lay.index] + h * np.arange(N)
+        H, T0 = lay.interval_times(T, t_start)
         ends = []
         for steps in (lay.steps, 2 * lay.steps):
             r = integrate_phase(lay.system, S[:-1], U, solution.parameters, H, T0,

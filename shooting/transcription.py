@@ -41,7 +41,7 @@ import numpy as np
 from shooting import check
 from shooting._points import evaluate_points
 from shooting.contract import kernel_address
-from shooting.guess import Guess, Multipliers
+from shooting.guess import Guess, Multipliers, _grids
 from shooting.integrate import OdeSystem, integrate_phase
 from shooting.ocp import INF, Ocp, OcpPhase, PathConstraint, _row_bound, bound_at
 
@@ -115,6 +115,7 @@ class _PhaseLayout:
     xcols: np.ndarray               # (N + 1, nx) NLP index of every node state
     gidx: np.ndarray                # (N + 1,) global control node of every node
     ucols: np.ndarray               # (N + 1, nu)
+    taus: np.ndarray                # (N + 1,) node times in normalized phase time
     node_cols: np.ndarray           # (N + 1, nx + nu + np + i + 1) local columns of a node
     interval_cols: np.ndarray       # (N, nx + 2 nu + np + i + 1) local columns of an interval
     node_tcoef: np.ndarray          # (N + 1, i + 1) d t_k / d T_j
@@ -133,6 +134,13 @@ class _PhaseLayout:
     def n_steps(self) -> int | tuple[int, ...] | None:
         """The phase's ``ShootingOptions.n_steps`` entry (:func:`phase_step_counts`)."""
         return None if self.steps is None else phase_step_counts(self.steps)
+
+    def interval_times(self, T: np.ndarray, t_start: np.ndarray) -> tuple[np.ndarray,
+                                                                          np.ndarray]:
+        """Every interval's length and absolute start time (N,), (N,), for the phase
+        durations ``T`` and phase start times ``t_start``."""
+        return T[self.index] * np.diff(self.taus), \
+            t_start[self.index] + T[self.index] * self.taus[:-1]
 
 
 @dataclass
@@ -225,15 +233,15 @@ class MultipleShooting:
         for i, ph in enumerate(ocp.phases):
             N = ph.intervals
             ucols = self.uoff + gidx[i][:, None] * nu + np.arange(nu)[None, :]
-            k = np.arange(N + 1)
+            taus = ph.taus
             ones = np.ones((N + 1, i))
-            node_tcoef = np.hstack([ones, (k / N)[:, None]])
+            node_tcoef = np.hstack([ones, taus[:, None]])
             node_cols = np.hstack([x_blocks[i], ucols, np.tile(self.pcols, (N + 1, 1)),
                                    np.tile(self.tcols[:i + 1], (N + 1, 1))])
             itc = np.zeros((N, 2, i + 1))
-            itc[:, 0, i] = 1.0 / N
+            itc[:, 0, i] = np.diff(taus)
             itc[:, 1, :i] = 1.0
-            itc[:, 1, i] = k[:N] / N
+            itc[:, 1, i] = taus[:N]
             interval_cols = np.hstack([x_blocks[i][:N], ucols[:N], ucols[1:],
                                        np.tile(self.pcols, (N, 1)),
                                        np.tile(self.tcols[:i + 1], (N, 1))])
@@ -241,7 +249,7 @@ class MultipleShooting:
                                quad=ph.lagrange, nquad=0 if ph.lagrange is None else 1,
                                name=ph.name, autonomous=ph.system.autonomous)
             lay = _PhaseLayout(i, ph, system, N, ph.nx, x_blocks[i], gidx[i], ucols,
-                               node_cols, interval_cols, node_tcoef, itc,
+                               taus, node_cols, interval_cols, node_tcoef, itc,
                                steps=_interval_steps(self.phase_steps(i), N, ph.name))
             lay.samples = _Samples.of(lay.steps, self._per_phase(
                 self.options.path_samples, i, "path_samples"), self.options.path_stride)
@@ -420,8 +428,10 @@ class MultipleShooting:
                 scale = _row_bound(c.scale, m, f"{c.name}.scale")
                 if nodes.size:
                     r, cc = dense(nodes.size, m, lay.node_cols[nodes])
-                    lo = np.concatenate([bound_at(c.lower, k / N, m, c.name) for k in nodes])
-                    hi = np.concatenate([bound_at(c.upper, k / N, m, c.name) for k in nodes])
+                    lo = np.concatenate([bound_at(c.lower, lay.taus[k], m, c.name)
+                                         for k in nodes])
+                    hi = np.concatenate([bound_at(c.upper, lay.taus[k], m, c.name)
+                                         for k in nodes])
                     names = [f"{ph.name}.{n}@node{k}" for k in nodes for n in rn]
                     blk_n = add(f"{ph.name}.{c.name}@nodes", nodes.size * m, r, cc, lo, hi,
                                 np.tile(scale, nodes.size), names,
@@ -434,7 +444,8 @@ class MultipleShooting:
                     K = sm.size
                     items = lay.interval_cols[sm.interval]
                     r, cc = dense(K, m, items)
-                    taus = (sm.interval + sm.step / lay.steps[sm.interval]) / N
+                    taus = lay.taus[sm.interval] + np.diff(lay.taus)[sm.interval] * \
+                        sm.step / lay.steps[sm.interval]
                     lo = np.concatenate([bound_at(c.lower, t, m, c.name) for t in taus])
                     hi = np.concatenate([bound_at(c.upper, t, m, c.name) for t in taus])
                     # named by the sample's ordinal; a re-solve on other steps carries
@@ -492,6 +503,10 @@ class MultipleShooting:
         if guess.intervals != tuple(lay.N for lay in self.layouts):
             raise ValueError(f"guess has intervals {guess.intervals}, the NLP "
                              f"{tuple(lay.N for lay in self.layouts)}: resample it first")
+        for i, lay in enumerate(self.layouts):
+            if not np.allclose(guess.taus(i), lay.taus, rtol=0.0, atol=1e-12):
+                raise ValueError(f"phase {lay.phase.name}: the guess's node times differ from"
+                                 " the NLP's grid: resample it first")
         w = np.zeros(self.n)
         for lay, s in zip(self.layouts, guess.states, strict=True):
             if s.shape != lay.xcols.shape:
@@ -508,7 +523,7 @@ class MultipleShooting:
         """The guess (solution) a point stands for."""
         return Guess([w[lay.xcols].copy() for lay in self.layouts],
                      [w[lay.ucols].copy() for lay in self.layouts], w[self.pcols].copy(),
-                     w[self.tcols].copy())
+                     w[self.tcols].copy(), grids=_grids([lay.taus for lay in self.layouts]))
 
     def set_proximal(self, reference: Guess | None, states: float = 0.0, controls: float = 0.0,
                      parameters: float = 0.0, durations: float = 0.0) -> None:
@@ -645,9 +660,7 @@ class MultipleShooting:
             N = lay.N
             S = w[lay.xcols]
             U = Ug[lay.gidx]
-            h = T[lay.index] / N
-            H = np.full(N, h)
-            T0 = t_start[lay.index] + h * np.arange(N)
+            H, T0 = lay.interval_times(T, t_start)
             r = integrate_phase(lay.system, S[:-1], U, p, H, T0, method=opt.method,
                                 n_steps=lay.n_steps, rtol=opt.rtol, atol=opt.atol,
                                 max_steps=opt.max_steps, sensitivities=want,
@@ -671,7 +684,7 @@ class MultipleShooting:
             memo: dict = {}
             for c, nodes, blk_n, blk_s in lay.path_blocks:
                 if blk_n is not None:
-                    tk = t_start[lay.index] + T[lay.index] * nodes / N
+                    tk = t_start[lay.index] + T[lay.index] * lay.taus[nodes]
                     out, J = self._points(c.kernel, c.n_out, tk, S[nodes], U[nodes], p,
                                           lay.system.data, want)
                     g[blk_n.rows] = out[:, c.rows].ravel()
@@ -706,7 +719,7 @@ class MultipleShooting:
                 if want:
                     jac[lay.switching.jac] = self._node_local(lay, J, np.array([N])).ravel()
         for pc, lay, node, blk in self.point_blocks:
-            tk = t_start[lay.index] + T[lay.index] * node / lay.N
+            tk = t_start[lay.index] + T[lay.index] * lay.taus[node]
             out, J = self._points(pc.kernel, pc.n_out, np.array([tk]), w[lay.xcols[node]][None],
                                   Ug[lay.gidx[node]][None], p, lay.system.data, want)
             g[blk.rows] = out[0, pc.rows]
@@ -751,7 +764,7 @@ class MultipleShooting:
         terminal (Mayer) terms and, with ``minimum_time``, the total duration
         (:class:`~shooting.ocp.Ocp`)."""
         for tc, lay, node in self.terminal_items:
-            tk = t_start[lay.index] + T[lay.index] * node / lay.N
+            tk = t_start[lay.index] + T[lay.index] * lay.taus[node]
             out, J = self._points(tc.kernel, 1, np.array([tk]), w[lay.xcols[node]][None],
                                   Ug[lay.gidx[node]][None], p, lay.system.data, want)
             f += tc.weight * float(out[0, 0])
