@@ -43,9 +43,10 @@ from monoped.model import Monoped
 from monoped.ocp import EFFORT, StrideSpec, stride_ocp
 from shooting.condensing import transcribe
 from shooting.guess import Guess, resample
+from shooting.nlp import Nlp
 from shooting.refine import integration_error, largest, steps_for_tolerance
 from shooting.solve import OcpResult, SolverOptions, solve
-from shooting.transcription import MultipleShooting, ShootingOptions
+from shooting.transcription import ShootingOptions
 
 
 @dataclass
@@ -85,7 +86,7 @@ class HomotopyResult:
     """The last stage's result and transcription, and the record of every stage."""
 
     result: OcpResult
-    nlp: MultipleShooting
+    nlp: Nlp
     spec: StrideSpec
     stages: list[StageRecord]
     seconds: float
@@ -134,7 +135,7 @@ class _Attempt:
 
     label: str
     result: OcpResult
-    nlp: MultipleShooting
+    nlp: Nlp
     shoot: ShootingOptions
     iterations: int
     resolves: int
@@ -150,10 +151,10 @@ class _Attempt:
 
 def _solve_stage(model: Monoped, spec: StrideSpec, stage: Stage, guess: Guess,
                  solver: SolverOptions, shoot: ShootingOptions, max_resolves: int,
-                 label: str, previous: MultipleShooting | None = None) -> _Attempt:
+                 label: str, previous: Nlp | None = None) -> _Attempt:
     """Solve one stage from ``guess``; re-solve on more steps until its integration error
     meets the stage's tolerance, each re-solve warm from the solution before it
-    (:meth:`MultipleShooting.transfer`). ``previous``: the NLP ``guess`` solved, when this
+    (:meth:`~shooting.nlp.Nlp.transfer`). ``previous``: the NLP ``guess`` solved, when this
     stage is its re-solve on another discretization (warm from it too)."""
     ts = time.perf_counter()
     iterations, resolves = 0, 0
@@ -181,11 +182,11 @@ def _solve_stage(model: Monoped, spec: StrideSpec, stage: Stage, guess: Guess,
         if not result.success:
             err = float("nan")
             break
-        errors = integration_error(nlp, result.solution)
+        errors = integration_error(nlp.lifted, result.solution)
         err = largest(errors)
         if err <= stage.integration_tolerance or resolves >= max_resolves:
             break
-        shoot = replace(shoot, n_steps=steps_for_tolerance(nlp, errors,
+        shoot = replace(shoot, n_steps=steps_for_tolerance(nlp.lifted, errors,
                                                            stage.integration_tolerance))
         guess, previous = result.solution, nlp
         resolves += 1
@@ -202,7 +203,7 @@ def run_homotopy(model: Monoped, base: StrideSpec, guess: Guess, stages: Sequenc
                  solver: SolverOptions, shooting: ShootingOptions, max_resolves: int = 3,
                  log: Callable[[str], None] | None = None,
                  continue_on_iteration_limit: bool = True,
-                 resolve_of: MultipleShooting | None = None) -> HomotopyResult:
+                 resolve_of: Nlp | None = None) -> HomotopyResult:
     """Run ``stages`` from ``guess``; stops at the first stage that fails (a stage before
     the last that ran out of iterations goes on, module docstring). A ``restart``
     stage is solved twice, warm from the previous stage and afresh (Ipopt's default

@@ -43,11 +43,11 @@ from monoped.stride import PHASE_NAMES
 from shooting.certificate import CertificateOptions, certify
 from shooting.guess import Guess
 from shooting.hybrid import control_at
+from shooting.nlp import Nlp
 from shooting.result import Result
 from shooting.solve import SolverOptions
 from shooting.transcription import (
     EvaluationError,
-    MultipleShooting,
     ShootingOptions,
     phase_step_counts,
 )
@@ -250,7 +250,7 @@ _REFINABLE = ("node_states", "sections", "path_constraints", "state_bounds",
               "switching_times")
 
 
-def _refined(nlp: MultipleShooting, cert: Result | None) -> ShootingOptions | None:
+def _refined(nlp: Nlp, cert: Result | None) -> ShootingOptions | None:
     """The shooting options of a re-solve when the certificate failed only where a finer
     discretization can help, else None: twice the steps in a phase whose nodes, switching
     time or section the re-simulation misses, twice the constraint samples everywhere
@@ -267,7 +267,7 @@ def _refined(nlp: MultipleShooting, cert: Result | None) -> ShootingOptions | No
     steps = [lay.steps.copy() for lay in lays]
     opt = nlp.options
     samples = None if opt.path_samples is None else \
-        [int(nlp._per_phase(opt.path_samples, i, "path_samples")) for i in range(len(lays))]
+        [int(nlp.lifted.phase_samples(i)) for i in range(len(lays))]
     stride = opt.path_stride
 
     def denser(i: int) -> None:            # twice the samples of phase i
@@ -364,7 +364,7 @@ def stride_report(config: Config, model: Monoped, hom: HomotopyResult,
     return out
 
 
-def _samples(nlp: MultipleShooting | None) -> dict[str, Any] | None:
+def _samples(nlp: Nlp | None) -> dict[str, Any] | None:
     """The constraint samples of the NLP the result solves (a warm start rebuilds it)."""
     if nlp is None:
         return None

@@ -338,6 +338,7 @@ _BATCH_SIG = types.void(
     _m, _m, _t3, _t3,                    # X_out, Q_out, S_out, SQ_out
     _m, _t3, _t4,                        # s_steps (N, cap+1), x_steps, S_steps
     _t3, _m, _im,                        # ev (N, me, 2 + nx), dte (N, nz), stats (N, 6)
+    _b,                                  # chained
 )
 
 
@@ -345,8 +346,9 @@ _BATCH_SIG = types.void(
 def integrate_batch_core(kernels, A, B, C, E, P, adaptive, grid_flat, grid_ptr, rtol,
                          atol, first_step, max_steps, err_exp, direction, terminal, t0s, hs, X0,
                          U, p, data, want_sens, X_out, Q_out, S_out, SQ_out, s_steps, x_steps,
-                         S_steps, ev, dte, stats):
-    """All intervals of a phase in one call: interval i runs from X0[i] with U[i] -> U[i+1].
+                         S_steps, ev, dte, stats, chained):
+    """All intervals of a phase in one call: interval i runs from X0[i] with U[i] -> U[i+1]
+    (``chained``: interval i > 0 from where interval i - 1 ended, X0[0] the phase's start).
 
     One workspace for all intervals (allocating it per interval cost ~1 us each).
     """
@@ -356,8 +358,9 @@ def integrate_batch_core(kernels, A, B, C, E, P, adaptive, grid_flat, grid_ptr, 
     w = _workspace(B.shape[0], X0.shape[1], U.shape[1], p.shape[0], Q_out.shape[1], want_sens)
     for i in range(X0.shape[0]):
         grid = grid_flat[grid_ptr[i]:grid_ptr[i + 1]]
+        x0 = X_out[i - 1] if chained and i > 0 else X0[i]
         _march(rhs, quad, guard, A, B, C, E, P, adaptive, grid, rtol, atol, first_step, err_exp,
-               direction, terminal, t0s[i], hs[i], X0[i], U[i], U[i + 1], p, data, want_sens,
+               direction, terminal, t0s[i], hs[i], x0, U[i], U[i + 1], p, data, want_sens,
                X_out[i], Q_out[i], S_out[i], SQ_out[i], s_steps[i], x_steps[i], S_steps[i],
                ev[i], dte[i], stats[i], w[0], w[1], w[2], w[3], w[4], w[5], w[6], w[7], w[8],
                w[9], w[10], w[11], w[12], w[13], w[14], w[15], w[16], w[17], w[18], w[19])

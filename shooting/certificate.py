@@ -34,6 +34,7 @@ from shooting._locate import crossed
 from shooting.check import HINT
 from shooting.guess import Guess
 from shooting.hybrid import ControlGrid, HybridSolution, control_at, simulate
+from shooting.nlp import Nlp
 from shooting.ocp import bound_at
 from shooting.result import Result
 from shooting.transcription import MultipleShooting, _row_bound
@@ -56,7 +57,7 @@ def _check(value: float, tolerance: float, **extra: Any) -> dict[str, Any]:
             "passed": bool(value <= tolerance), **extra}
 
 
-def certify(nlp: MultipleShooting, solution: Guess, options: CertificateOptions | None = None,
+def certify(nlp: Nlp, solution: Guess, options: CertificateOptions | None = None,
             quad: Any = None, nquad: int = 0) -> Result:
     """Re-simulate ``solution`` with events and check it (module docstring).
 
@@ -68,6 +69,7 @@ def certify(nlp: MultipleShooting, solution: Guess, options: CertificateOptions 
     """
     opt = options or CertificateOptions()
     ocp = nlp.ocp
+    grid = nlp.lifted      # the phase layouts and their kernels, whichever the transcription
     p = solution.parameters
     T = solution.durations
     phases = [ph.as_hybrid() for ph in ocp.phases]
@@ -106,7 +108,7 @@ def certify(nlp: MultipleShooting, solution: Guess, options: CertificateOptions 
         reasons.append(f"phase {ph.name} ended at t = {t_sim[worst]:.9g} in the "
                        f"re-simulation, {dt[worst]:.3g} {when} the NLP's {t_nlp[worst]:.9g}"
                        + (f": {guard} fired between nodes" if when == "before" else ""))
-    sections = _sections(nlp, solution, sim, n)
+    sections = _sections(grid, solution, sim, n)
     if sections:
         worst_section = max(sections, key=lambda k: sections[k]["value"])
         checks["sections"] = _check(sections[worst_section]["value"],
@@ -115,12 +117,12 @@ def certify(nlp: MultipleShooting, solution: Guess, options: CertificateOptions 
         if not checks["sections"]["passed"]:
             reasons.append(f"phase {worst_section} ends {sections[worst_section]['value']:.3g}"
                            " off its section guard in the re-simulation")
-    node_dev, where, phase = _node_deviation(nlp, solution, sim, n)
+    node_dev, where, phase = _node_deviation(grid, solution, sim, n)
     checks["node_states"] = _check(node_dev, opt.state_tolerance, where=where, phase=phase)
     if not checks["node_states"]["passed"]:
         reasons.append(f"the re-simulated state departs from the NLP's nodes by {node_dev:.3g}"
                        f" (state-scale units) at {where}")
-    path, bounds = _constraint_violations(nlp, solution, sim, n)
+    path, bounds = _constraint_violations(grid, solution, sim, n)
     worst_path = max(path.items(), key=lambda kv: kv[1][0], default=(None, (0.0, "")))
     checks["path_constraints"] = _check(worst_path[1][0], opt.constraint_tolerance,
                                         worst=worst_path[0], where=worst_path[1][1],

@@ -1,11 +1,14 @@
 """MUSCOD-style condensing: the node states inside each phase eliminated from the NLP.
 
-:class:`CondensedShooting` wraps the lifted :class:`~shooting.transcription.MultipleShooting`
-of the same Ocp. Ipopt sees each phase's *start* state, the control node values, the
+:class:`CondensedShooting` implements :class:`~shooting.nlp.Nlp` over the lifted
+:class:`~shooting.transcription.MultipleShooting` of the same Ocp (``self.lifted``, which
+it calls by name). Ipopt sees each phase's *start* state, the control node values, the
 parameters and the durations (``w_c``); the other node states are the forward simulation
-of the phase from its start (``x_{k+1} = F_k(x_k, u_k, u_{k+1}, p, h, t0)``, the lifted
-NLP's own interval integration, so its matching conditions hold exactly), and their
-bounds become constraints. Everything else is the lifted NLP's, through the implicit
+of the phase from its start (``x_{k+1} = F_k(x_k, u_k, u_{k+1}, p, h, t0)``), and their
+bounds become constraints. That simulation *is* the lifted evaluation
+(:meth:`MultipleShooting.evaluate_simulated`: each interval starts where the one before
+it ended, so every interval is integrated once, with its sensitivities, and the matching
+conditions hold exactly). Everything else is the lifted NLP's, through the implicit
 function theorem on its matching conditions ``G(w_s, w_c) = 0``:
 
 * ``dw_s/dw_c = Z = -G_s^-1 G_c`` (G_s: the block-bidiagonal matching Jacobian w.r.t. the
@@ -33,27 +36,31 @@ import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 
 from shooting.guess import Guess
-from shooting.integrate import integrate_phase
+from shooting.nlp import Nlp
 from shooting.ocp import Ocp
 from shooting.transcription import (
     Evaluation,
-    EvaluationError,
     MultipleShooting,
     ShootingOptions,
+    _PhaseLayout,
 )
 
 
-class CondensedShooting:
-    """The condensed NLP of ``ocp`` (module docstring); the interface of
-    :class:`MultipleShooting` (sizes, bounds, scaling, ``evaluate``, names, guesses), so
-    :func:`shooting.solve.solve` and the certificate take either."""
+class CondensedShooting(Nlp):
+    """The condensed NLP of ``ocp`` (module docstring): a :class:`~shooting.nlp.Nlp`, so
+    :func:`shooting.solve.solve`, the certificate and the parametric sensitivity take it
+    as they take the lifted one. ``ocp``, ``layouts`` and ``stats`` are the lifted NLP's
+    (the same Ocp, the same grid; its counters, which this NLP's evaluations advance)."""
 
     def __init__(self, ocp: Ocp, options: ShootingOptions | None = None) -> None:
         # the options as given (a re-solve built from them stays condensed); the lifted
         # NLP underneath integrates by the same options as a lifted one
         self.options = replace(options or ShootingOptions(), transcription="condensed")
         lifted = MultipleShooting(ocp, replace(self.options, transcription="lifted"))
-        self.lifted = lifted
+        self._lifted = lifted
+        self.ocp: Ocp = lifted.ocp
+        self.layouts: list[_PhaseLayout] = lifted.layouts
+        self.stats = lifted.stats
         n = lifted.n
         self.elim = np.concatenate([lay.xcols[1:].ravel() for lay in lifted.layouts])
         self.keep = np.setdiff1d(np.arange(n), self.elim)
@@ -73,47 +80,27 @@ class CondensedShooting:
         self.obj_scaling = lifted.obj_scaling
         self.row_names = [lifted.row_names[i] for i in self.other] + \
             [f"bound:{lifted.variable_name(int(j))}" for j in self.elim[self.bounded]]
-        self.layout_key = lifted.layout_key + "|condensed"
+        self._layout_key = lifted.layout_key + "|condensed"
         self._lifted_rows, self._lifted_cols = lifted.jacobian_structure()
         self._rows, self._cols = self._pattern()
         self.nnz = self._rows.size
         self._cache: Evaluation | None = None
-        self._hessian: Any = None
+        self._hessian: CondensedHessian | None = None
 
-    # everything not condensed (ocp, layouts, options, the kernels' plumbing, stats) is
-    # the lifted NLP's
-    def __getattr__(self, name: str) -> Any:
-        if name == "lifted":
-            raise AttributeError(name)
-        return getattr(self.lifted, name)
+    @property
+    def lifted(self) -> MultipleShooting:
+        """The lifted NLP underneath: the discretization (layouts, step counts, samples)
+        and the kernels' plumbing, for code that needs them (:class:`~shooting.nlp.Nlp`)."""
+        return self._lifted
+
+    @property
+    def layout_key(self) -> str:
+        return self._layout_key
 
     # -- the elimination -------------------------------------------------------------------
     def lifted_point(self, w_c: np.ndarray) -> np.ndarray:
         """The lifted point of ``w_c``: node states by forward simulation of each phase."""
-        lifted = self.lifted
-        opt = lifted.options
-        w = np.zeros(lifted.n)
-        w[self.keep] = w_c
-        p = w[lifted.pcols]
-        T = w[lifted.tcols]
-        t_start = np.concatenate([[0.0], np.cumsum(T)[:-1]])
-        Ug = w[lifted.uoff:lifted.uoff + lifted.n_controls * lifted.nu].reshape(-1, lifted.nu)
-        for lay in lifted.layouts:
-            U = Ug[lay.gidx]
-            h = T[lay.index] / lay.N
-            x = w[lay.xcols[0]]
-            for k in range(lay.N):
-                r = integrate_phase(lay.system, x[None, :], U[k:k + 2], p, [h],
-                                    [t_start[lay.index] + k * h], method=opt.method,
-                                    n_steps=None if lay.steps is None else lay.steps[k:k + 1],
-                                    rtol=opt.rtol, atol=opt.atol, max_steps=opt.max_steps,
-                                    sensitivities=False)
-                if not r.success or not np.all(np.isfinite(r.x)):
-                    raise EvaluationError(f"phase {lay.phase.name}, interval {k}: "
-                                          f"{r.message}")
-                x = r.x[0]
-                w[lay.xcols[k + 1]] = x
-        return w
+        return self.evaluate(w_c, derivatives=False).condensed["lifted_w"]
 
     def _split(self, jac_values: np.ndarray) -> tuple[sp.csr_matrix, sp.csr_matrix,
                                                       sp.csc_matrix, sp.csr_matrix]:
@@ -146,17 +133,13 @@ class CondensedShooting:
         c = self._cache
         if c is not None and (c.jac is not None or not derivatives) and np.array_equal(c.w, w_c):
             return c
-        t0 = time.perf_counter()
-        stats = self.lifted.stats
-        try:
-            w = self.lifted_point(np.asarray(w_c, dtype=float))
-        except EvaluationError:
-            stats["failures"] += 1
-            raise
-        finally:
-            stats["evaluation_time"] += time.perf_counter() - t0
-        want = derivatives or self.lifted.options.eager_derivatives
-        ev = self.lifted.evaluate(w, want)
+        lifted = self.lifted
+        w = np.zeros(lifted.n)
+        w[self.keep] = w_c
+        # the eliminated node states (left 0 here) are the simulation's
+        want = derivatives or lifted.options.eager_derivatives
+        ev = lifted.evaluate_simulated(w, want)
+        w = ev.w
         g = np.concatenate([ev.g[self.other], w[self.elim[self.bounded]]])
         jac = grad = None
         extra: dict[str, Any] = {"lifted_w": w, "lifted": ev}
@@ -166,9 +149,9 @@ class CondensedShooting:
             jac = Jc[self._rows, self._cols]
             grad = ev.grad[self.keep] + Z.T @ ev.grad[self.elim]
             extra.update(Z=Z, lu=lu, Jos=Jos)
-            stats["evaluation_time"] += time.perf_counter() - t1
-        out = Evaluation(np.array(w_c, dtype=float), ev.f, g, grad, jac, ev.phases, ev.lagrange)
-        out.condensed = extra      # type: ignore[attr-defined]
+            self.stats["evaluation_time"] += time.perf_counter() - t1
+        out = Evaluation(np.array(w_c, dtype=float), ev.f, g, grad, jac, ev.phases, ev.lagrange,
+                         condensed=extra)
         self._cache = out
         return out
 
@@ -185,18 +168,18 @@ class CondensedShooting:
         return self.lifted.pack(guess)[self.keep]
 
     def unpack(self, w_c: np.ndarray) -> Guess:
-        return self.lifted.unpack(self.lifted_point(np.asarray(w_c, dtype=float)))
+        return self.lifted.unpack(self.lifted_point(w_c))
 
     def variable_name(self, j: int) -> str:
         return self.lifted.variable_name(int(self.keep[j]))
 
-    def set_proximal(self, reference: Guess | None, **weights: float) -> None:
+    def set_proximal(self, reference: Guess | None, states: float = 0.0, controls: float = 0.0,
+                     parameters: float = 0.0, durations: float = 0.0) -> None:
+        """The lifted NLP's proximal term (:meth:`MultipleShooting.set_proximal`), whose
+        eliminated states' part acts through the simulation."""
         self._cache = None
-        self.lifted.set_proximal(reference, **weights)
-
-    # the lifted NLP's methods that read only sizes, bounds, names and evaluate()
-    clip_to_bounds = MultipleShooting.clip_to_bounds
-    transfer = MultipleShooting.transfer
+        self.lifted.set_proximal(reference, states=states, controls=controls,
+                                 parameters=parameters, durations=durations)
 
     def step_samples(self) -> dict[str, tuple[np.ndarray, np.ndarray, float]]:
         """:meth:`MultipleShooting.step_samples` in this NLP's rows (none is a matching
@@ -205,18 +188,14 @@ class CondensedShooting:
         row[self.other] = np.arange(self.other.size)
         return {key: (row[rows], pos, spacing)
                 for key, (rows, pos, spacing) in self.lifted.step_samples().items()}
-    violations = MultipleShooting.violations
-    binding = MultipleShooting.binding
 
 
 class CondensedHessian:
     """Lower-triangular (dense) Hessian of the condensed Lagrangian (module docstring)."""
 
     def __init__(self, nlp: CondensedShooting) -> None:
-        from shooting.hessian import BlockHessian
-
         self.nlp = nlp
-        self.lifted = BlockHessian(nlp.lifted)
+        self.lifted = nlp.lifted.exact_hessian()
         self.rows, self.cols = np.tril_indices(nlp.n)
         self._lr, self._lc = self.lifted.structure()
 
@@ -226,7 +205,7 @@ class CondensedHessian:
     def values(self, w_c: np.ndarray, lam: np.ndarray, sigma: float) -> np.ndarray:
         nlp = self.nlp
         ev = nlp.evaluate(w_c, derivatives=True)
-        c = ev.condensed       # type: ignore[attr-defined]
+        c = ev.condensed
         Z, lu, Jos = c["Z"], c["lu"], c["Jos"]
         n_o = nlp.other.size
         lam_o = lam[:n_o]
@@ -249,8 +228,7 @@ class CondensedHessian:
         return Hc[self.rows, self.cols]
 
 
-def transcribe(ocp: Ocp, options: ShootingOptions | None = None
-               ) -> MultipleShooting | CondensedShooting:
+def transcribe(ocp: Ocp, options: ShootingOptions | None = None) -> Nlp:
     """The NLP of ``ocp`` by ``options.transcription``: ``lifted`` (every node state a
     variable, block-sparse) or ``condensed`` (node states inside a phase eliminated)."""
     transcription = (options or ShootingOptions()).transcription

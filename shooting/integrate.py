@@ -299,8 +299,13 @@ def integrate_phase(system: OdeSystem, X0: Any, U: Any, p: Any, H: Any, T0: Any,
                     grids: list | None = None, rtol: float = 1e-8, atol: float = 1e-10,
                     first_step: float = 0.0, max_steps: int = 2000,
                     sensitivities: bool = True, event: Guard | None = None,
-                    step_sensitivities: bool = False) -> Result:
+                    step_sensitivities: bool = False, chained: bool = False) -> Result:
     """All N shooting intervals of one phase in one jitted call (for the OCP transcription).
+
+    ``chained``: each interval after the first starts where the one before it ended (only
+    ``X0[0]`` is read), the phase simulated from its start through its control nodes:
+    the condensed transcription's node states and their interval derivatives in one call
+    (``jac`` stays each interval's own, w.r.t. its start state).
 
     ``X0`` (N, nx) interval start states, ``U`` (N + 1, nu) control node values, ``H`` (N,)
     durations, ``T0`` (N,) start times; ``n_steps`` fixed steps per interval, one count for
@@ -322,7 +327,7 @@ def integrate_phase(system: OdeSystem, X0: Any, U: Any, p: Any, H: Any, T0: Any,
     p_ = _vec(p, None, "p")
 
     def core(*args: Any) -> None:
-        integrate_batch_core(*args[:19], U_, p_, *args[19:])
+        integrate_batch_core(*args[:19], U_, p_, *args[19:], bool(chained))
 
     return _batch(core, system, X0_, nu, p_.shape[0], H, T0, method, n_steps, grids, rtol, atol,
                   first_step, max_steps, sensitivities, event, step_sensitivities)

@@ -59,11 +59,12 @@ from scipy.sparse.linalg import LinearOperator, onenormest, splu
 from scipy.sparse.linalg import norm as sparse_norm
 
 from shooting.guess import Guess, Multipliers
+from shooting.nlp import Hessian, Nlp
 from shooting.transcription import EvaluationError
 
-NlpBuilder = Callable[[Any], Any]
-"""``make_nlp(theta)``: the NLP (a MultipleShooting or CondensedShooting) of parameter theta,
-with the layout of the one that was solved."""
+NlpBuilder = Callable[[Any], Nlp]
+"""``make_nlp(theta)``: the NLP (either transcription) of parameter theta, with the layout
+of the one that was solved."""
 
 
 @dataclass(frozen=True)
@@ -100,7 +101,7 @@ def activity_tolerance(mu: float | None) -> float:
     return max(1e-6, 30.0 * float(np.sqrt(mu))) if mu is not None and mu > 0.0 else 1e-6
 
 
-def active_set(nlp: Any, w: np.ndarray, g: np.ndarray, mult: Multipliers,
+def active_set(nlp: Nlp, w: np.ndarray, g: np.ndarray, mult: Multipliers,
                multiplier_tol: float = 1e-6, weak_tol: float = 1e-6) -> ActiveSet:
     """Classify rows and bounds at (w, mult) in the units Ipopt works in (the NLP's user
     scaling): held (strongly active) where the multiplier exceeds ``multiplier_tol`` and
@@ -176,7 +177,7 @@ class ParametricSensitivity:
     inertia: tuple[int, int, int] | None
     seconds: float
     dependent: list[str] = field(default_factory=list)
-    nlp: Any = field(repr=False, default=None)
+    nlp: Nlp | None = field(repr=False, default=None)
 
     @property
     def second_order(self) -> bool | None:
@@ -271,18 +272,16 @@ def _bound_rate(plus: np.ndarray, minus: np.ndarray, h: float) -> np.ndarray:
     return np.where(ok, (np.where(ok, plus, 0.0) - np.where(ok, minus, 0.0)) / (2.0 * h), 0.0)
 
 
-def _check_layout(nlp: Any, other: Any) -> None:
+def _check_layout(nlp: Nlp, other: Nlp) -> None:
     if (other.n, other.m) != (nlp.n, nlp.m) or other.layout_key != nlp.layout_key:
         raise ValueError("make_nlp(theta) changed the NLP's layout (variables or rows): a "
                          "parameter of the sensitivity must not")
 
 
-def _lagrange_hessian(nlp: Any, w: np.ndarray, lam: np.ndarray, hessian: Any) -> sp.csc_matrix:
+def _lagrange_hessian(nlp: Nlp, w: np.ndarray, lam: np.ndarray,
+                      hessian: Hessian | None) -> sp.csc_matrix:
     if hessian is None:
-        from shooting.hessian import BlockHessian
-
-        own = getattr(nlp, "exact_hessian", None)
-        hessian = own() if own is not None else BlockHessian(nlp)
+        hessian = nlp.exact_hessian()
     r, c = hessian.structure()
     L = sp.csc_matrix((hessian.values(w, lam, 1.0), (r, c)), shape=(nlp.n, nlp.n))
     return (L + L.T - sp.diags(L.diagonal())).tocsc()
@@ -312,11 +311,11 @@ def _factor(K: sp.csc_matrix, n: int) -> tuple[Any, bool]:
         return splu((K + sp.diags(d)).tocsc()), True
 
 
-def parametric_sensitivity(nlp: Any, w: np.ndarray, multipliers: Multipliers,
+def parametric_sensitivity(nlp: Nlp, w: np.ndarray, multipliers: Multipliers,
                            make_nlp: NlpBuilder, theta: float | Sequence[float] | np.ndarray,
                            names: Sequence[str] | None = None, relative_step: float = 1e-5,
                            multiplier_tol: float = 1e-6, weak_tol: float | None = None,
-                           hessian: Any = None, inertia_limit: int = 2000,
+                           hessian: Hessian | None = None, inertia_limit: int = 2000,
                            regularization: float = 1e-8, dependency_tol: float = 1e-9
                            ) -> ParametricSensitivity:
     """The sensitivity (module docstring) of the optimum ``w`` with Ipopt's ``multipliers``
@@ -325,7 +324,7 @@ def parametric_sensitivity(nlp: Any, w: np.ndarray, multipliers: Multipliers,
     times max(1, |theta_k|). ``multiplier_tol``/``weak_tol``: :func:`active_set`'s (None:
     :func:`activity_tolerance` of the multipliers' mu). ``hessian``: an exact-Hessian
     object of ``nlp`` to reuse (its ``structure()``/``values(w, lambda, sigma)``); by
-    default the NLP's own or a :class:`~shooting.hessian.BlockHessian`.
+    default the NLP's own (:meth:`~shooting.nlp.Nlp.exact_hessian`).
     ``inertia_limit``: the largest reduced KKT matrix whose inertia is computed (dense
     eigenvalues). ``regularization``: delta I added to the Hessian in the NLP's scaled
     variables, relative to its largest entry, so that a flat direction of the optimum (a
@@ -450,7 +449,7 @@ def parametric_sensitivity(nlp: Any, w: np.ndarray, multipliers: Multipliers,
         time.perf_counter() - t_start, _held_names(nlp, act, dependent), nlp)
 
 
-def _held_names(nlp: Any, act: ActiveSet, index: np.ndarray) -> list[str]:
+def _held_names(nlp: Nlp, act: ActiveSet, index: np.ndarray) -> list[str]:
     """Names of held rows (in the order: constraint rows, lower bounds, upper bounds)."""
     k, kl = act.rows.size, act.lower.size
     out = []
@@ -485,8 +484,8 @@ def predict(solution: Guess, sensitivity: ParametricSensitivity,
     return guess
 
 
-def _pair(nlp: Any, make_nlp: NlpBuilder, th: np.ndarray, k: int, h: float, scalar: bool,
-          w: np.ndarray, derivatives: bool) -> list[tuple[Any, Any]]:
+def _pair(nlp: Nlp, make_nlp: NlpBuilder, th: np.ndarray, k: int, h: float, scalar: bool,
+          w: np.ndarray, derivatives: bool) -> list[tuple[Nlp, Any]]:
     """The NLP rebuilt at theta_k +- h (layout checked) and evaluated at ``w``: the two
     sides of a central difference in theta."""
     out = []
@@ -499,7 +498,7 @@ def _pair(nlp: Any, make_nlp: NlpBuilder, th: np.ndarray, k: int, h: float, scal
     return out
 
 
-def _closed(nlp: Any, grad: np.ndarray, A: sp.spmatrix, multipliers: Multipliers
+def _closed(nlp: Nlp, grad: np.ndarray, A: sp.spmatrix, multipliers: Multipliers
             ) -> Multipliers:
     """A copy of ``multipliers`` where a fixed variable's bound multiplier is whatever
     closes its stationarity row (Ipopt treats fixed variables as parameters and may not
@@ -523,7 +522,7 @@ def _envelope(mult: Multipliers, d_f: np.ndarray, d_g: np.ndarray, d_cl: np.ndar
     return d_f + lam @ (d_g - d_b) + mult.lower @ d_lo - mult.upper @ d_hi
 
 
-def envelope_derivatives(nlp: Any, w: np.ndarray, multipliers: Multipliers,
+def envelope_derivatives(nlp: Nlp, w: np.ndarray, multipliers: Multipliers,
                          make_nlp: NlpBuilder, theta: float | Sequence[float] | np.ndarray,
                          relative_step: float = 1e-5) -> np.ndarray:
     """dF*/dtheta of the optimum ``w`` by the envelope theorem alone: two evaluations of

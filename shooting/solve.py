@@ -16,8 +16,9 @@ from typing import Any
 import numpy as np
 
 from shooting.guess import Guess, Multipliers
+from shooting.nlp import Nlp
 from shooting.result import Result
-from shooting.transcription import EvaluationError, MultipleShooting
+from shooting.transcription import EvaluationError
 
 IPOPT_STATUS = {
     0: "Solve_Succeeded", 1: "Solved_To_Acceptable_Level", 2: "Infeasible_Problem_Detected",
@@ -60,7 +61,7 @@ class IpoptProblem:
     """cyipopt's problem object over a transcription (objective, gradient, constraints,
     jacobian, jacobianstructure, intermediate)."""
 
-    def __init__(self, nlp: MultipleShooting,
+    def __init__(self, nlp: Nlp,
                  on_iteration: Callable[[dict[str, float]], bool | None] | None = None) -> None:
         self.nlp = nlp
         self.on_iteration = on_iteration
@@ -104,17 +105,14 @@ class IpoptProblem:
 
 
 class ExactHessianProblem(IpoptProblem):
-    """The adapter with the block-wise exact Hessian of the Lagrangian
-    (:class:`shooting.hessian.BlockHessian`)."""
+    """The adapter with the NLP's exact Hessian of the Lagrangian
+    (:meth:`~shooting.nlp.Nlp.exact_hessian`: the lifted NLP's block-wise one, or the
+    condensed NLP's projection of it)."""
 
-    def __init__(self, nlp: MultipleShooting,
+    def __init__(self, nlp: Nlp,
                  on_iteration: Callable[[dict[str, float]], bool | None] | None = None) -> None:
-        from shooting.hessian import BlockHessian
-
         super().__init__(nlp, on_iteration)
-        # a transcription with its own exact Hessian (condensing) provides it
-        own = getattr(nlp, "exact_hessian", None)
-        self.block_hessian = own() if own is not None else BlockHessian(nlp)
+        self.block_hessian = nlp.exact_hessian()
         self.hessian_time = 0.0
 
     def hessianstructure(self) -> tuple[np.ndarray, np.ndarray]:
@@ -132,7 +130,7 @@ class ExactHessianProblem(IpoptProblem):
             self.hessian_time += time.perf_counter() - t0
 
 
-def _user_objective(nlp: MultipleShooting, value: float) -> float:
+def _user_objective(nlp: Nlp, value: float) -> float:
     """Ipopt's objective (``sign * J``) as the Ocp's objective J (its ``sense``)."""
     if nlp.ocp.sense == "maximize":
         return -float(value)
@@ -149,7 +147,7 @@ class OcpResult(Result):
     ``evaluations``, ``failed_evaluations``, ``history`` (per iteration), ``binding``."""
 
 
-def solve(nlp: MultipleShooting, guess: Guess, options: SolverOptions | None = None,
+def solve(nlp: Nlp, guess: Guess, options: SolverOptions | None = None,
           on_iteration: Callable[[dict[str, float]], bool | None] | None = None) -> OcpResult:
     """Solve the NLP from ``guess`` (warm-started if it carries this NLP's multipliers)."""
     import cyipopt

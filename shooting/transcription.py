@@ -41,8 +41,9 @@ import numpy as np
 from shooting import check
 from shooting._points import evaluate_points
 from shooting.contract import kernel_address
-from shooting.guess import Guess, Multipliers, _grids
+from shooting.guess import Guess, _grids
 from shooting.integrate import OdeSystem, integrate_phase
+from shooting.nlp import Hessian, Nlp
 from shooting.ocp import INF, Ocp, OcpPhase, PathConstraint, _row_bound, bound_at
 
 
@@ -155,10 +156,12 @@ class Evaluation:
     phases: list[Any]
     lagrange: float
     grad_lagrange: np.ndarray | None = None
+    condensed: dict[str, Any] | None = None     # a condensed NLP's elimination at w
 
 
-class MultipleShooting:
-    """The NLP of an :class:`Ocp` by direct multiple shooting (see the module docstring).
+class MultipleShooting(Nlp):
+    """The NLP of an :class:`Ocp` by direct multiple shooting (see the module docstring);
+    the lifted implementation of :class:`~shooting.nlp.Nlp`.
 
     Sizes ``n`` (variables), ``m`` (constraints), ``nnz`` (Jacobian entries); bounds
     ``lower``/``upper`` (variables) and ``cl``/``cu`` (constraints); scaling
@@ -192,7 +195,8 @@ class MultipleShooting:
         self._cache: Evaluation | None = None
         self._check_pending = check.wanted(self.options)
         self._proximal: tuple[np.ndarray, np.ndarray] | None = None
-        self.stats = {"evaluations": 0, "integrations": 0, "failures": 0,
+        self._hessian: Hessian | None = None
+        self.stats = {"evaluations": 0, "integrations": 0, "intervals": 0, "failures": 0,
                       "evaluation_time": 0.0}
 
     # -- variables -----------------------------------------------------------------------
@@ -267,6 +271,11 @@ class MultipleShooting:
         error-controlled)."""
         return self._per_phase(self.options.n_steps, i, "n_steps")
 
+    def phase_samples(self, i: int) -> int | None:
+        """The step-constraint samples per interval of phase i (``ShootingOptions.
+        path_samples``; None: every step)."""
+        return self._per_phase(self.options.path_samples, i, "path_samples")
+
     def _per_phase(self, value: Any, i: int, name: str) -> Any:
         if value is None or isinstance(value, int | np.integer):
             return value
@@ -337,6 +346,19 @@ class MultipleShooting:
 
         text = repr((self.n, self.m, self.nnz, self.row_names))
         return hashlib.sha1(text.encode()).hexdigest()
+
+    @property
+    def lifted(self) -> MultipleShooting:
+        """This NLP (:attr:`shooting.nlp.Nlp.lifted`: the lifted NLP is its own)."""
+        return self
+
+    def exact_hessian(self) -> Hessian:
+        """The block-wise exact Hessian of the Lagrangian (:mod:`shooting.hessian`)."""
+        if self._hessian is None:
+            from shooting.hessian import BlockHessian  # it imports this module
+
+            self._hessian = BlockHessian(self)
+        return self._hessian
 
     # -- constraints ---------------------------------------------------------------------
     def _layout_constraints(self) -> None:
@@ -542,40 +564,6 @@ class MultipleShooting:
         rho[self.tcols] = durations
         self._proximal = (self.pack(reference), rho * self.x_scaling**2)
 
-    def transfer(self, other: MultipleShooting, guess: Guess) -> Guess:
-        """``guess`` (a solution of ``other``) with its multipliers carried over to this NLP,
-        for a re-solve on other step counts or constraint samples: bound multipliers where
-        the variables are the same; constraint multipliers by row name (rows new here
-        start at 0), except those of the path constraints held at integrator steps.
-
-        A sampled path constraint's multipliers approximate its multiplier density
-        times the samples' spacing, so they go over by position in the interval: the
-        density interpolated at the new samples times the new spacing, which keeps the
-        constraint's total force where the samples get denser (carried by sample ordinal,
-        the 5th of 14 samples would hand its multiplier to the 5th of 74, a fifth of the
-        way along, and an active arc's force would multiply)."""
-        mult = guess.multipliers
-        out = guess.copy()
-        out.multipliers, out.layout = None, ""
-        if mult is None or other.n != self.n or mult.constraints.shape[0] != other.m:
-            return out
-        lam = np.zeros(self.m)
-        by_name = np.ones(self.m, dtype=bool)
-        before = other.step_samples()
-        for key, (rows, pos, spacing) in self.step_samples().items():
-            by_name[rows] = False
-            old = before.get(key)
-            if old is not None and old[0].size:
-                lam[rows] = np.interp(pos, old[1], mult.constraints[old[0]] / old[2]) * spacing
-        index = {name: i for i, name in enumerate(other.row_names)}
-        for i in np.flatnonzero(by_name).tolist():
-            j = index.get(self.row_names[i])
-            if j is not None:
-                lam[i] = mult.constraints[j]
-        out.multipliers = Multipliers(lam, mult.lower.copy(), mult.upper.copy(), mult.mu)
-        out.layout = self.layout_key
-        return out
-
     def step_samples(self) -> dict[str, tuple[np.ndarray, np.ndarray, float]]:
         """The rows of the path constraints held at integrator steps, by constraint row
         and interval (``"ascent.l_max@step3"``): their row indices, their positions in
@@ -595,9 +583,6 @@ class MultipleShooting:
                         out[f"{lay.phase.name}.{name}@step{k}"] = (rows[sel, j], pos[sel],
                                                                    spacing)
         return out
-
-    def clip_to_bounds(self, w: np.ndarray) -> np.ndarray:
-        return np.minimum(np.maximum(w, self.lower), self.upper)
 
     # -- evaluation ------------------------------------------------------------------------
     def _address(self, kernel: Any) -> int:
@@ -627,23 +612,43 @@ class MultipleShooting:
         if c is not None and (c.jac is not None or not derivatives) and \
                 np.array_equal(c.w, w):
             return c
-        if self._check_pending:
-            self._check_pending = False
-            check.check_once(self.ocp, self.unpack(np.asarray(w, dtype=float)))
+        return self._evaluate_counted(w, derivatives, simulate=False)
+
+    def evaluate_simulated(self, w: np.ndarray, derivatives: bool = True) -> Evaluation:
+        """All NLP functions at the point whose node states after each phase's first are
+        the forward simulation of the phase from its first node: interval k + 1 starts
+        where interval k ended (w's own later node states are not read), so every interval
+        is integrated once and the matching conditions hold exactly. The evaluation's
+        ``w`` is that point, and it is cached as :meth:`evaluate`'s (the condensed NLP's
+        evaluation, :mod:`shooting.condensing`)."""
+        return self._evaluate_counted(w, derivatives, simulate=True)
+
+    def _evaluate_counted(self, w: np.ndarray, derivatives: bool,
+                          simulate: bool) -> Evaluation:
+        point = np.array(w, dtype=float)
+        # a simulated point's node states are known only after its evaluation
+        if self._check_pending and not simulate:
+            self._check_kernels(point)
         want = derivatives or self.options.eager_derivatives
         t0 = time.perf_counter()
         try:
-            ev = self._evaluate(np.array(w, dtype=float), want)
+            ev = self._evaluate(point, want, simulate)
         except EvaluationError:
             self.stats["failures"] += 1
             raise
         finally:
             self.stats["evaluation_time"] += time.perf_counter() - t0
+        if self._check_pending:
+            self._check_kernels(ev.w)
         self.stats["evaluations"] += 1
         self._cache = ev
         return ev
 
-    def _evaluate(self, w: np.ndarray, want: bool) -> Evaluation:
+    def _check_kernels(self, w: np.ndarray) -> None:
+        self._check_pending = False
+        check.check_once(self.ocp, self.unpack(w))
+
+    def _evaluate(self, w: np.ndarray, want: bool, simulate: bool = False) -> Evaluation:
         opt = self.options
         p = w[self.pcols]
         T = w[self.tcols]
@@ -664,10 +669,14 @@ class MultipleShooting:
             r = integrate_phase(lay.system, S[:-1], U, p, H, T0, method=opt.method,
                                 n_steps=lay.n_steps, rtol=opt.rtol, atol=opt.atol,
                                 max_steps=opt.max_steps, sensitivities=want,
-                                step_sensitivities=step_sens)
+                                step_sensitivities=step_sens, chained=simulate)
             self.stats["integrations"] += 1
+            self.stats["intervals"] += N
             if not r.success or not np.all(np.isfinite(r.x)):
                 raise EvaluationError(f"phase {lay.phase.name}: {r.message}")
+            if simulate:
+                S[1:] = r.x
+                w[lay.xcols[1:]] = r.x
             results.append(r)
             blk = lay.matching
             g[blk.rows] = (r.x - S[1:]).ravel()
@@ -860,26 +869,6 @@ class MultipleShooting:
 
     def jacobian_structure(self) -> tuple[np.ndarray, np.ndarray]:
         return self._rows, self._cols
-
-    # -- reporting -------------------------------------------------------------------------
-    def violations(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Bound violations of the constraints (m,) and of the variables (n,), >= 0."""
-        g = self.evaluate(w, derivatives=False).g
-        vg = np.maximum(np.maximum(self.cl - g, g - self.cu), 0.0)
-        vx = np.maximum(np.maximum(self.lower - w, w - self.upper), 0.0)
-        return vg, vx
-
-    def binding(self, w: np.ndarray, multipliers: np.ndarray | None = None,
-                tol: float = 1e-6) -> list[str]:
-        """Names of the inequality constraints active at w (largest multiplier first)."""
-        g = self.evaluate(w, derivatives=False).g
-        ineq = self.cl < self.cu
-        act = ineq & ((np.abs(g - self.cl) <= tol * np.maximum(1.0, np.abs(self.cl))) |
-                      (np.abs(g - self.cu) <= tol * np.maximum(1.0, np.abs(self.cu))))
-        idx = np.flatnonzero(act)
-        if multipliers is not None:
-            idx = idx[np.argsort(-np.abs(multipliers[idx]))]
-        return [self.row_names[j] for j in idx]
 
 
 def step_z(J: np.ndarray, s: np.ndarray, nx: int, nu: int,

@@ -6,6 +6,8 @@
   constraints.
 * At the point it stands for, the lifted NLP's matching conditions hold to round-off and
   its other constraints and objective are the condensed ones.
+* Both transcriptions implement shooting.nlp.Nlp; the condensed one delegates nothing
+  through __getattr__, and one evaluation integrates each shooting interval once.
 """
 
 import numpy as np
@@ -16,6 +18,7 @@ from monoped import Monoped
 from monoped.ocp import StrideSpec, stride_ocp
 from shooting.condensing import CondensedShooting, transcribe
 from shooting.guess import Multipliers
+from shooting.nlp import Nlp
 from shooting.transcription import ShootingOptions
 
 STEPS = (3, (3, 5, 4, 7), 4)
@@ -108,3 +111,55 @@ def test_condensed_multipliers_carry_over_as_the_lifted_ones():
     assert finer.transfer(nlp, sol_c).layout == finer.layout_key
     np.testing.assert_array_equal(moved_c[:finer.other.size], moved_l[finer.other])
     np.testing.assert_array_equal(moved_c[finer.other.size:], lam_c[nlp.other.size:])
+
+
+def test_condensed_shooting_delegates_nothing_silently():
+    """CondensedShooting has no __getattr__: a lifted-only member (pcols) is reached only
+    through its explicit ``lifted``."""
+    assert all("__getattr__" not in vars(k) for k in CondensedShooting.__mro__)
+    lifted, nlp, _ = condensed_point()
+    assert not hasattr(nlp, "pcols")
+    np.testing.assert_array_equal(nlp.lifted.pcols, lifted.pcols)
+    assert lifted.lifted is lifted
+
+
+def test_both_transcriptions_implement_the_nlp_protocol():
+    """MultipleShooting and CondensedShooting are Nlp's, each defining every member the
+    protocol only declares (the written-once methods are inherited from it)."""
+    written_once = {"clip_to_bounds", "violations", "binding", "transfer"}
+    declared = {name for name, value in vars(Nlp).items()
+                if not name.startswith("_") and (callable(value) or isinstance(value, property))
+                } - written_once
+    lifted, nlp, _ = condensed_point()
+    for obj in (lifted, nlp):
+        assert isinstance(obj, Nlp)
+        for name in declared:
+            assert getattr(type(obj), name) is not vars(Nlp)[name], (type(obj), name)
+        for name in Nlp.__annotations__:
+            assert hasattr(obj, name), (type(obj), name)
+    assert declared >= {"evaluate", "jacobian_structure", "exact_hessian", "pack", "unpack",
+                        "layout_key", "lifted", "set_proximal", "variable_name"}
+
+
+def test_a_condensed_evaluation_integrates_each_interval_once():
+    """A condensed evaluation with derivatives integrates every shooting interval once (one
+    chained integration per phase), and its lifted evaluation is bit for bit the lifted
+    NLP's at the simulated point; its Hessian integrates no interval again."""
+    _, nlp, wc = condensed_point()
+    lifted = nlp.lifted
+    before = dict(lifted.stats)
+    ev = nlp.evaluate(wc)
+    assert lifted.stats["intervals"] - before["intervals"] == sum(lay.N for lay in nlp.layouts)
+    assert lifted.stats["integrations"] - before["integrations"] == len(nlp.layouts)
+    assert lifted.stats["evaluations"] - before["evaluations"] == 1
+    hess = nlp.exact_hessian()
+    hess.values(wc, np.ones(nlp.m), 1.0)
+    assert lifted.stats["intervals"] - before["intervals"] == sum(lay.N for lay in nlp.layouts)
+    # a fresh lifted NLP at that point: its matching rows are exactly 0, all else the same
+    w = ev.condensed["lifted_w"]
+    fresh = transcribe(lifted.ocp, lifted.options).evaluate(w)
+    lev = ev.condensed["lifted"]
+    assert not np.any(fresh.g[nlp.match])
+    for a, b in ((fresh.g, lev.g), (fresh.jac, lev.jac), (fresh.grad, lev.grad)):
+        assert np.array_equal(a, b)
+    assert fresh.f == lev.f
