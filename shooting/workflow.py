@@ -17,12 +17,12 @@ from __future__ import annotations
 
 from typing import Any
 
-from shooting.certificate import CertificateOptions, certify
-from shooting.condensing import transcribe
+from shooting.certificate import CertificateOptions
 from shooting.guess import Guess
 from shooting.ocp import Ocp
+from shooting.regrid import RegridOptions, solve_refined
 from shooting.result import Result
-from shooting.solve import OcpResult, SolverOptions, solve
+from shooting.solve import OcpResult, SolverOptions
 from shooting.transcription import ShootingOptions
 
 EXACT = SolverOptions(hessian_approximation="exact", warm_start_mu=1e-6)
@@ -31,16 +31,20 @@ EXACT = SolverOptions(hessian_approximation="exact", warm_start_mu=1e-6)
 
 def solve_ocp(ocp: Ocp, guess: Guess, options: ShootingOptions | None = None,
               solver: SolverOptions | None = None,
-              certificate: CertificateOptions | None = None,
+              certificate: CertificateOptions | None = None, refine_intervals: int = 0,
+              regrid: RegridOptions | None = None, objective_tolerance: float = 1e-8,
               **certify_args: Any) -> tuple[OcpResult, Result]:
     """Transcribe ``ocp`` by ``options``, solve it from ``guess`` with ``solver`` and
     certify the solution; returns ``(result, certificate)`` (the three calls of the module
     docstring, to be made one by one where the NLP itself is wanted: re-solves, reports).
-    ``certify_args`` go to :func:`~shooting.certificate.certify` (``quad``, ``nquad``)."""
-    nlp = transcribe(ocp, options)
-    result = solve(nlp, guess, solver)
-    cert = certify(nlp, result.solution, certificate, **certify_args)
-    return result, cert
+    ``certify_args`` go to :func:`~shooting.certificate.certify` (``quad``, ``nquad``).
+
+    ``refine_intervals`` > 0: up to that many rounds of refining the shooting grid where
+    the solution needs it (``regrid``'s criteria) and re-solving, until the certificate
+    passes and the objective moves by at most ``objective_tolerance``
+    (:func:`shooting.regrid.solve_refined`; ``result.rounds`` reports each round)."""
+    return solve_refined(ocp, guess, options, solver, certificate, refine_intervals, regrid,
+                         objective_tolerance, **certify_args)
 
 
 __all__ = ["EXACT", "solve_ocp"]
