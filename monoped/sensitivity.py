@@ -39,6 +39,7 @@ from monoped.ocp import StrideSpec, stride_ocp
 from monoped.parameters import FIXED_PARAMETER_NAMES
 from shooting.condensing import transcribe
 from shooting.guess import Guess
+from shooting.nlp import Nlp
 from shooting.parametric import (
     ParametricSensitivity,
     envelope_derivatives,
@@ -58,7 +59,7 @@ def model_with(model: Monoped, **values: float) -> Monoped:
 
 
 def stride_family(model: Monoped, spec: StrideSpec, options: ShootingOptions,
-                  names: Sequence[str]) -> tuple[np.ndarray, Callable[[np.ndarray], Any]]:
+                  names: Sequence[str]) -> tuple[np.ndarray, Callable[[np.ndarray], Nlp]]:
     """theta0 (the values of ``names``: ``"velocity"`` or fixed parameters) and
     ``make_nlp(theta)``, the stride NLP of theta on ``options``' discretization."""
     unknown = [n for n in names if n != VELOCITY and n not in FIXED_PARAMETER_NAMES]
@@ -67,7 +68,7 @@ def stride_family(model: Monoped, spec: StrideSpec, options: ShootingOptions,
     fixed = model.fixed.as_dict()
     theta0 = np.array([spec.velocity if n == VELOCITY else fixed[n] for n in names], float)
 
-    def make_nlp(theta: np.ndarray) -> Any:
+    def make_nlp(theta: np.ndarray) -> Nlp:
         values = dict(zip(names, np.asarray(theta, float).tolist(), strict=True))
         v = values.pop(VELOCITY, spec.velocity)
         m = model_with(model, **values) if values else model

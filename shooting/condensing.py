@@ -99,8 +99,9 @@ class CondensedShooting(Nlp):
 
     # -- the elimination -------------------------------------------------------------------
     def lifted_point(self, w_c: np.ndarray) -> np.ndarray:
-        """The lifted point of ``w_c``: node states by forward simulation of each phase."""
-        return self.evaluate(w_c, derivatives=False).condensed["lifted_w"]
+        """The lifted point of ``w_c``: node states by forward simulation of each phase
+        (the evaluation's, so a point just evaluated is not simulated again)."""
+        return self.evaluate(w_c, derivatives=False).condensed["lifted_w"].copy()
 
     def _split(self, jac_values: np.ndarray) -> tuple[sp.csr_matrix, sp.csr_matrix,
                                                       sp.csc_matrix, sp.csr_matrix]:
