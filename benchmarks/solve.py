@@ -1,10 +1,14 @@
 """Solver timing on the default problem (PEA hip, SEA leg, positive motor work, v = 1.025).
 
-    python benchmarks/solve.py [--starts 1] [--skip-hessian] [--json PATH]
+    python benchmarks/solve.py [--starts 1] [--skip-hessian] [--skip-warm]
+                               [--transcription lifted|condensed] [--json PATH]
 
 * cold: `solve_stride` from the built-in guess (the first ``--starts`` starts), wall time
   split into kernel loading (first evaluations), evaluation (functions, derivatives,
-  Hessians) and Ipopt's own time, iterations, time per iteration, per stage;
+  Hessians) and Ipopt's own time, iterations, time per iteration, per stage; then the
+  optimum's NLP evaluated afresh (functions and derivatives, and the exact Hessian) at a
+  few points around it, seconds per evaluation (``--transcription``: the
+  ``problem.transcription`` of the solve, to compare lifted and condensed);
 * warm: from that optimum, a 0.1 speed step (v = 1.125) warm-started with its primal and
   dual solution (one stage, Ipopt's warm-start options, mu_init `solver.warm_start_mu`);
 * Hessian (unless ``--skip-hessian``: limited-memory can take 3000 iterations, 20 min): the
@@ -24,6 +28,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from monoped.config import config_from_dict
 from monoped.homotopy import run_homotopy
 from monoped.solve import (
@@ -40,12 +46,14 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--starts", type=int, default=1)
     ap.add_argument("--skip-hessian", action="store_true")
+    ap.add_argument("--skip-warm", action="store_true")
+    ap.add_argument("--transcription", choices=("lifted", "condensed"), default="lifted")
     ap.add_argument("--json", type=Path, default=None)
     a = ap.parse_args()
-    base = config_from_dict({})
+    base = config_from_dict({"problem": {"transcription": a.transcription}})
     config = dataclasses.replace(base, solver=dataclasses.replace(
         base.solver, starts=base.solver.starts[:a.starts]))
-    out: dict = {}
+    out: dict = {"transcription": a.transcription}
 
     t = time.perf_counter()
     best, _ = solve_stride(config)
@@ -64,6 +72,16 @@ def main() -> None:
         print(f"  stage {s['name']:<10} {s['iterations']:5d} it {s['seconds']:6.2f} s "
               f"steps {s['n_steps']}")
 
+    out["evaluation"] = both_transcriptions(best.homotopy.nlp, best.homotopy.result.w)
+    for name, cost in out["evaluation"].items():
+        print(f"  {name:<9} at the optimum: n = {cost['n']}, m = {cost['m']}, per evaluation "
+              f"(functions and derivatives) {1e3 * cost['evaluation_s']:.1f} ms, per exact "
+              f"Hessian {1e3 * cost['hessian_s']:.1f} ms")
+    if a.skip_warm:
+        if a.json:
+            a.json.write_text(json.dumps(out, indent=1))
+        return
+
     sol = best.homotopy.result.solution
     warm_doc = {"solution": sol.to_dict(("descent", "stance", "ascent")),
                 "n_steps": rep["n_steps"], "velocity": 1.025, "source": "cold solve"}
@@ -81,6 +99,41 @@ def main() -> None:
         out["hessian"] = hessian_comparison(config, best, rep)
     if a.json:
         a.json.write_text(json.dumps(out, indent=1))
+
+
+def both_transcriptions(nlp: Any, w: np.ndarray) -> dict:
+    """:func:`evaluation_cost` of the solved NLP and of the other transcription of its
+    Ocp at the same point."""
+    from shooting.condensing import transcribe
+
+    other = transcribe(nlp.ocp, dataclasses.replace(
+        nlp.options, transcription="lifted" if nlp.options.transcription == "condensed"
+        else "condensed"))
+    lifted, condensed = (nlp, other) if other.options.transcription == "condensed" else \
+        (other, nlp)
+    w_lifted = w if nlp is lifted else condensed.lifted_point(w)
+    return {"lifted": evaluation_cost(lifted, w_lifted),
+            "condensed": evaluation_cost(condensed, w_lifted[condensed.keep])}
+
+
+def evaluation_cost(nlp: Any, w: np.ndarray, points: int = 8) -> dict:
+    """Seconds per evaluation with derivatives, and per exact Hessian, of ``nlp`` at
+    ``points`` points around ``w`` (each new, so no cached evaluation is reused)."""
+    rng = np.random.default_rng(0)
+    ws = [nlp.clip_to_bounds(w + 1e-6 * rng.normal(size=w.size) / nlp.x_scaling)
+          for _ in range(points)]
+    hess = nlp.exact_hessian()
+    lam = np.zeros(nlp.m)
+    t_eval = t_hess = 0.0
+    for z in ws:
+        t0 = time.perf_counter()
+        nlp.evaluate(z, True)
+        t1 = time.perf_counter()
+        hess.values(z, lam, 1.0)            # on the evaluation just cached, as Ipopt asks
+        t_eval += t1 - t0
+        t_hess += time.perf_counter() - t1
+    return {"points": points, "n": nlp.n, "m": nlp.m, "evaluation_s": t_eval / points,
+            "hessian_s": t_hess / points}
 
 
 def hessian_comparison(config: Any, best: Any, rep: dict) -> dict:
