@@ -87,7 +87,10 @@ class Guess:
                          None if self.grids is None else self.grids[phase])
 
     def node_times(self, phase: int) -> np.ndarray:
-        """Node times of a phase, relative to its start."""
+        """Node times of a phase, relative to its start (a uniform grid's by linspace, as
+        before non-uniform grids: the certificate's control grid to the bit)."""
+        if self.grids is None:
+            return np.linspace(0.0, self.durations[phase], self.states[phase].shape[0])
         return self.durations[phase] * self.taus(phase)
 
     @classmethod

@@ -299,7 +299,7 @@ class BlockHessian:
         n = nodes.size
         T = w[nlp.tcols]
         Ug = w[nlp.uoff:nlp.uoff + nlp.n_controls * nu].reshape(-1, nu)
-        t = float(T[:lay.index].sum()) + T[lay.index] * lay.taus[nodes]
+        t = lay.node_times(T[lay.index], float(T[:lay.index].sum()), nodes)
         Y = np.hstack([w[lay.xcols[nodes]], Ug[lay.gidx[nodes]],
                        np.tile(w[nlp.pcols], (n, 1)), t[:, None]])           # (n, ncol)
         d = self._deltas(lay)

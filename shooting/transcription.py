@@ -136,12 +136,41 @@ class _PhaseLayout:
         """The phase's ``ShootingOptions.n_steps`` entry (:func:`phase_step_counts`)."""
         return None if self.steps is None else phase_step_counts(self.steps)
 
+    # On a uniform grid (``OcpPhase.grid`` None) the times below are computed as
+    # h = T / N, t_k = start + T k / N, as before non-uniform grids existed: T * diff(tau)
+    # differs from T / N in the last bit, and a study re-run must reproduce its optima.
+
     def interval_times(self, T: np.ndarray, t_start: np.ndarray) -> tuple[np.ndarray,
                                                                           np.ndarray]:
         """Every interval's length and absolute start time (N,), (N,), for the phase
         durations ``T`` and phase start times ``t_start``."""
+        if self.phase.grid is None:
+            h = T[self.index] / self.N
+            return np.full(self.N, h), t_start[self.index] + h * np.arange(self.N)
         return T[self.index] * np.diff(self.taus), \
             t_start[self.index] + T[self.index] * self.taus[:-1]
+
+    def node_times(self, duration: float, start: float, nodes: np.ndarray) -> np.ndarray:
+        """The absolute times of ``nodes`` for the phase's ``duration`` and ``start``."""
+        if self.phase.grid is None:
+            return start + duration * nodes / self.N
+        return start + duration * self.taus[nodes]
+
+    def sample_taus(self, interval: np.ndarray, fraction: np.ndarray) -> np.ndarray:
+        """Normalized phase times of points ``fraction`` of the way through ``interval``."""
+        if self.phase.grid is None:
+            return (interval + fraction) / self.N
+        return self.taus[interval] + np.diff(self.taus)[interval] * fraction
+
+
+
+def _time_coefficients(ph: OcpPhase) -> tuple[np.ndarray, np.ndarray]:
+    """d h_k / d T_i (N,) and d t_k / d T_i (N + 1,) of a phase's own duration (a uniform
+    grid's as 1 / N and k / N: see :meth:`_PhaseLayout.interval_times`)."""
+    if ph.grid is None:
+        return np.full(ph.intervals, 1.0 / ph.intervals), \
+            np.arange(ph.intervals + 1) / ph.intervals
+    return np.diff(ph.taus), ph.taus
 
 
 @dataclass
@@ -238,14 +267,15 @@ class MultipleShooting(Nlp):
             N = ph.intervals
             ucols = self.uoff + gidx[i][:, None] * nu + np.arange(nu)[None, :]
             taus = ph.taus
+            dh, dt = _time_coefficients(ph)
             ones = np.ones((N + 1, i))
-            node_tcoef = np.hstack([ones, taus[:, None]])
+            node_tcoef = np.hstack([ones, dt[:, None]])
             node_cols = np.hstack([x_blocks[i], ucols, np.tile(self.pcols, (N + 1, 1)),
                                    np.tile(self.tcols[:i + 1], (N + 1, 1))])
             itc = np.zeros((N, 2, i + 1))
-            itc[:, 0, i] = np.diff(taus)
+            itc[:, 0, i] = dh
             itc[:, 1, :i] = 1.0
-            itc[:, 1, i] = taus[:N]
+            itc[:, 1, i] = dt[:N]
             interval_cols = np.hstack([x_blocks[i][:N], ucols[:N], ucols[1:],
                                        np.tile(self.pcols, (N, 1)),
                                        np.tile(self.tcols[:i + 1], (N, 1))])
@@ -450,9 +480,9 @@ class MultipleShooting(Nlp):
                 scale = _row_bound(c.scale, m, f"{c.name}.scale")
                 if nodes.size:
                     r, cc = dense(nodes.size, m, lay.node_cols[nodes])
-                    lo = np.concatenate([bound_at(c.lower, lay.taus[k], m, c.name)
+                    lo = np.concatenate([bound_at(c.lower, lay.node_times(1.0, 0.0, k), m, c.name)
                                          for k in nodes])
-                    hi = np.concatenate([bound_at(c.upper, lay.taus[k], m, c.name)
+                    hi = np.concatenate([bound_at(c.upper, lay.node_times(1.0, 0.0, k), m, c.name)
                                          for k in nodes])
                     names = [f"{ph.name}.{n}@node{k}" for k in nodes for n in rn]
                     blk_n = add(f"{ph.name}.{c.name}@nodes", nodes.size * m, r, cc, lo, hi,
@@ -466,8 +496,7 @@ class MultipleShooting(Nlp):
                     K = sm.size
                     items = lay.interval_cols[sm.interval]
                     r, cc = dense(K, m, items)
-                    taus = lay.taus[sm.interval] + np.diff(lay.taus)[sm.interval] * \
-                        sm.step / lay.steps[sm.interval]
+                    taus = lay.sample_taus(sm.interval, sm.step / lay.steps[sm.interval])
                     lo = np.concatenate([bound_at(c.lower, t, m, c.name) for t in taus])
                     hi = np.concatenate([bound_at(c.upper, t, m, c.name) for t in taus])
                     # named by the sample's ordinal; a re-solve on other steps carries
@@ -693,7 +722,7 @@ class MultipleShooting(Nlp):
             memo: dict = {}
             for c, nodes, blk_n, blk_s in lay.path_blocks:
                 if blk_n is not None:
-                    tk = t_start[lay.index] + T[lay.index] * lay.taus[nodes]
+                    tk = lay.node_times(T[lay.index], t_start[lay.index], nodes)
                     out, J = self._points(c.kernel, c.n_out, tk, S[nodes], U[nodes], p,
                                           lay.system.data, want)
                     g[blk_n.rows] = out[:, c.rows].ravel()
@@ -728,7 +757,7 @@ class MultipleShooting(Nlp):
                 if want:
                     jac[lay.switching.jac] = self._node_local(lay, J, np.array([N])).ravel()
         for pc, lay, node, blk in self.point_blocks:
-            tk = t_start[lay.index] + T[lay.index] * lay.taus[node]
+            tk = lay.node_times(T[lay.index], t_start[lay.index], node)
             out, J = self._points(pc.kernel, pc.n_out, np.array([tk]), w[lay.xcols[node]][None],
                                   Ug[lay.gidx[node]][None], p, lay.system.data, want)
             g[blk.rows] = out[0, pc.rows]
@@ -773,7 +802,7 @@ class MultipleShooting(Nlp):
         terminal (Mayer) terms and, with ``minimum_time``, the total duration
         (:class:`~shooting.ocp.Ocp`)."""
         for tc, lay, node in self.terminal_items:
-            tk = t_start[lay.index] + T[lay.index] * lay.taus[node]
+            tk = lay.node_times(T[lay.index], t_start[lay.index], node)
             out, J = self._points(tc.kernel, 1, np.array([tk]), w[lay.xcols[node]][None],
                                   Ug[lay.gidx[node]][None], p, lay.system.data, want)
             f += tc.weight * float(out[0, 0])
