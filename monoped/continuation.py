@@ -174,10 +174,11 @@ class _Outcome:
 
 
 def _attempt(cfg: Config, warm: dict[str, Any] | None, label: str,
-             max_iterations: int | None) -> _Outcome:
+             max_iterations: int | None, first_certified: bool = False) -> _Outcome:
     t0 = time.perf_counter()
     try:
-        best, cands = solve_stride(cfg, warm, warm_iterations=max_iterations)
+        best, cands = solve_stride(cfg, warm, warm_iterations=max_iterations,
+                                   first_certified=first_certified)
     except Exception as err:  # noqa: BLE001 - one start's failure must not stop the point
         return _Outcome({"label": label, "status": "error", "certified": False, "cot": None,
                          "seconds": time.perf_counter() - t0, "iterations": 0,
@@ -259,7 +260,10 @@ def solve_task(task: dict[str, Any]) -> dict[str, Any]:
         log.append(out)
         finals.append(out)
     if task.get("cold") and not any(o.certified for o in finals):
-        out = _attempt(cfg, None, task.get("cold_label", "built-in guess"), None)
+        # a seed tries every start (the chain's basin); a retry stops at its first
+        # certified one
+        out = _attempt(cfg, None, task.get("cold_label", "built-in guess"), None,
+                       first_certified=task.get("donor") is not None)
         log.append(out)
         finals.append(out)
     candidates = [o for o in finals if o.best is not None]

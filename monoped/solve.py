@@ -153,11 +153,14 @@ class Candidate:
 
 
 def solve_stride(config: Config, warm_start: dict[str, Any] | None = None,
-                 log: Log = _silent, warm_iterations: int | None = None
-                 ) -> tuple[Candidate, list[Candidate]]:
+                 log: Log = _silent, warm_iterations: int | None = None,
+                 first_certified: bool = False) -> tuple[Candidate, list[Candidate]]:
     """Solve and certify (module docstring); returns the best candidate and all of them.
     ``warm_iterations`` caps Ipopt's iterations of a warm start's stage (a study's
-    predictor-corrector step: a step that does not converge soon is better halved)."""
+    predictor-corrector step: a step that does not converge soon is better halved).
+    ``first_certified`` stops the multi-start at its first certified start (a study's
+    retry of a point its neighbour's optimum did not reach: any certified optimum will
+    do, the basin passes compare it with its neighbours)."""
     model = build_model(config)
     spec = base_spec(config, model)
     stages = stages_of(config)
@@ -180,7 +183,7 @@ def solve_stride(config: Config, warm_start: dict[str, Any] | None = None,
             jobs.append((f"start {i + 1}", guess, shooting_options(config), stages,
                          start.fallback))
     for label, guess, shoot, job_stages, fallback in jobs:
-        if fallback and any(c.certified for c in candidates):
+        if (fallback or first_certified) and any(c.certified for c in candidates):
             continue
         log(f"{label}{' (fallback: no start so far is certified)' if fallback else ''}:")
         hom = run_homotopy(model, spec, guess, job_stages, solver, shoot, log=log,

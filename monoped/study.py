@@ -13,9 +13,11 @@ back and the client writes them) or in this process.
 2. **Sweeps.** From each certified seed, a sweep up and one down its segment: each next
    speed is a predictor-corrector step from the last certified optimum (its tangent,
    a capped warm stage, halved on failure), then another cost's certified solution at
-   that speed (the constraints do not depend on the cost), then the built-in guess.
-   After ``study.give_up_after`` failed speeds in a row past the sweep's first certified
-   one, the rest of the segment is reported as not attempted.
+   that speed (the constraints do not depend on the cost), then the built-in guess (up
+   to its first certified start). Once a speed has failed from the built-in guess too,
+   the speeds after it get the warm starts only, until one is certified. After
+   ``study.give_up_after`` failed speeds in a row past the sweep's first certified one,
+   the rest of the segment is reported as not attempted.
 3. **Basins.** A sweep follows one basin of local optima. After the sweeps, every point
    is warm-started from each certified neighbour optimum it was not tried from (the same
    chain one grid step either way, primal and dual; the other costs at its speed, primal
@@ -175,6 +177,7 @@ class _Front:
     donor_task: int | None = None
     failures: int = 0
     reached: bool = False
+    cold_failed: bool = False       # the last failed speed failed from the built-in guess too
 
 
 def donor_payload(doc: dict[str, Any]) -> dict[str, Any]:
@@ -378,7 +381,7 @@ class StudyRun:
         doc = self._certified(p)
         if doc is not None:
             front.donor, front.donor_task = doc, self.produced.get(p)
-            front.failures, front.reached = 0, True
+            front.failures, front.reached, front.cold_failed = 0, True, False
             return
         front.failures += front.reached
         doc = self._doc(p)
@@ -402,14 +405,20 @@ class StudyRun:
                 return
             front.indices.pop(0)
             donor = front.donor
-            fields: dict[str, Any] = {"alternates": self._other_costs(p), "cold": True,
+            # past a speed that failed from the built-in guess too, the chain is most
+            # likely past its reach: the next speeds get the warm steps only (a cold
+            # retry at each of give_up_after infeasible speeds cost 5-10 min apiece)
+            cold = donor is None or not front.cold_failed
+            fields: dict[str, Any] = {"alternates": self._other_costs(p), "cold": cold,
                                       "cold_label": "built-in guess" if donor is None
                                       else "retry: built-in guess"}
             if donor is not None:
                 fields.update(donor=donor_payload(donor), donor_label=warm_label(donor))
 
-            def then(fr: _Front = front, q: Point = p) -> None:
+            def then(fr: _Front = front, q: Point = p, tried_cold: bool = cold) -> None:
                 self._account(fr, q)
+                if tried_cold and self._certified(q) is None:
+                    fr.cold_failed = True
                 self._advance(fr)
 
             self._submit("step", p, fields, front.donor_task, then)

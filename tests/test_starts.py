@@ -94,6 +94,19 @@ def test_a_fallback_start_runs_when_no_start_is_certified_and_can_win(scripted):
     assert best.label == "start 2" and best.report["cot"] == 0.2
 
 
+def test_first_certified_stops_the_multi_start_at_its_first_certified_start(scripted):
+    """A study's cold retry (first_certified) ends at the first certified start; a start
+    that fails does not end it."""
+    ran, outcome, _ = scripted
+    cfg = config((0.6, False), (0.9, False), (0.7, False))
+    f = [flight(cfg, i) for i in range(3)]
+    outcome.update({f[0]: None, f[1]: 0.3, f[2]: 0.1})
+    best, candidates = ms.solve_stride(cfg, first_certified=True)
+    assert ran == f[:2] and best.label == "start 2"
+    ran.clear()
+    assert ms.solve_stride(cfg)[0].label == "start 3" and ran == f    # all by default
+
+
 def _stand_in_attempts(monkeypatch, outcomes):
     """`_solve_stage` replaced: the warm / restart solve of a stage ends with the given
     (success, objective); records which guesses it was handed."""

@@ -258,14 +258,18 @@ def test_a_chain_starts_at_start_velocity_and_sweeps_up_then_down(tmp_path, monk
 def test_a_sweep_gives_up_after_failures_in_a_row(tmp_path, monkeypatch):
     """Certified only at 0.2 and 0.3: the failure at 0.1, below the chain's reach from
     the seed 0.1, does not count; after `give_up_after` = 2 failed speeds past the first
-    certified one the sweep stops, and the rest are reported, never dropped."""
+    certified one the sweep stops, and the rest are reported, never dropped; a speed
+    after one that failed from the built-in guess too gets no cold retry."""
     calls, _ = run_stand_in(tmp_path, monkeypatch,
                             lambda v, lab, d: (0.15 < v < 0.35, 0.2, "a"),
                             {"velocities": [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7],
                              "give_up_after": 2, "start_velocity": None})
     assert sorted({v for _, v, _ in calls}) == [0.1, 0.2, 0.3, 0.4, 0.5]
-    assert [lab for _, v, lab in calls if v == 0.5] == ["warm from v = 0.3 (COT 0.2)",
+    # 0.4 failed from the built-in guess too: 0.5, most likely past the chain's reach as
+    # well, gets the warm start only
+    assert [lab for _, v, lab in calls if v == 0.4] == ["warm from v = 0.3 (COT 0.2)",
                                                         "retry: built-in guess"]
+    assert [lab for _, v, lab in calls if v == 0.5] == ["warm from v = 0.3 (COT 0.2)"]
     import monoped.study as st
 
     rows = {float(r["velocity"]): r for r in st.read_index(tmp_path)}
