@@ -46,6 +46,7 @@ BENCHMARKS: dict[str, list[str]] = {
     "casadi_baseline": [],
     "sensitivity": [],
     "parametric": [],
+    "complex_step": [],
 }
 # scripts with a --json that are not benchmarks: the CasADi peer's own solver
 NOT_BENCHMARKS = {"casadi_stride": "the CasADi peer's solver, timed by casadi_baseline.py"}
