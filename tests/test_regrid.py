@@ -12,12 +12,11 @@ on problems with switching controls and a known optimum, double integrator s'' =
 
 import numpy as np
 import pytest
-from numba import njit
 
 from shooting import EXACT, OdeSystem, solve_ocp
 from shooting.examples import effort_quad, linear_data, linear_rhs
 from shooting.guess import Guess
-from shooting.ocp import Ocp, OcpPhase, PathConstraint
+from shooting.ocp import Ocp, OcpPhase
 from shooting.regrid import on_grids
 from shooting.solve import SolverOptions
 from shooting.transcription import ShootingOptions
@@ -26,25 +25,15 @@ TIGHT = SolverOptions(tolerance=1e-10, constraint_tolerance=1e-10)
 RK4 = ShootingOptions("rk4", 2)   # exact for these piecewise-cubic states
 
 
-@njit(cache=True)
-def speed(t, x, u, p, data, out, jac, want_jac):
-    out[0] = x[1]
-    if want_jac:
-        jac[:, :] = 0.0
-        jac[0, 1] = 1.0
-
-
 def cart() -> OdeSystem:
     return OdeSystem(linear_rhs, 2, 1, data=linear_data(
         np.array([[0.0, 1.0], [0.0, 0.0]]), np.array([[0.0], [1.0]]), np.zeros((2, 0)),
         np.zeros(2)))
 
 
-def min_time(intervals: int, d: float = 1.0, top_speed: float | None = None) -> Ocp:
-    path = () if top_speed is None else (PathConstraint(speed, 1, lower=-np.inf,
-                                                        upper=top_speed, name="speed"),)
+def min_time(intervals: int, d: float = 1.0) -> Ocp:
     go = OcpPhase("go", cart(), intervals, (0.1, 10.0), initial_lower=[0, 0],
-                  initial_upper=[0, 0], final_lower=[d, 0], final_upper=[d, 0], path=path)
+                  initial_upper=[0, 0], final_lower=[d, 0], final_upper=[d, 0])
     return Ocp([go], nu=1, np=0, control_lower=-1.0, control_upper=1.0, minimum_time=True)
 
 
