@@ -336,19 +336,21 @@ class StudyRun:
         done = sum(1 for p in self.points if self._doc(p) is not None)
         el = time.perf_counter() - self.t0
         self.say(f"{done}/{len(self.points)} points, {el:.0f} s, "
-                 f"{self._left(len(self.points) - done)}")
+                 f"{self._left(len(self.points) - done, el, done - self.done_before)}")
 
-    def _left(self, points_left: int) -> str:
+    def _left(self, points_left: int, elapsed: float, done_now: int) -> str:
         """The sweeps' time left: the seeds in flight at the seeds' median cost, every
         other point without a result at the steps' (the seeds' until a step is done; a
         cold seed costs ten warm steps, so one rate for both misjudged it by hours), over
-        the workers. The basin passes come after and are not in it."""
+        the workers; before any task is timed, this launch's pace so far. The basin
+        passes come after and are not in it."""
         if points_left == 0:
             return "all points have a result"
         med = {k: statistics.median(v) for k in ("seed", "step")
                if (v := [t["seconds"] for t in self.tasks if t["kind"] == k])}
         if not med:
-            return "estimating time left"
+            return f"~{elapsed / done_now * points_left:.0f} s left" if done_now > 0 \
+                else "estimating time left"
         seeds = sum(1 for t in self.pending.values() if t.kind == "seed")
         per = med.get("step", med.get("seed", 0.0))
         n = self.workers or (len(self.pool.scheduler_info().get("workers", ()))
