@@ -12,6 +12,7 @@ on problems with switching controls and a known optimum, double integrator s'' =
 
 import numpy as np
 import pytest
+from numba import njit
 
 from shooting import EXACT, OdeSystem, solve_ocp
 from shooting.examples import effort_quad, linear_data, linear_rhs
@@ -92,3 +93,37 @@ def test_nonuniform_grid_gives_the_analytic_minimum_energy():
     np.testing.assert_allclose(r.solution.node_times(0), grid)
     with pytest.raises(ValueError, match="node times differ"):
         solve_ocp(ocp, Guess([np.zeros((6, 2))], [np.zeros((6, 1))], [], [1.0]), RK4)
+
+
+@njit(cache=True)
+def speed(t, x, u, p, data, out, jac, want_jac):  # noqa: ANN001, ANN201
+    out[0] = x[1]
+    if want_jac:
+        jac[:, :] = 0.0
+        jac[0, 1] = 1.0
+
+
+def test_a_path_constraint_whose_activity_changes_inside_an_interval_marks_it():
+    """regrid's path criterion on a given motion (no solve): a speed limit 0.6 reached at
+    nodes 2 and 3 of 5 intervals and left at nodes 1 and 4 marks exactly the intervals
+    1 and 3, where its activity changes; a constant control marks nothing else; a speed
+    over the limit at a node marks both intervals at it."""
+    from shooting.ocp import PathConstraint
+    from shooting.regrid import regrid
+    from shooting.transcription import MultipleShooting
+
+    limit = PathConstraint(speed, 1, lower=-np.inf, upper=0.6, name="speed")
+    go = OcpPhase("go", cart(), 5, (0.1, 10.0), path=(limit,))
+    ocp = Ocp([go], nu=1, np=0, control_lower=-1.0, control_upper=1.0)
+    nlp = MultipleShooting(ocp, RK4)
+    v = np.array([0.0, 0.3, 0.6, 0.6, 0.3, 0.0])
+    motion = Guess([np.stack([np.linspace(0, 1, 6), v], axis=1)], [np.zeros((6, 1))], [],
+                   [2.0])
+    r = regrid(nlp, motion)
+    assert [s.tolist() for s in r.split] == [[1, 3]]
+    assert r.reasons == {"control": 0, "bound": 0, "extremum": 0, "path": 2}
+    assert r.intervals == (9,)
+    v[4] = 0.7                                      # over the limit at node 4
+    r = regrid(nlp, Guess([np.stack([np.linspace(0, 1, 6), v], axis=1)],
+                          [np.zeros((6, 1))], [], [2.0]))
+    assert [s.tolist() for s in r.split] == [[1, 3, 4]]
