@@ -12,7 +12,6 @@ on problems with switching controls and a known optimum, double integrator s'' =
 
 import numpy as np
 import pytest
-from numba import njit
 
 from shooting import EXACT, OdeSystem, solve_ocp
 from shooting.examples import effort_quad, linear_data, linear_rhs
@@ -95,24 +94,18 @@ def test_nonuniform_grid_gives_the_analytic_minimum_energy():
         solve_ocp(ocp, Guess([np.zeros((6, 2))], [np.zeros((6, 1))], [], [1.0]), RK4)
 
 
-@njit(cache=True)
-def speed(t, x, u, p, data, out, jac, want_jac):  # noqa: ANN001, ANN201
-    out[0] = x[1]
-    if want_jac:
-        jac[:, :] = 0.0
-        jac[0, 1] = 1.0
-
-
 def test_a_path_constraint_whose_activity_changes_inside_an_interval_marks_it():
     """regrid's path criterion on a given motion (no solve): a speed limit 0.6 reached at
     nodes 2 and 3 of 5 intervals and left at nodes 1 and 4 marks exactly the intervals
     1 and 3, where its activity changes; a constant control marks nothing else; a speed
     over the limit at a node marks both intervals at it."""
+    from shooting.examples import ball_ground_guard
     from shooting.ocp import PathConstraint
     from shooting.regrid import regrid
     from shooting.transcription import MultipleShooting
 
-    limit = PathConstraint(speed, 1, lower=-np.inf, upper=0.6, name="speed")
+    # out = x[1] with its Jacobian: the example ball's height, here the cart's speed
+    limit = PathConstraint(ball_ground_guard, 1, lower=-np.inf, upper=0.6, name="speed")
     go = OcpPhase("go", cart(), 5, (0.1, 10.0), path=(limit,))
     ocp = Ocp([go], nu=1, np=0, control_lower=-1.0, control_upper=1.0)
     nlp = MultipleShooting(ocp, RK4)
