@@ -80,7 +80,6 @@ INDEX_FIELDS = (
 MOTION_KEYS = ("configuration", "cost", "velocity", "coordinates", "initial_state",
                "controls", "parameters", "phase_durations", "cot", "sensitivities")
 SPIKE = 1.25   # a COT this many times both neighbours' is worth another start
-CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")   # Ipopt found an optimum
 
 
 def point_dir(out: Path, configuration: str, cost: str, v: float) -> Path:
@@ -388,7 +387,7 @@ class StudyRun:
         front.failures += front.reached
         doc = self._doc(p)
         if front.donor is None and doc is not None and doc.get("solution") and \
-                doc.get("status") in CONVERGED:
+                doc.get("success"):
             # an optimum whose certificate failed narrowly (a seed's node deviation of
             # a few 1e-6) is still the best start of its neighbours, whose own
             # certificates decide; without it the chain would start cold at every speed

@@ -184,6 +184,7 @@ def stand_in(outcome, calls):
             doc = {"configuration": {"hip": hip, "leg": leg}, "cost": task["cost"],
                    "velocity": v, "certified": ok, "cot": cot if converged else None,
                    "status": "Solve_Succeeded" if converged else "Infeasible_Problem_Detected",
+                   "success": converged,
                    "start": label, "solution": {"basin": basin}}
             attempts.append({"label": label, "certified": ok, "cot": doc["cot"],
                              "status": doc["status"], "seconds": 1.0,
