@@ -107,8 +107,10 @@ def check_kernel(kernel: Any, nx: int, nu: int, npar: int, n_out: int,
     entries: list[Entry] = []
     skipped, checked, max_error = 0, 0, 0.0
     address = kernel_address(kernel)
+    values: list[tuple[np.ndarray, np.ndarray]] = []     # per point, for _reads_past
     for k, y in enumerate(Y):
         out, J = _evaluate(address, y[None, :], nx, nu, npar, n_out, data, True)
+        values.append((out, J))
         h = step * np.maximum(1.0, np.abs(y))
         Yp = y + np.diag(h)
         Ym = y - np.diag(h)
@@ -127,7 +129,7 @@ def check_kernel(kernel: Any, nx: int, nu: int, npar: int, n_out: int,
                                  float(err[r, c])))
     entries.sort(key=lambda e: -e.error)
     top = _distinct(entries, worst)
-    past = _reads_past(address, Y, nx, nu, npar, n_out, data)
+    past = _reads_past(address, Y, values, nx, nu, npar, n_out, data)
     res = Result(success=bool(checked > 0 and max_error <= tolerance and not past),
                  name=name or getattr(kernel, "__name__", "kernel"), max_error=max_error,
                  tolerance=tolerance, worst=top, points=checked, skipped=skipped,
@@ -241,17 +243,18 @@ def _evaluate(address: int, Y: np.ndarray, nx: int, nu: int, npar: int, n_out: i
     return out, jac
 
 
-def _reads_past(address: int, Y: list[np.ndarray], nx: int, nu: int, npar: int,
-                n_out: int, data: np.ndarray) -> bool:
+def _reads_past(address: int, Y: list[np.ndarray], values: list[tuple[np.ndarray,
+                                                                     np.ndarray]],
+                nx: int, nu: int, npar: int, n_out: int, data: np.ndarray) -> bool:
     """Does the kernel read past the end of ``data``? Compiled code does not check
     bounds, so such a kernel returns whatever lies behind the array. It is handed
     ``data`` as the head of a longer buffer, whose tail is NaN once and a number once:
-    a kernel that reads only ``data`` returns the same values and Jacobian as from
-    ``data`` alone."""
+    a kernel that reads only ``data`` returns the same values and Jacobian as it did
+    from ``data`` alone at the points ``Y`` (``values``: those, per point)."""
     if not Y:
         return False
     rows = np.array(Y)
-    ref = _evaluate(address, rows, nx, nu, npar, n_out, data, True)
+    ref = (np.concatenate([o for o, _ in values]), np.concatenate([j for _, j in values]))
     for fill in (np.nan, 7.25):
         buf = np.concatenate([data, np.full(64, fill)])
         got = _evaluate(address, rows, nx, nu, npar, n_out, buf[:data.size], True)
