@@ -163,7 +163,6 @@ class _PhaseLayout:
         return self.taus[interval] + np.diff(self.taus)[interval] * fraction
 
 
-
 def _time_coefficients(ph: OcpPhase) -> tuple[np.ndarray, np.ndarray]:
     """d h_k / d T_i (N,) and d t_k / d T_i (N + 1,) of a phase's own duration (a uniform
     grid's as 1 / N and k / N: see :meth:`_PhaseLayout.interval_times`)."""
