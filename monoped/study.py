@@ -408,7 +408,8 @@ class StudyRun:
             donor = front.donor
             # past a speed that failed from the built-in guess too, the chain is most
             # likely past its reach: the next speeds get the warm steps only (a cold
-            # retry at each of give_up_after infeasible speeds cost 5-10 min apiece)
+            # retry, two full homotopies, at each of give_up_after infeasible speeds
+            # would cost more than the rest of the chain)
             cold = donor is None or not front.cold_failed
             fields: dict[str, Any] = {"alternates": self._other_costs(p), "cold": cold,
                                       "cold_label": "built-in guess" if donor is None

@@ -13,9 +13,8 @@ perturbed quantity are not analytic (branch on ``.real`` instead, and write ``|z
 ``z if z.real >= 0 else -z``). ``data`` stays real; ``out`` is complex.
 
 Cost: ``nx + nu + np + 1`` complex evaluations and four small allocations per Jacobian,
-where a hand-written one reuses the value's subexpressions: on the example pendulum
-(7 columns) 2.4 us per value and Jacobian against 0.10 us hand-written (measured on the
-project's 2-core machine, 20000 points through ``evaluate_points``). Worth it for a first
+where a hand-written one reuses the value's subexpressions, so a call costs several
+times a hand-written one's (``benchmarks/complex_step.py``). Worth it for a first
 model, for checking a hand-written Jacobian, or where the integration is not the
 bottleneck. The kernel is compiled per process (numba does not cache a closure over
 ``value``); the value function itself may be ``cache=True``.
