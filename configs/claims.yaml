@@ -1,17 +1,32 @@
-# The variant study behind claims C1, C3 and C5 (docs/model.md, The paper's claims): the
-# paper's study (configs/paper.yaml) for the three layouts and two costs those claims
-# compare, with the hip damping ratio referred to the hip motor's reflected inertia
-# (b_alpha = 2 zeta_alpha sqrt(k_alpha j_rotor / ubar_alpha^2)) instead of MODEL.md's leg
-# inertia: the paper does not say which inertia its damping ratios refer to.
+# The variant studies behind the paper's claims C1-C3 and C5 (docs/model.md, The paper's
+# claims; results/paper/README.md): configs/paper.yaml's study under model choices the
+# paper leaves open, each in its folder beside results/paper. The base study is
+# results/paper itself (study.variants_only: this launch neither re-runs nor touches it).
 #   monoped-opt study configs/claims.yaml
-#   monoped-opt compare results/paper results/paper-hip-rotor
-model:
-  damping: {hip: rotor_inertia}
+#   monoped-opt compare results/paper results/paper-hip-rotor results/paper-zeta_alpha0 \
+#       results/paper-zeta_alpha0.1 results/paper-zeta_l0.4
+# Which choices: the sensitivities dCOT*/dtheta of results/paper's optima (result.json).
+# C1 (SEA/SEA above PEA/SEA, positive motor work) turns on the hip damping: a PEA hip
+# pays it on the whole swing velocity, a SEA hip only on its spring's deflection rate,
+# and dCOT*/dzeta_alpha is 3.5 times larger for PEA/SEA at v = 0.825-0.925. C5 (PEA/PEA
+# 153 % above PEA/SEA, electrical losses, v = 0.825) moves most toward the paper's sign
+# with the leg damping zeta_l.
 study:
   velocities: {start: 0.025, stop: 1.825, step: 0.1}
-  configurations: [PEA/PEA, PEA/SEA, SEA/SEA]
-  costs: [positive_motor_work, electrical_losses]
-  output: results/paper-hip-rotor
+  configurations: [PEA/SEA, SEA/SEA]
+  costs: [positive_motor_work]
+  output: results/paper
   workers: null
   give_up_after: 3
   start_velocity: 1.025
+  variants_only: true
+  variants:
+    # the hip damping ratio referred to the hip motor's reflected inertia,
+    # b_alpha = 2 zeta_alpha sqrt(k_alpha j_rotor / ubar_alpha^2), not the leg's
+    hip-rotor: {model.damping.hip: rotor_inertia}
+    zeta_alpha0: {model.parameters.zeta_alpha: 0.0}
+    zeta_alpha0.1: {model.parameters.zeta_alpha: 0.1}
+    zeta_l0.4:
+      model.parameters.zeta_l: 0.4
+      study.configurations: [PEA/PEA, PEA/SEA]
+      study.costs: [electrical_losses]

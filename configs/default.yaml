@@ -33,8 +33,8 @@ problem:
     sample_stride: 2          # ... and at least one every this many steps (null: no such floor)
   smoothing: 0.001            # width of the smooth max(., 0) used while solving
   integrator:
-    scheme: rk4               # rk4 | rk8 (fixed steps) | rkf45 | dopri5 (error-controlled)
-    steps_per_interval: 4     # fixed-step schemes: initial count, raised to meet the stages' integration tolerance
+    scheme: rk8               # rk4 | rk8 (fixed steps) | rkf45 | dopri5 (error-controlled)
+    steps_per_interval: 2     # fixed-step schemes: initial count, raised to meet the stages' integration tolerance
     refine: phase             # raise the steps per phase (the same in all its intervals) | per interval
     rtol: 1.0e-8              # error-controlled schemes
     atol: 1.0e-10

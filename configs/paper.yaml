@@ -2,12 +2,6 @@
 # problems, v = 0.025 ... 1.825 in steps of 0.1. Everything else is configs/default.yaml's.
 #   monoped-opt study configs/paper.yaml      (resumes where a killed run stopped)
 #   monoped-opt plot results/paper; monoped-opt compare results/paper
-# The integrator is the 8th-order fixed-step Runge-Kutta at 2 steps per interval: the last
-# stage's 1e-7 integration tolerance needs 149 RK4 steps per ascent interval, 8 of RK8.
-# Side by side on a slice of the study (CHANGELOG), a cold seed cost a third and a warm
-# step half as much, with the same optima to 1e-5 where both found the same basin.
-problem:
-  integrator: {scheme: rk8, steps_per_interval: 2}
 study:
   velocities: {start: 0.025, stop: 1.825, step: 0.1}
   configurations: [PEA/PEA, PEA/SEA, SEA/PEA, SEA/SEA]

@@ -380,11 +380,35 @@ FIGURE_GAPS = ((PMW, "SEA/SEA", "PEA/SEA", (0.325, 0.625, 1.025, 1.425)),
                (EL, "PEA/PEA", "PEA/SEA", (0.325, 0.625, 0.825, 1.025)))
 
 
+def variant_groups(base: Study, variants: Sequence[Study]
+                   ) -> list[tuple[str | None, list[Study], list[float]]]:
+    """The variants grouped for the gap figure: one group per fixed parameter moved alone
+    (name, the base and those variants in the parameter's order, their values), then one
+    of every other variant with the base (None, studies, 0, 1, 2, ...)."""
+    by: dict[str, list[tuple[float, Study]]] = {}
+    other: list[Study] = []
+    for s in variants:
+        moved = one_parameter(base, s)
+        if moved is None:
+            other.append(s)
+        else:
+            by.setdefault(moved[0], []).append((base.parameter(moved[0]) + moved[1], s))
+    groups: list[tuple[str | None, list[Study], list[float]]] = []
+    for name, pts in by.items():
+        pts = sorted([(base.parameter(name), base), *pts], key=lambda t: t[0])
+        groups.append((name, [s for _, s in pts], [x for x, _ in pts]))
+    if other:
+        groups.append((None, [base, *other], [float(i) for i in range(len(other) + 1)]))
+    return groups
+
+
 def gap_figure(folders: Sequence[Path], out: Path) -> list[Path]:
-    """``claims_gaps.{png,pdf}`` in ``out``: the gaps a vs b (%) of FIGURE_GAPS at
-    their speeds against the variants: a numeric axis when every variant moves the same
-    fixed parameter (the base study's tangents dashed where sensitivities exist), the
-    studies in order otherwise. No figure (empty list) without variants."""
+    """``claims_gaps.{png,pdf}`` in ``out``: the gaps a vs b (%) of FIGURE_GAPS at their
+    speeds, one row of panels per group of variants (:func:`variant_groups`): against the
+    parameter for the variants of one fixed parameter, the base study's first-order
+    prediction dashed where sensitivities exist; the studies in order for the others. A
+    panel where no variant of its row has both configurations says so. No figure (empty
+    list) without variants."""
     if len(folders) < 2:
         return []
     import matplotlib
@@ -393,36 +417,36 @@ def gap_figure(folders: Sequence[Path], out: Path) -> list[Path]:
     import matplotlib.pyplot as plt
 
     base = Study.read(Path(folders[0]))
-    studies = [base] + [Study.read(Path(f), base.folder) for f in folders[1:]]
-    moved = [one_parameter(base, s) for s in studies[1:]]
-    numeric = all(m is not None for m in moved) and len({m[0] for m in moved}) == 1
-    name = moved[0][0] if numeric else None
-    if numeric:
-        xs = [base.parameter(name) + (m[1] if m else 0.0) for m in [None, *moved]]
-        order = sorted(range(len(studies)), key=xs.__getitem__)
-        studies, xs = [studies[i] for i in order], [xs[i] for i in order]
-    else:
-        xs = list(range(len(studies)))
-    fig, axes = plt.subplots(1, len(FIGURE_GAPS), figsize=(4.2 * len(FIGURE_GAPS), 3.6),
+    groups = variant_groups(base, [Study.read(Path(f), base.folder) for f in folders[1:]])
+    fig, axes = plt.subplots(len(groups), len(FIGURE_GAPS),
+                             figsize=(4.2 * len(FIGURE_GAPS), 3.6 * len(groups)),
                              squeeze=False)
-    for ax, (cost, a, b, speeds) in zip(axes[0], FIGURE_GAPS, strict=True):
-        for v in speeds:
-            gap = Gap(cost, v, a, b)
-            ys = [gap.value(s) for s in studies]
-            line = ax.plot(xs, ys, "o-" if numeric else "o:", label=f"v = {v:g}")[0]
-            if numeric:
-                span = [min(xs), max(xs)]
-                pred = [gap.predicted(base, name, x - base.parameter(name)) for x in span]
-                if not any(math.isnan(p) for p in pred):
-                    ax.plot(span, pred, "--", color=line.get_color(), lw=0.8)
-        ax.axhline(0.0, color="k", lw=0.6)
-        ax.set_title(f"{a} vs {b}\n{COST_LABEL[cost]}", fontsize=9)
-        ax.set_ylabel("COT gap [%]")
-        if numeric:
-            ax.set_xlabel(name)
-        else:
-            ax.set_xticks(xs, [s.label for s in studies], rotation=30, ha="right", fontsize=8)
-        ax.legend(fontsize=7)
+    for row, (name, studies, xs) in zip(axes, groups, strict=True):
+        for ax, (cost, a, b, speeds) in zip(row, FIGURE_GAPS, strict=True):
+            shown = False
+            for v in speeds:
+                gap = Gap(cost, v, a, b)
+                ys = [gap.value(s) for s in studies]
+                shown |= any(not math.isnan(y) for s, y in zip(studies, ys, strict=True)
+                             if s is not base)
+                line = ax.plot(xs, ys, "o-" if name else "o:", label=f"v = {v:g}")[0]
+                if name is not None:
+                    span = [min(xs), max(xs)]
+                    pred = [gap.predicted(base, name, x - base.parameter(name)) for x in span]
+                    if not any(math.isnan(p) for p in pred):
+                        ax.plot(span, pred, "--", color=line.get_color(), lw=0.8)
+            if not shown:
+                ax.text(0.5, 0.5, "no variant of this row\nsolved both", ha="center",
+                        va="center", transform=ax.transAxes, fontsize=8, color="0.4")
+            ax.axhline(0.0, color="k", lw=0.6)
+            ax.set_title(f"{a} vs {b}\n{COST_LABEL[cost]}", fontsize=9)
+            ax.set_ylabel("COT gap [%]")
+            if name is not None:
+                ax.set_xlabel(f"{name} (base {base.parameter(name):g})")
+            else:
+                ax.set_xticks(xs, [s.label for s in studies], rotation=30, ha="right",
+                              fontsize=8)
+            ax.legend(fontsize=7)
     fig.tight_layout()
     paths = []
     for ext in ("png", "pdf"):
@@ -446,4 +470,4 @@ def compare_claims(folders: Sequence[Path]) -> tuple[str, list[Path]]:
 
 
 __all__ = ["CLAIMS", "Claim", "Gap", "Study", "claims_table", "compare_claims", "gap_figure",
-           "gap_verdict", "one_parameter", "update_section"]
+           "gap_verdict", "one_parameter", "update_section", "variant_groups"]

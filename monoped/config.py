@@ -114,8 +114,10 @@ class ConstraintsConfig:
 
 @dataclass(frozen=True)
 class IntegratorConfig:
-    scheme: Scheme = "rk4"
-    steps_per_interval: int = field(default=4, metadata=_bounds(1, 10000))  # fixed-step schemes
+    # RK8 at 2 steps: the last stage's 1e-7 integration tolerance needs 8 RK8 steps per
+    # ascent interval where RK4 needs 149 (CHANGELOG, 2026-12-17: the study's slice)
+    scheme: Scheme = "rk8"
+    steps_per_interval: int = field(default=2, metadata=_bounds(1, 10000))  # fixed-step schemes
     # raised where the integration error exceeds a stage's tolerance: per interval, or the
     # same for every interval of a phase
     refine: Literal["interval", "phase"] = "phase"
@@ -319,6 +321,9 @@ class StudyConfig:
     # the same study under named model choices, {name: {dotted key: value}}, each in the
     # sibling folder <output>-<name> (monoped.variants)
     variants: dict[str, dict[str, Any]] = field(default_factory=dict)
+    # run the variants only: the base study (study.output) is one made before (the
+    # paper's), whose folder and record a launch of the variants must not touch
+    variants_only: bool = False
 
     def velocity_values(self) -> list[float]:
         if isinstance(self.velocities, VelocityRange):
@@ -638,6 +643,9 @@ def _check_cross_fields(config: Config, file: str) -> None:
         items = getattr(config.study, key)
         if not items:
             raise ConfigError(file, f"study.{key}", "a non-empty list", items)
+    if config.study.variants_only and not config.study.variants:
+        raise ConfigError(file, "study.variants_only", "study.variants to name at least one "
+                          "variant (there is nothing else to run)", True)
     if config.study.variants:
         from monoped.variants import study_configs
 

@@ -112,8 +112,6 @@ def solver_options(config: Config) -> SolverOptions:
 def shooting_options(config: Config, n_steps: Any = None) -> ShootingOptions:
     i = config.problem.integrator
     steps = i.steps_per_interval if n_steps is None else n_steps
-    if i.scheme != "rk4" and n_steps is None:
-        steps = i.steps_per_interval
     return ShootingOptions(method=i.scheme, n_steps=steps, rtol=i.rtol, atol=i.atol,
                            path_samples=config.problem.constraints.samples_per_interval,
                            path_stride=config.problem.constraints.sample_stride,

@@ -7,7 +7,10 @@ sibling folder ``OUT-NAME`` (``results/paper`` -> ``results/paper-zeta0``), so t
 study and its variants sit side by side and ``monoped-opt compare OUT OUT-NAME ...`` reads
 them together. Each variant is a study of its own (resumable in its folder as any study):
 the base configuration with those keys set, validated like a file, without variants of
-its own. ``study.output`` and ``study.variants`` cannot be set by a variant.
+its own. ``study.output``, ``study.variants`` and ``study.variants_only`` cannot be set by a
+variant. With ``study.variants_only`` the base study is not run: its folder holds a study
+made before (``configs/claims.yaml``: the paper's), whose record a launch of its variants
+leaves alone.
 """
 
 from __future__ import annotations
@@ -19,7 +22,7 @@ from typing import Any
 from monoped.config import Config, ConfigError, config_from_dict, config_to_dict
 
 NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+=-]*")
-RESERVED = ("study.output", "study.variants")
+RESERVED = ("study.output", "study.variants", "study.variants_only")
 
 
 def variant_output(output: str, name: str) -> str:
@@ -58,7 +61,7 @@ def variant_config(config: Config, name: str, settings: Mapping[str, Any]) -> Co
             raise ConfigError(file, where, "a key other than " + " and ".join(RESERVED)
                               + " (a variant's output is its sibling folder)", "<reserved>")
         _set(raw, key, value, file, where)
-    raw["study"]["variants"] = {}
+    raw["study"]["variants"], raw["study"]["variants_only"] = {}, False
     raw["study"]["output"] = variant_output(config.study.output, name)
     try:
         return config_from_dict(raw, source=file)
@@ -67,10 +70,12 @@ def variant_config(config: Config, name: str, settings: Mapping[str, Any]) -> Co
 
 
 def study_configs(config: Config) -> list[tuple[str | None, Config]]:
-    """The studies one launch runs: (None, the base study), then (name, config) of each
-    variant in the order given."""
-    return [(None, config)] + [(name, variant_config(config, name, settings))
-                               for name, settings in config.study.variants.items()]
+    """The studies one launch runs: (None, the base study) unless ``study.variants_only``,
+    then (name, config) of each variant in the order given."""
+    base: list[tuple[str | None, Config]] = [] if config.study.variants_only else \
+        [(None, config)]
+    return base + [(name, variant_config(config, name, settings))
+                   for name, settings in config.study.variants.items()]
 
 
 __all__ = ["study_configs", "variant_config", "variant_output"]

@@ -19,6 +19,7 @@ from monoped.claims import (
     gap_verdict,
     one_parameter,
     update_section,
+    variant_groups,
 )
 from monoped.config import Config, config_from_dict, config_to_dict
 from monoped.study import INDEX_FIELDS, point_dir
@@ -187,6 +188,25 @@ def test_gap_figure_only_with_variants(tmp_path):
     paths = gap_figure([base, v1, v2], base)
     assert [p.name for p in paths] == ["claims_gaps.png", "claims_gaps.pdf"]
     assert all(p.stat().st_size > 1000 for p in paths)
+
+
+def test_variants_group_by_the_parameter_they_move(tmp_path):
+    """The gap figure's rows: one per fixed parameter moved alone (the base among its
+    variants, in the parameter's order), then the other variants with the base."""
+    base = write_study(tmp_path / "paper", paper_like())
+    z1 = write_study(tmp_path / "paper-z1", paper_like(), {"model.parameters": {"zeta_alpha": 0.1}})
+    z0 = write_study(tmp_path / "paper-z0", paper_like(), {"model.parameters": {"zeta_alpha": 0.0}})
+    rotor = write_study(tmp_path / "paper-rotor", paper_like(),
+                        {"model.damping.hip": "rotor_inertia"})
+    both = write_study(tmp_path / "paper-both", paper_like(),
+                       {"model.parameters": {"zeta_alpha": 0.0, "zeta_l": 0.4}})
+    b = Study.read(base)
+    studies = [Study.read(f, base) for f in (z1, rotor, z0, both)]
+    groups = variant_groups(b, studies)
+    assert [(name, [s.label for s in ss], xs) for name, ss, xs in groups] == [
+        ("zeta_alpha", ["z0", "z1", "paper"], [0.0, 0.1, 0.2]),
+        (None, ["paper", "rotor", "both"], [0.0, 1.0, 2.0])]
+    assert len(gap_figure([base, z1, rotor, z0, both], base)) == 2
 
 
 def test_compare_command_writes_the_claims_section(tmp_path, capsys):

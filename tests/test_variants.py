@@ -59,6 +59,7 @@ def test_a_variant_changes_exactly_its_keys():
     ({"z": {"problem.velocity.x": 1}}, "study.variants.z.problem.velocity.x"),
     ({"z": {"study.output": "elsewhere"}}, "study.variants.z.study.output"),
     ({"z": {"study.variants.y": {}}}, "study.variants.z.study.variants.y"),
+    ({"z": {"study.variants_only": True}}, "study.variants.z.study.variants_only"),
     ({"z": {}}, "study.variants.z"),
     ({"z": "model.hip=SEA"}, "study.variants.z"),
     ({"../up": {"model.hip": "SEA"}}, "study.variants.../up"),
@@ -91,6 +92,17 @@ def test_study_command_runs_the_base_then_each_variant(tmp_path, monkeypatch):
     launched.clear()
     assert cli.main(["study", str(path), "--set", "study.variants={}"]) == 0
     assert launched == [str(out)]
+    launched.clear()
+    assert cli.main(["study", str(path), "--set", "study.variants_only=true"]) == \
+        cli.EXIT_NOT_CERTIFIED
+    assert launched == [f"{out}-zeta0", f"{out}-rotor"]     # the base study left alone
+
+
+def test_variants_only_without_variants_is_a_config_error():
+    """Nothing to run is a mistake in the file, not an empty launch."""
+    with pytest.raises(ConfigError) as err:
+        config_from_dict({"study": {"variants_only": True}}, source="s.yaml")
+    assert err.value.file == "s.yaml" and err.value.path == "study.variants_only"
 
 
 def test_variants_round_trip_through_the_resolved_config():
