@@ -3,8 +3,8 @@
 # paper leaves open, each in its folder beside results/paper. The base study is
 # results/paper itself (study.variants_only: this launch neither re-runs nor touches it).
 #   monoped-opt study configs/claims.yaml
-#   monoped-opt compare results/paper results/paper-hip-rotor results/paper-zeta_alpha0 \
-#       results/paper-zeta_alpha0.1 results/paper-zeta_l0.4
+#   monoped-opt compare results/paper results/paper-zeta_alpha0 results/paper-hip-rotor \
+#       results/paper-zeta_l0.4 results/paper-zeta_alpha0.1
 # Which choices: the sensitivities dCOT*/dtheta of results/paper's optima (result.json).
 # C1 (SEA/SEA above PEA/SEA, positive motor work) turns on the hip damping: a PEA hip
 # pays it on the whole swing velocity, a SEA hip only on its spring's deflection rate,
@@ -21,12 +21,12 @@ study:
   start_velocity: 1.025
   variants_only: true
   variants:
+    zeta_alpha0: {model.parameters.zeta_alpha: 0.0}
     # the hip damping ratio referred to the hip motor's reflected inertia,
     # b_alpha = 2 zeta_alpha sqrt(k_alpha j_rotor / ubar_alpha^2), not the leg's
     hip-rotor: {model.damping.hip: rotor_inertia}
-    zeta_alpha0: {model.parameters.zeta_alpha: 0.0}
-    zeta_alpha0.1: {model.parameters.zeta_alpha: 0.1}
     zeta_l0.4:
       model.parameters.zeta_l: 0.4
       study.configurations: [PEA/PEA, PEA/SEA]
       study.costs: [electrical_losses]
+    zeta_alpha0.1: {model.parameters.zeta_alpha: 0.1}
