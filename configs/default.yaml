@@ -91,6 +91,7 @@ study:                        # used by `monoped-opt study`
   warm_iterations: 150        # Ipopt's iteration cap of a warm step
   step_halvings: 1            # a failed speed step is halved this many times (the midpoint first)
   variants: {}                # the same study under named model choices, each into the sibling folder <output>-<name>, e.g. {zeta0: {model.parameters.zeta_alpha: 0.0}, rotor: {model.damping.hip: rotor_inertia}}
+  variants_only: false        # true: run the variants only (the base study in output is one made before, left alone)
 
 output:                       # used by `monoped-opt run`
   directory: results/run

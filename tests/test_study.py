@@ -408,6 +408,20 @@ def test_progress_shows_each_attempt_and_a_count_without_nan(tmp_path, monkeypat
     assert lines and not any("nan" in m for m in lines)
 
 
+def test_basin_progress_counts_the_basin_starts(tmp_path, monkeypatch):
+    """In the basin passes the count line says how many of the starts submitted are done
+    (the points left without a result are past the sweeps' reach, no time left there)."""
+    lines = []
+    _, summary = run_stand_in(
+        tmp_path, monkeypatch, lambda v, lab, d: (True, 0.2 if d else 0.3, "a"),
+        {"velocities": [0.5, 0.6], "start_velocity": 0.5, "seed_velocities": [0.6]}, lines)
+    n = summary["basins"]["starts"]
+    basin = [m for m in lines if "basin starts" in m]
+    assert n >= 2 and len(basin) == n
+    assert basin[-1].endswith(f"basin starts: {n} of {n} done")
+    assert not any("left in the sweeps" in m for m in basin)
+
+
 def test_a_launch_on_some_chains_keeps_the_other_rows_of_the_index(tmp_path):
     """index.csv is rewritten at the end of a launch; a launch restricted to one chain
     keeps the other chain's rows, and re-reads its own from the point folders."""
