@@ -37,7 +37,9 @@ def attempt_times(out: Path) -> dict[str, Any]:
     for path in sorted(out.glob("*/v*/attempts.json")):
         attempts = json.loads(path.read_text())
         points += 1
-        certified += any(a.get("certified") for a in attempts)
+        # the point's own result decides: a certified half step solved another speed
+        result = path.parent / "result.json"
+        certified += result.exists() and bool(json.loads(result.read_text()).get("certified"))
         for a in attempts:
             label = a.get("label", "")
             if label == "not attempted":
@@ -111,6 +113,12 @@ def main() -> None:
         timing = a.source / "timing.json"
         if timing.exists():
             doc = json.loads(timing.read_text())
+            report.update({k: doc.get(k) for k in ("launches", "finished", "wall_s",
+                                                   "workers", "cores", "per_kind",
+                                                   "warm_step_median_s",
+                                                   "failed_warm_step_median_s")})
+            print(f"measured: {doc.get('launches')} launch(es), {doc.get('wall_s', 0) / 60:.1f}"
+                  f" min wall on {doc.get('workers')} workers ({doc.get('cores')} cores)")
             if doc.get("tasks"):
                 report["projection_s"] = projection(doc)
                 for w, sec in report["projection_s"].items():
