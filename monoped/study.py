@@ -331,7 +331,7 @@ class StudyRun:
                                "percent": 100.0 * (old["cot"] - doc["cot"]) / old["cot"],
                                "start": doc.get("start")})
 
-    def _count(self, kind: str) -> None:
+    def _count(self, kind: str = "step") -> None:
         done = sum(1 for p in self.points if self._doc(p) is not None)
         el = time.perf_counter() - self.t0
         if kind == "basin":     # the points left are past every sweep's reach

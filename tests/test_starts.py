@@ -239,9 +239,9 @@ def test_a_warm_start_rebuilds_its_nlp_only_for_its_own_scheme():
     warm = {"n_steps": [[10, 27], 4, 149], "constraint_samples": {"per_interval": [3, 3, 6],
                                                                    "stride": 1},
             "config": {"problem": {"integrator": {"scheme": "rk4"}}}}
-    rk4 = config_from_dict({})
-    rk8 = config_from_dict({"problem": {"integrator": {"scheme": "rk8",
-                                                        "steps_per_interval": 2}}})
+    rk4 = config_from_dict({"problem": {"integrator": {"scheme": "rk4",
+                                                        "steps_per_interval": 4}}})
+    rk8 = config_from_dict({})                     # the default: RK8 at 2 steps
     got = ms.warm_shooting(rk4, warm)
     assert got.n_steps == ((10, 27), 4, 149)
     assert got.path_samples == (3, 3, 6) and got.path_stride == 1
