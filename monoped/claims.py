@@ -14,7 +14,8 @@ Verdicts (stated in the rendered section too):
 
 * a gap ``a vs b`` = COT_a / COT_b - 1 at one speed: **yes** when it has the paper's sign
   and lies within half the paper's figure of it (a paper figure of 0, "roughly the same":
-  within 5 %), **sign** when only the sign agrees, **no** otherwise;
+  within 5 %), **sign** when only the sign agrees, **tie** when it is within 0.1 % (no
+  sign: the two layouts reach the same optimum), **no** otherwise;
 * "optimal over most speeds": the configuration has the lowest certified COT at more
   than half the speeds where any configuration is certified (one alone counts: the
   paper's Fig. 2 shows PEA/SEA alone at the top speeds);
@@ -48,6 +49,7 @@ SECTION = "## Claims"
 LOW_SPEED = 0.625           # C6 "low velocities": below this
 HIGH_SPEED = 1.225          # C6 "high velocities": from this
 SAME = 5.0                  # a paper figure of 0 % ("roughly the same"): within this, %
+TIE = 0.1                   # a gap within this (%) has no sign: two layouts at one optimum
 COLLISION_SMALL = 0.2       # C7: the collision's median share of the losses below this
 
 
@@ -176,6 +178,8 @@ def gap_verdict(ours: float, paper: float, sign_only: bool = False) -> str:
         return "-"
     if paper == 0.0:
         return "yes" if abs(ours) <= SAME else "no"
+    if abs(ours) < TIE:
+        return "tie"
     if math.copysign(1.0, ours) != math.copysign(1.0, paper) or ours == 0.0:
         return "no"
     return "yes" if sign_only or abs(ours - paper) <= 0.5 * abs(paper) else "sign"
@@ -331,10 +335,10 @@ def claims_table(folders: Sequence[Path]) -> str:
              "of the paper (MODEL.md section 5) in each study. A gap a vs b is COT_a / "
              "COT_b - 1 at one speed, certified optima only; **yes**: the paper's sign and "
              "within half its figure (a figure of 0: within 5 %), **sign**: the sign only, "
-             "**no**: neither. \"Most speeds\": lowest certified COT at more than half of "
-             "the speeds where any configuration is certified. For a variant of "
-             "one fixed parameter, *lin.* is the first-order prediction from the base "
-             "study's sensitivities dCOT*/dtheta (n/a: none stored).", "",
+             "**tie**: within 0.1 % (no sign), **no**: neither. \"Most speeds\": lowest "
+             "certified COT at more than half of the speeds where any configuration is "
+             "certified. For a variant of one fixed parameter, *lin.* is the first-order "
+             "prediction from the base study's sensitivities dCOT*/dtheta (n/a: none stored).", "",
              "| study | folder | model settings |", "|---|---|---|"]
     for s in studies:
         lines.append(f"| {s.label} | `{s.folder}` | {_describe(s.settings())} |")

@@ -88,13 +88,15 @@ def cells(table, claim_text):
 
 
 def test_gap_verdict_sign_and_size():
-    """yes: the paper's sign within half its figure; sign: the sign only; no: neither;
-    a paper figure of 0 wants |gap| <= 5 %; no data: '-'."""
+    """yes: the paper's sign within half its figure; sign: the sign only; tie: within
+    0.1 %, no sign; no: neither; a paper figure of 0 wants |gap| <= 5 %; no data: '-'."""
     assert gap_verdict(38.72, 38.72) == "yes"
     assert gap_verdict(20.0, 38.72) == "yes" and gap_verdict(11.0, 38.72) == "sign"
-    assert gap_verdict(-15.0, 153.0) == "no" and gap_verdict(0.0, 153.0) == "no"
+    assert gap_verdict(-15.0, 153.0) == "no" and gap_verdict(0.0, 153.0) == "tie"
     assert gap_verdict(-2.9, 0.0) == "yes" and gap_verdict(7.0, 0.0) == "no"
     assert gap_verdict(0.3, 1.0, sign_only=True) == "yes"
+    assert gap_verdict(0.002, 1.0, sign_only=True) == "tie"    # one optimum, two layouts
+    assert gap_verdict(-0.05, 38.72) == "tie"
     assert gap_verdict(float("nan"), 1.0) == "-"
 
 
