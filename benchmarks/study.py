@@ -28,7 +28,7 @@ from pathlib import Path
 from typing import Any
 
 from monoped.config import config_from_dict, config_to_dict
-from monoped.study import run_study
+from monoped.study import load_result, run_study
 
 
 def attempt_times(out: Path) -> dict[str, Any]:
@@ -38,8 +38,7 @@ def attempt_times(out: Path) -> dict[str, Any]:
         attempts = json.loads(path.read_text())
         points += 1
         # the point's own result decides: a certified half step solved another speed
-        result = path.parent / "result.json"
-        certified += result.exists() and bool(json.loads(result.read_text()).get("certified"))
+        certified += bool((load_result(path.parent) or {}).get("certified"))
         for a in attempts:
             label = a.get("label", "")
             if label == "not attempted":

@@ -180,7 +180,7 @@ def gap_verdict(ours: float, paper: float, sign_only: bool = False) -> str:
         return "yes" if abs(ours) <= SAME else "no"
     if abs(ours) < TIE:
         return "tie"
-    if math.copysign(1.0, ours) != math.copysign(1.0, paper) or ours == 0.0:
+    if math.copysign(1.0, ours) != math.copysign(1.0, paper):
         return "no"
     return "yes" if sign_only or abs(ours - paper) <= 0.5 * abs(paper) else "sign"
 
@@ -335,7 +335,7 @@ def claims_table(folders: Sequence[Path]) -> str:
              "of the paper (MODEL.md section 5) in each study. A gap a vs b is COT_a / "
              "COT_b - 1 at one speed, certified optima only; **yes**: the paper's sign and "
              "within half its figure (a figure of 0: within 5 %), **sign**: the sign only, "
-             "**tie**: within 0.1 % (no sign), **no**: neither. \"Most speeds\": lowest "
+             f"**tie**: within {TIE:g} % (no sign), **no**: neither. \"Most speeds\": lowest "
              "certified COT at more than half of the speeds where any configuration is "
              "certified. For a variant of one fixed parameter, *lin.* is the first-order "
              "prediction from the base study's sensitivities dCOT*/dtheta (n/a: none stored).", "",

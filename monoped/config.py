@@ -114,8 +114,9 @@ class ConstraintsConfig:
 
 @dataclass(frozen=True)
 class IntegratorConfig:
-    # RK8 at 2 steps: the last stage's 1e-7 integration tolerance needs 8 RK8 steps per
-    # ascent interval where RK4 needs 149 (CHANGELOG, 2026-12-17: the study's slice)
+    # RK8 at 2 steps: at the last stage's integration tolerance the stiff swing phases need
+    # far fewer steps of a high-order scheme, and the exact Hessian pays for every step
+    # (docs/design.md, Accuracy control)
     scheme: Scheme = "rk8"
     steps_per_interval: int = field(default=2, metadata=_bounds(1, 10000))  # fixed-step schemes
     # raised where the integration error exceeds a stage's tolerance: per interval, or the

@@ -303,7 +303,7 @@ class StudyRun:
                            "iterations": sum(r.get("iterations") or 0 for r in records),
                            "attempts": len(records),
                            "certified": any(r.get("certified") for r in records)})
-        self._count(task.kind)
+        self._count()
         self.write_timing(finished=False)
         if task.then is not None:
             task.then()
@@ -331,10 +331,10 @@ class StudyRun:
                                "percent": 100.0 * (old["cot"] - doc["cot"]) / old["cot"],
                                "start": doc.get("start")})
 
-    def _count(self, kind: str = "step") -> None:
+    def _count(self) -> None:
         done = sum(1 for p in self.points if self._doc(p) is not None)
         el = time.perf_counter() - self.t0
-        if kind == "basin":     # the points left are past every sweep's reach
+        if self.basin_starts:   # in the basin passes the points left are past every reach
             left = sum(1 for t in self.pending.values() if t.kind == "basin")
             self.say(f"{done}/{len(self.points)} points, {el:.0f} s, basin starts: "
                      f"{self.basin_starts - left} of {self.basin_starts} done")

@@ -58,7 +58,7 @@ def variant_config(config: Config, name: str, settings: Mapping[str, Any]) -> Co
         if not isinstance(key, str) or not key or "" in key.split("."):
             raise ConfigError(file, where, "a dotted key, e.g. model.damping.hip", key)
         if key in RESERVED or key.startswith(tuple(r + "." for r in RESERVED)):
-            raise ConfigError(file, where, "a key other than " + " and ".join(RESERVED)
+            raise ConfigError(file, where, "a key other than " + ", ".join(RESERVED)
                               + " (a variant's output is its sibling folder)", "<reserved>")
         _set(raw, key, value, file, where)
     raw["study"]["variants"], raw["study"]["variants_only"] = {}, False
