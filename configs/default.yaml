@@ -92,6 +92,7 @@ study:                        # used by `monoped-opt study`
   step_halvings: 1            # a failed speed step is halved this many times (the midpoint first)
   variants: {}                # the same study under named model choices, each into the sibling folder <output>-<name>, e.g. {zeta0: {model.parameters.zeta_alpha: 0.0}, rotor: {model.damping.hip: rotor_inertia}}
   variants_only: false        # true: run the variants only (the base study in output is one made before, left alone)
+  basin_from: []              # other study folders whose certified optimum at a point is one more basin start there (a variant: the base study's folder)
 
 output:                       # used by `monoped-opt run`
   directory: results/run

@@ -322,6 +322,10 @@ class StudyConfig:
     # the same study under named model choices, {name: {dotted key: value}}, each in the
     # sibling folder <output>-<name> (monoped.variants)
     variants: dict[str, dict[str, Any]] = field(default_factory=dict)
+    # other study folders whose certified optimum at a point is one more start of that
+    # point in the basin passes (another model's optimum: a variant of the base study,
+    # whose folders a variant gets here unless it sets this; [] none)
+    basin_from: list[str] = field(default_factory=list)
     # run the variants only: the base study (study.output) is one made before (the
     # paper's), whose folder and record a launch of the variants must not touch
     variants_only: bool = False

@@ -22,8 +22,10 @@ back and the client writes them) or in this process.
    is warm-started from each certified neighbour optimum it was not tried from (the same
    chain one grid step either way, primal and dual; the other costs at its speed, primal
    only), the better certified optimum kept; repeated while one improves (at most
-   ``study.neighbour_passes`` times; 0: only failing or spiking points, once). The
-   summary reports how many points such starts improved and by how much.
+   ``study.neighbour_passes`` times; 0: only failing or spiking points, once), and from
+   the certified optimum at the same point in each folder of ``study.basin_from``
+   (another study: a variant's base). The summary reports how many points such starts
+   improved and by how much.
 
 Every attempt of a point is kept in its ``attempts.json``; its best certified optimum
 (lowest COT) is its ``result.json`` with ``trajectory.npz`` and, when certified, the
@@ -53,7 +55,7 @@ from concurrent.futures import Executor, Future, ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
-from monoped.config import COSTS, Config, config_to_dict
+from monoped.config import COSTS, Config, ConfigError, config_to_dict
 from monoped.continuation import (
     cross_cost_label,
     point_config,
@@ -230,6 +232,7 @@ class StudyRun:
         self.submitted = 0
         self.inflight: set[tuple[Point, str]] = set()
         self.skipped_cross = 0
+        self.foreign: dict[tuple[str, Point], dict[str, Any] | None] = {}
         self.everywhere = True
         self.t0 = time.perf_counter()
         self.done_before = sum(1 for p in self.points if self._doc(p) is not None)
@@ -251,6 +254,15 @@ class StudyRun:
     def _certified(self, p: Point) -> dict[str, Any] | None:
         doc = self._doc(p)
         return doc if doc is not None and doc.get("certified") else None
+
+    def _from_folder(self, src: str, p: Point) -> dict[str, Any] | None:
+        """The certified optimum at ``p`` in another study's folder (``study.basin_from``;
+        None where it has none, or only its motion.json, as in a clean clone)."""
+        if (src, p) not in self.foreign:
+            doc = load_result(point_dir(Path(src), *p))
+            self.foreign[src, p] = doc if doc is not None and doc.get("certified") and \
+                doc.get("solution") else None
+        return self.foreign[src, p]
 
     def _finished(self, p: Point) -> bool:
         doc = self._doc(p)
@@ -529,6 +541,14 @@ class StudyRun:
                 if (p, label) not in self.inflight and not _tried(folder, label):
                     jobs.append((p, label, {"donor": donor_payload(nb),
                                             "donor_label": label, "halvings": 0}))
+            for src in self.config.study.basin_from:
+                doc = self._from_folder(src, p)
+                label = "" if doc is None else f"from {src} (COT {doc['cot']:.6g})"
+                if doc is not None and (p, label) not in self.inflight and \
+                        not _tried(folder, label):
+                    # another model's optimum at this speed: its tangent is not this one's
+                    jobs.append((p, label, {"donor": {**donor_payload(doc), "tangent": None},
+                                            "donor_label": label, "halvings": 0}))
             jobs += [(p, o[0], {"alternates": [o]})
                      for o in self._other_costs(p, promising=not spike)
                      if (p, o[0]) not in self.inflight]
@@ -660,6 +680,10 @@ def run_study(config: Config, progress: Progress | None = None,
     out = Path(config.study.output)
     outdir.check_folder(out, f"study.output of {config.source}", ("config.resolved.json",
                                                                  "index.csv", "summary.json"))
+    for i, src in enumerate(config.study.basin_from):
+        if not Path(src).is_dir() or Path(src).resolve() == out.resolve():
+            raise ConfigError(config.source, f"study.basin_from[{i}]",
+                              "the folder of another study", src)
     outdir.claim(out, f"study.output of {config.source}")   # held until the process ends
     write_text_atomic(out / "config.resolved.json",
                       json.dumps(config_to_dict(config), indent=1))

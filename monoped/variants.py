@@ -7,10 +7,12 @@ sibling folder ``OUT-NAME`` (``results/paper`` -> ``results/paper-zeta0``), so t
 study and its variants sit side by side and ``monoped-opt compare OUT OUT-NAME ...`` reads
 them together. Each variant is a study of its own (resumable in its folder as any study):
 the base configuration with those keys set, validated like a file, without variants of
-its own. ``study.output``, ``study.variants`` and ``study.variants_only`` cannot be set by a
-variant. With ``study.variants_only`` the base study is not run: its folder holds a study
-made before (``configs/claims.yaml``: the paper's), whose record a launch of its variants
-leaves alone.
+its own. Its basin passes also start every point from the base study's certified
+optimum there (``study.basin_from``: the base folder, unless the variant sets it), so a
+variant's optimum is never only the basin its own sweep followed. ``study.output``,
+``study.variants`` and ``study.variants_only`` cannot be set by a variant. With
+``study.variants_only`` the base study is not run: its folder holds a study made before
+(``configs/claims.yaml``: the paper's), whose record a launch of its variants leaves alone.
 """
 
 from __future__ import annotations
@@ -53,6 +55,9 @@ def variant_config(config: Config, name: str, settings: Mapping[str, Any]) -> Co
     if not isinstance(settings, Mapping) or not settings:
         raise ConfigError(file, prefix, "a non-empty mapping {dotted key: value}", settings)
     raw = config_to_dict(config)
+    # the base study's optima are starts of the variant's basin passes (another model's
+    # optimum at the same point: a basin the variant's own sweep may have missed)
+    raw["study"]["basin_from"] = [*config.study.basin_from, config.study.output]
     for key, value in settings.items():
         where = f"{prefix}.{key}"
         if not isinstance(key, str) or not key or "" in key.split("."):

@@ -34,9 +34,11 @@ def command(*args):
     return [*base, *args]
 
 
-def fake_result(root, configuration, cost, v, certified, cot=None, costs=None):
+def fake_result(root, configuration, cost, v, certified, cot=None, costs=None,
+                solution=None):
     """A stand-in solver's result.json for one point (certified or not; ``costs``: its
-    motion costed with each cost); its folder."""
+    motion costed with each cost; ``solution``: what the stand-in reads of it); its
+    folder."""
     from monoped.study import point_dir
 
     folder = point_dir(root, configuration, cost, v)
@@ -45,7 +47,7 @@ def fake_result(root, configuration, cost, v, certified, cot=None, costs=None):
     (folder / "result.json").write_text(json.dumps({
         "configuration": {"hip": hip, "leg": leg}, "cost": cost, "velocity": v,
         "status": "Solve_Succeeded" if certified else "Infeasible_Problem_Detected",
-        "certified": certified, "cot": cot if certified else None, "solution": {},
+        "certified": certified, "cot": cot if certified else None, "solution": solution or {},
         "costs": costs or {}}))
     return folder
 
@@ -375,6 +377,46 @@ def test_basin_passes_start_each_point_from_the_other_costs_at_its_speed(tmp_pat
                       "from the electrical_losses solution at this speed (COT 0.05)")]
     assert cot_of(tmp_path, 0.5) == 0.1 and summary["basins"]["improved"] == 1
     assert summary["basins"]["cross_cost_not_promising"] >= 1
+
+
+def test_basin_passes_start_each_point_from_another_studys_optimum(tmp_path, monkeypatch):
+    """``study.basin_from``: another study's certified optimum at the same point (a
+    variant's base, another model) is one more start. The sweep follows the high basin
+    (COT 2 v); the other study's optimum at 0.3 leads to the low one (COT v), which the
+    passes carry along the chain; a point whose optimum there is uncertified, or has no
+    solution (a folder of motion.json files only), gets no such start."""
+    def outcome(v, label, donor):
+        basin = donor["solution"]["basin"] if donor else "high"
+        return True, v if basin == "low" else 2 * v, basin
+
+    base, out = tmp_path / "base", tmp_path / "out"
+    fake_result(base, "PEA/SEA", "positive_motor_work", 0.3, True, 0.05,
+                solution={"basin": "low"})
+    fake_result(base, "PEA/SEA", "positive_motor_work", 0.2, False)
+    fake_result(base, "PEA/SEA", "positive_motor_work", 0.4, True, 0.05)
+    calls, summary = run_stand_in(tmp_path, monkeypatch, outcome,
+                                  {"velocities": [0.2, 0.3, 0.4], "start_velocity": 0.2,
+                                   "output": str(out), "basin_from": [str(base)]})
+    assert [lab for _, v, lab in calls if v == 0.3][:2] == [
+        "warm from v = 0.2 (COT 0.4)", f"from {base} (COT 0.05)"]
+    assert len(calls) == len(set(calls))
+    assert not any(lab.startswith("from ") for _, v, lab in calls if v != 0.3)
+    for v in (0.2, 0.3, 0.4):
+        assert cot_of(out, v) == pytest.approx(v)
+    assert summary["basins"]["improved"] == 3
+
+
+@pytest.mark.parametrize("folder", ["missing", "out"])
+def test_basin_from_must_name_another_studys_folder(tmp_path, monkeypatch, folder):
+    """A typo'd folder, or the study's own, is a config error naming the key."""
+    from monoped.config import ConfigError
+
+    (tmp_path / "out").mkdir()
+    with pytest.raises(ConfigError) as err:
+        run_stand_in(tmp_path, monkeypatch, lambda v, lab, d: (True, 0.2, "a"),
+                     {"velocities": [0.2], "output": str(tmp_path / "out"),
+                      "basin_from": [str(tmp_path / folder)]})
+    assert err.value.path == "study.basin_from[0]" and folder in str(err.value.got)
 
 
 def test_a_resume_retries_uncertified_points_only_when_asked(tmp_path, monkeypatch):

@@ -10,7 +10,7 @@ import pytest
 
 from monoped import cli
 from monoped.config import ConfigError, config_from_dict, config_to_dict
-from monoped.variants import study_configs, variant_output
+from monoped.variants import study_configs, variant_config, variant_output
 
 VARIANTS = {"zeta0": {"model.parameters.zeta_alpha": 0.0},
             "rotor": {"model.damping.hip": "rotor_inertia", "study.costs": ["electrical_losses"]}}
@@ -43,13 +43,17 @@ def test_a_variant_changes_exactly_its_keys():
         assert got["model"]["parameters"]["m3"] == 0.12
         changed = {(section, key) for section in plain for key in plain[section]
                    if plain[section][key] != got[section][key]}
-        expected = {tuple(k.split(".")[:2]) for k in VARIANTS[name]} | {("study", "output"),
-                                                                         ("study", "variants")}
+        expected = {tuple(k.split(".")[:2]) for k in VARIANTS[name]} | {
+            ("study", "output"), ("study", "variants"), ("study", "basin_from")}
         assert changed == expected
+        # the base study's optima are starts of the variant's basin passes
+        assert variant.study.basin_from == ["results/paper"]
     zeta0, rotor = (c for _, c in study_configs(config)[1:])
     assert zeta0.model.parameters == {"m3": 0.12, "zeta_alpha": 0.0}
     assert rotor.model.damping.hip == "rotor_inertia"
     assert rotor.study.costs == ["electrical_losses"]
+    own = variant_config(config, "own", {"study.basin_from": []})
+    assert own.study.basin_from == []
 
 
 @pytest.mark.parametrize(("variants", "path"), [
