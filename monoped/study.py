@@ -21,7 +21,8 @@ back and the client writes them) or in this process.
 3. **Basins.** A sweep follows one basin of local optima. After the sweeps, every point
    is warm-started from each certified neighbour optimum it was not tried from (the same
    chain one grid step either way, primal and dual; the other costs at its speed, primal
-   only), the better certified optimum kept; repeated while one improves (at most
+   only), the better certified optimum kept; repeated while one improves by more than
+   ``SAME_OPTIMUM`` (less is the same optimum to the solver's tolerance; at most
    ``study.neighbour_passes`` times; 0: only failing or spiking points, once), and from
    the certified optimum at the same point in each folder of ``study.basin_from``
    (another study: a variant's base). The summary reports how many points such starts
@@ -46,6 +47,7 @@ import csv
 import dataclasses
 import io
 import json
+import math
 import os
 import statistics
 import sys
@@ -82,6 +84,18 @@ INDEX_FIELDS = (
 MOTION_KEYS = ("configuration", "cost", "velocity", "coordinates", "initial_state",
                "controls", "parameters", "phase_durations", "cot", "sensitivities")
 SPIKE = 1.25   # a COT this many times both neighbours' is worth another start
+# a certified COT lower by less than this fraction is the same optimum to the solver's
+# tolerance: kept, but neither counted as a basin gain nor handed on to the neighbours
+SAME_OPTIMUM = 1e-4
+
+
+def lower_basin(new: tuple[bool, float], old: tuple[bool, float]) -> bool:
+    """Is the rank ``new`` (`report_rank`) a better optimum than ``old``: certified where
+    ``old`` is not, or a COT lower by more than ``SAME_OPTIMUM``?"""
+    if new[0] != old[0]:
+        return new[0] < old[0]
+    return new[1] < old[1] * (1.0 - SAME_OPTIMUM) if math.isfinite(old[1]) else \
+        math.isfinite(new[1])
 
 
 def point_dir(out: Path, configuration: str, cost: str, v: float) -> Path:
@@ -338,7 +352,8 @@ class StudyRun:
         self.docs[p] = doc
         self.produced[p] = task.id
         append_index(self.out, index_row(doc))
-        if task.kind == "basin" and old is not None and old.get("certified") and certified:
+        if task.kind == "basin" and old is not None and old.get("certified") and certified \
+                and lower_basin(report_rank(doc), report_rank(old)):
             self.gains.append({"point": list(p), "before": old["cot"], "after": doc["cot"],
                                "percent": 100.0 * (old["cot"] - doc["cot"]) / old["cot"],
                                "start": doc.get("start")})
@@ -492,7 +507,8 @@ class StudyRun:
             self.say(f"basin pass: {len(jobs)} starts from neighbour optima")
             self._submit_basins(jobs)
             self._drain()
-            if not any(report_rank(self._doc(p) or {}) < before[p] for p in self.points):
+            if not any(lower_basin(report_rank(self._doc(p) or {}), before[p])
+                       for p in self.points):
                 return
 
     def _submit_basins(self, jobs: list[tuple[Point, str, dict[str, Any]]]) -> None:
@@ -502,7 +518,7 @@ class StudyRun:
             def then(q: Point = p, lab: str = label, rank: tuple = report_rank(
                     self._doc(p) or {})) -> None:
                 self.inflight.discard((q, lab))
-                if report_rank(self._doc(q) or {}) < rank:
+                if lower_basin(report_rank(self._doc(q) or {}), rank):
                     self._submit_basins(self._basin_jobs(self._neighbours(q)))
 
             self._submit("basin", p, fields, self.produced.get(p), then)

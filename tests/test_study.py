@@ -406,6 +406,22 @@ def test_basin_passes_start_each_point_from_another_studys_optimum(tmp_path, mon
     assert summary["basins"]["improved"] == 3
 
 
+def test_a_gain_within_the_solvers_tolerance_is_not_a_new_basin(tmp_path, monkeypatch):
+    """Two seeds (0.1, 0.4) meet between 0.2 and 0.3, which the passes start from each
+    other. A start that lowers a COT by 1e-6 relative reaches the same optimum: the lower
+    figure is kept, but it is no basin gain and is not handed on to the neighbours."""
+    def outcome(v, label, donor):
+        return True, 0.2 * (1 - 1e-6) if label.startswith("neighbour") else 0.2, "a"
+
+    calls, summary = run_stand_in(tmp_path, monkeypatch, outcome,
+                                  {"velocities": [0.1, 0.2, 0.3, 0.4], "start_velocity": 0.1,
+                                   "seed_velocities": [0.4]})
+    passes = [(v, lab) for _, v, lab in calls if lab.startswith("neighbour")]
+    assert sorted(v for v, _ in passes) == [0.2, 0.3], passes
+    assert cot_of(tmp_path, 0.2) == pytest.approx(0.2 * (1 - 1e-6), rel=1e-12)
+    assert summary["basins"]["improved"] == 0
+
+
 @pytest.mark.parametrize("folder", ["missing", "out"])
 def test_basin_from_must_name_another_studys_folder(tmp_path, monkeypatch, folder):
     """A typo'd folder, or the study's own, is a config error naming the key."""
