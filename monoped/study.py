@@ -84,6 +84,7 @@ INDEX_FIELDS = (
 MOTION_KEYS = ("configuration", "cost", "velocity", "coordinates", "initial_state",
                "controls", "parameters", "phase_durations", "cot", "sensitivities")
 SPIKE = 1.25   # a COT this many times both neighbours' is worth another start
+COLD_LABELS = ("built-in guess", "retry: built-in guess")   # a seed's, a sweep's
 # a certified COT lower by less than this fraction is the same optimum to the solver's
 # tolerance: kept, but neither counted as a basin gain nor handed on to the neighbours
 SAME_OPTIMUM = 1e-4
@@ -249,7 +250,10 @@ class StudyRun:
         self.foreign: dict[tuple[str, Point], dict[str, Any] | None] = {}
         self.everywhere = True
         self.t0 = time.perf_counter()
-        self.done_before = sum(1 for p in self.points if self._doc(p) is not None)
+        # points solved, with a result or having failed every start (no result.json)
+        self.settled = {p for p in self.points if self._doc(p) is not None or any(
+            at.get("label") != "not attempted" for at in _attempts(point_dir(out, *p)))}
+        self.done_before = len(self.settled)
         self._dask = hasattr(pool, "scheduler_info")
         self.compile_s = 0.0
         self.workers: int | None = None        # local pool's size (None: another executor)
@@ -317,6 +321,7 @@ class StudyRun:
         folder = point_dir(self.out, *p)
         records = res["attempts"]
         _record_attempts(folder, records)
+        self.settled.add(p)
         self.records += records
         best = res.get("best")
         if best is not None:
@@ -359,7 +364,7 @@ class StudyRun:
                                "start": doc.get("start")})
 
     def _count(self) -> None:
-        done = sum(1 for p in self.points if self._doc(p) is not None)
+        done = len(self.settled)
         el = time.perf_counter() - self.t0
         if self.basin_starts:   # in the basin passes the points left are past every reach
             left = sum(1 for t in self.pending.values() if t.kind == "basin")
@@ -398,8 +403,10 @@ class StudyRun:
             for i, up, down in segments(vs, seeds or [vs[0]]):
                 fronts = [_Front(c, k, vs, up), _Front(c, k, vs, down)]
                 p = (c, k, vs[i])
-                if self._finished(p):
-                    self._start(fronts, p)
+                folder = point_dir(self.out, *p)
+                if self._finished(p) or not s.retry_failed and any(
+                        at.get("label") in COLD_LABELS for at in _attempts(folder)):
+                    self._start(fronts, p)      # solved, or failed every start before
                 else:
                     self._submit("seed", p, {"cold": True, "cold_label": "built-in guess"},
                                  None, lambda fr=fronts, q=p: self._start(fr, q))
@@ -438,14 +445,26 @@ class StudyRun:
                 return
             front.indices.pop(0)
             donor = front.donor
+            # a resumed sweep does not repeat the starts an earlier launch made here and
+            # failed (a point past the chain's reach has attempts but no result.json)
+            folder = point_dir(self.out, *p)
+            again = self.config.study.retry_failed
+            if donor is not None and not again and _tried(folder, warm_label(donor)):
+                donor = None
+            cold_before = not again and any(at.get("label") in COLD_LABELS
+                                            for at in _attempts(folder))
             # past a speed that failed from the built-in guess too, the chain is most
             # likely past its reach: the next speeds get the warm steps only (a cold
             # retry, two full homotopies, at each of give_up_after infeasible speeds
             # would cost more than the rest of the chain)
-            cold = donor is None or not front.cold_failed
-            fields: dict[str, Any] = {"alternates": self._other_costs(p), "cold": cold,
-                                      "cold_label": "built-in guess" if donor is None
-                                      else "retry: built-in guess"}
+            cold = (front.donor is None or not front.cold_failed) and not cold_before
+            alternates = self._other_costs(p)
+            if donor is None and not alternates and not cold:
+                self._account(front, p)
+                front.cold_failed |= cold_before
+                continue
+            fields: dict[str, Any] = {"alternates": alternates, "cold": cold,
+                                      "cold_label": COLD_LABELS[front.donor is not None]}
             if donor is not None:
                 fields.update(donor=donor_payload(donor), donor_label=warm_label(donor))
 

@@ -515,6 +515,7 @@ def test_a_resumed_study_never_shows_nan_for_the_time_left(tmp_path):
     run._count()
     finish(0.6)
     run.docs.clear()
+    run.settled.add(("PEA/SEA", "positive_motor_work", 0.6))   # as _handle does
     run._count()
     assert said[0].startswith("1/3 points") and "nan" not in said[0], said
     assert said[1].startswith("2/3 points") and said[1].endswith(" s left"), said

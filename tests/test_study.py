@@ -12,6 +12,7 @@
 
 import csv
 import json
+import math
 import os
 import signal
 import subprocess
@@ -52,18 +53,24 @@ def fake_result(root, configuration, cost, v, certified, cot=None, costs=None,
     return folder
 
 
+def warm_last_stage():
+    """The default homotopy with its last stage warm: the study machinery, not the
+    optimum, is under test here (a restart doubles the time of a solve;
+    test_stride_solve.py solves with the default stages)."""
+    stages = config_to_dict(config_from_dict({}))["solver"]["homotopy"]
+    stages[-1]["restart"] = False
+    return stages
+
+
 @pytest.fixture(scope="module")
 def study(tmp_path_factory):
     folder = tmp_path_factory.mktemp("study")
     out = folder / "out"
     cfg = folder / "study.yaml"
-    # the machinery, not the optimum, is under test: the last stage stays warm (a restart
-    # doubles the time of a solve; test_stride_solve.py solves with the default stages)
-    stages = config_to_dict(config_from_dict({}))["solver"]["homotopy"]
-    stages[-1]["restart"] = False
     cfg.write_text(yaml.safe_dump({
         "problem": {"intervals": {"descent": 4, "stance": 6, "ascent": 4}},
-        "solver": {"starts": [{"flight_time": 0.6, "k_alpha": 0.01}], "homotopy": stages},
+        "solver": {"starts": [{"flight_time": 0.6, "k_alpha": 0.01}],
+                   "homotopy": warm_last_stage()},
         "study": {"velocities": [0.925, 1.025], "configurations": ["PEA/SEA", "PEA/PEA"],
                   "costs": ["positive_motor_work"], "output": str(out), "workers": 2},
     }))
@@ -149,7 +156,8 @@ def test_a_study_runs_on_a_local_dask_cluster(tmp_path):
     out = tmp_path / "dask"
     config = config_from_dict({
         "problem": {"intervals": {"descent": 3, "stance": 4, "ascent": 3}},
-        "solver": {"starts": [{"flight_time": 0.6, "k_alpha": 0.01}]},
+        "solver": {"starts": [{"flight_time": 0.6, "k_alpha": 0.01}],
+                   "homotopy": warm_last_stage()},
         "study": {"velocities": [0.925, 1.025], "configurations": ["PEA/SEA"],
                   "costs": ["positive_motor_work"], "output": str(out)},
     })
@@ -195,6 +203,10 @@ def stand_in(outcome, calls):
                 best = doc
             if ok:
                 break
+        # as solve_task: nothing that would not replace the point's result so far (an
+        # unconverged start leaves no result.json)
+        if report_rank(best) >= tuple(task.get("incumbent") or (True, math.inf)):
+            return {"attempts": attempts, "best": None}
         return {"attempts": attempts, "best": {"result": best, "trajectory": None}}
 
     return solve_task
@@ -404,6 +416,25 @@ def test_basin_passes_start_each_point_from_another_studys_optimum(tmp_path, mon
     for v in (0.2, 0.3, 0.4):
         assert cot_of(out, v) == pytest.approx(v)
     assert summary["basins"]["improved"] == 3
+
+
+@pytest.mark.parametrize("failing", [0.1, 0.3])
+def test_a_resume_does_not_repeat_the_starts_that_failed_before(tmp_path, monkeypatch,
+                                                                failing):
+    """A point that failed every start (past the chain's reach: attempts, no result) is
+    not solved again by a resume, as a seed (0.1) or as a sweep's step (0.3), unless
+    ``retry_failed`` asks for it."""
+    def outcome(v, label, donor):
+        return abs(v - failing) > 1e-9, 0.2, "a"
+
+    study = {"velocities": [0.1, 0.2, 0.3], "start_velocity": 0.1}
+    first, _ = run_stand_in(tmp_path, monkeypatch, outcome, study)
+    assert any(abs(v - failing) < 1e-9 for _, v, _ in first)
+    again, _ = run_stand_in(tmp_path, monkeypatch, outcome, study)
+    assert again == []
+    retried, _ = run_stand_in(tmp_path, monkeypatch, outcome,
+                              {**study, "retry_failed": True})
+    assert {v for _, v, _ in retried} == {failing}
 
 
 def test_a_gain_within_the_solvers_tolerance_is_not_a_new_basin(tmp_path, monkeypatch):
