@@ -21,12 +21,13 @@ back and the client writes them) or in this process.
 3. **Basins.** A sweep follows one basin of local optima. After the sweeps, every point
    is warm-started from each certified neighbour optimum it was not tried from (the same
    chain one grid step either way, primal and dual; the other costs at its speed, primal
-   only), the better certified optimum kept; repeated while one improves by more than
-   ``SAME_OPTIMUM`` (less is the same optimum to the solver's tolerance; at most
-   ``study.neighbour_passes`` times; 0: only failing or spiking points, once), and from
-   the certified optimum at the same point in each folder of ``study.basin_from``
-   (another study: a variant's base). The summary reports how many points such starts
-   improved and by how much.
+   only), and from the certified optimum at the same point in each folder of
+   ``study.basin_from`` (another study: a variant's base). The better certified optimum
+   is kept, better meaning a COT lower by more than ``SAME_OPTIMUM`` (less is the same
+   optimum to the solver's tolerance, and replaces nothing). The passes repeat while one
+   improves (at most ``study.neighbour_passes`` times; 0: only failing or spiking
+   points, once). The summary reports how many points such starts improved and by how
+   much.
 
 Every attempt of a point is kept in its ``attempts.json``; its best certified optimum
 (lowest COT) is its ``result.json`` with ``trajectory.npz`` and, when certified, the
@@ -86,7 +87,7 @@ MOTION_KEYS = ("configuration", "cost", "velocity", "coordinates", "initial_stat
 SPIKE = 1.25   # a COT this many times both neighbours' is worth another start
 COLD_LABELS = ("built-in guess", "retry: built-in guess")   # a seed's, a sweep's
 # a certified COT lower by less than this fraction is the same optimum to the solver's
-# tolerance: kept, but neither counted as a basin gain nor handed on to the neighbours
+# tolerance: it neither replaces the point's result nor is handed on to the neighbours
 SAME_OPTIMUM = 1e-4
 
 
@@ -340,12 +341,13 @@ class StudyRun:
             task.then()
 
     def _keep(self, p: Point, folder: Path, best: dict[str, Any], task: _Task) -> None:
-        """Write the task's optimum if it beats the point's (certified first, lower COT)."""
+        """Write the task's optimum if it beats the point's (certified first, then a COT
+        lower by more than ``SAME_OPTIMUM``: the same optimum again changes no file)."""
         from monoped.outdir import write_files
 
         doc = best["result"]
         old = self._doc(p)
-        if old is not None and report_rank(doc) >= report_rank(old):
+        if old is not None and not lower_basin(report_rank(doc), report_rank(old)):
             return
         doc["attempts"] = len(_attempts(folder))
         certified = bool(doc.get("certified"))
@@ -357,8 +359,7 @@ class StudyRun:
         self.docs[p] = doc
         self.produced[p] = task.id
         append_index(self.out, index_row(doc))
-        if task.kind == "basin" and old is not None and old.get("certified") and certified \
-                and lower_basin(report_rank(doc), report_rank(old)):
+        if task.kind == "basin" and old is not None and old.get("certified") and certified:
             self.gains.append({"point": list(p), "before": old["cot"], "after": doc["cot"],
                                "percent": 100.0 * (old["cot"] - doc["cot"]) / old["cot"],
                                "start": doc.get("start")})

@@ -439,8 +439,8 @@ def test_a_resume_does_not_repeat_the_starts_that_failed_before(tmp_path, monkey
 
 def test_a_gain_within_the_solvers_tolerance_is_not_a_new_basin(tmp_path, monkeypatch):
     """Two seeds (0.1, 0.4) meet between 0.2 and 0.3, which the passes start from each
-    other. A start that lowers a COT by 1e-6 relative reaches the same optimum: the lower
-    figure is kept, but it is no basin gain and is not handed on to the neighbours."""
+    other. A start that lowers a COT by 1e-6 relative reaches the same optimum: it does
+    not replace the point's result, is no basin gain and is not handed on."""
     def outcome(v, label, donor):
         return True, 0.2 * (1 - 1e-6) if label.startswith("neighbour") else 0.2, "a"
 
@@ -449,7 +449,7 @@ def test_a_gain_within_the_solvers_tolerance_is_not_a_new_basin(tmp_path, monkey
                                    "seed_velocities": [0.4]})
     passes = [(v, lab) for _, v, lab in calls if lab.startswith("neighbour")]
     assert sorted(v for v, _ in passes) == [0.2, 0.3], passes
-    assert cot_of(tmp_path, 0.2) == pytest.approx(0.2 * (1 - 1e-6), rel=1e-12)
+    assert cot_of(tmp_path, 0.2) == 0.2
     assert summary["basins"]["improved"] == 0
 
 
