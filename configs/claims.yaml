@@ -4,13 +4,16 @@
 # results/paper itself (study.variants_only: this launch neither re-runs nor touches it).
 #   monoped-opt study configs/claims.yaml
 #   monoped-opt compare results/paper results/paper-zeta_alpha0 results/paper-hip-rotor \
-#       results/paper-zeta_l0.4 results/paper-zeta_alpha0.1
+#       results/paper-zeta_l0.4 results/paper-zeta_alpha0.1 results/paper-j_unsc_alpha0.45
 # Which choices: the sensitivities dCOT*/dtheta of results/paper's optima (result.json).
 # C1 (SEA/SEA above PEA/SEA, positive motor work) turns on the hip damping: a PEA hip
 # pays it on the whole swing velocity, a SEA hip only on its spring's deflection rate,
 # and dCOT*/dzeta_alpha is 3.5 times larger for PEA/SEA at v = 0.825-0.925. C5 (PEA/PEA
 # 153 % above PEA/SEA, electrical losses, v = 0.825) moves most toward the paper's sign
-# with the leg damping zeta_l.
+# with the leg damping zeta_l. The hip rotor's inertia j_unsc_alpha moves C1 and C3 together:
+# to first order 0.45 (Table I: 0.251) gives C3's +38 % at 1.425, lifts SEA/SEA to
+# PEA/SEA's COT at 0.625 (+0.1 %) and above it at 0.925 (+5 %), and raises PEA/SEA's COT
+# at 1.025 by 7 % (C2).
 study:
   velocities: {start: 0.025, stop: 1.825, step: 0.1}
   configurations: [PEA/SEA, SEA/SEA]
@@ -30,3 +33,4 @@ study:
       study.configurations: [PEA/PEA, PEA/SEA]
       study.costs: [electrical_losses]
     zeta_alpha0.1: {model.parameters.zeta_alpha: 0.1}
+    j_unsc_alpha0.45: {model.parameters.j_unsc_alpha: 0.45}
