@@ -16,8 +16,9 @@ back and the client writes them) or in this process.
    that speed (the constraints do not depend on the cost), then the built-in guess (up
    to its first certified start). Once a speed has failed from the built-in guess too,
    the speeds after it get the warm starts only, until one is certified. After
-   ``study.give_up_after`` failed speeds in a row past the sweep's first certified one,
-   the rest of the segment is reported as not attempted.
+   ``study.give_up_after`` failed speeds in a row past the sweep's first certified one
+   (or, after a failed seed, once the sweep the other way has certified one: the basin
+   passes carry its optimum on), the rest of the segment is reported as not attempted.
 3. **Basins.** A sweep follows one basin of local optima. After the sweeps, every point
    is warm-started from each certified neighbour optimum it was not tried from (the same
    chain one grid step either way, primal and dual; the other costs at its speed, primal
@@ -195,6 +196,9 @@ class _Front:
     failures: int = 0
     reached: bool = False
     cold_failed: bool = False       # the last failed speed failed from the built-in guess too
+    # the sweep the other way from the same seed: once it has certified a point, the
+    # basin passes can carry that optimum here, so this sweep's failures count too
+    sibling: _Front | None = None
 
 
 def donor_payload(doc: dict[str, Any]) -> dict[str, Any]:
@@ -403,6 +407,7 @@ class StudyRun:
         for c, k, vs in self.todo:
             for i, up, down in segments(vs, seeds or [vs[0]]):
                 fronts = [_Front(c, k, vs, up), _Front(c, k, vs, down)]
+                fronts[0].sibling, fronts[1].sibling = fronts[1], fronts[0]
                 p = (c, k, vs[i])
                 folder = point_dir(self.out, *p)
                 if self._finished(p) or not s.retry_failed and any(
@@ -424,7 +429,10 @@ class StudyRun:
             front.donor, front.donor_task = doc, self.produced.get(p)
             front.failures, front.reached, front.cold_failed = 0, True, False
             return
-        front.failures += front.reached
+        # a seed that failed leaves its sweeps without a donor: each speed is a cold
+        # solve, and past the chain's reach each fails (two full homotopies)
+        front.failures += front.reached or (front.sibling is not None and
+                                            front.sibling.reached)
         doc = self._doc(p)
         if front.donor is None and doc is not None and doc.get("solution") and \
                 doc.get("success"):

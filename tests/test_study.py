@@ -295,6 +295,27 @@ def test_a_sweep_gives_up_after_failures_in_a_row(tmp_path, monkeypatch):
         [lab for _, v, lab in calls if v == 0.1]
 
 
+def test_after_a_failed_seed_the_basin_passes_not_cold_solves_carry_the_chain(
+        tmp_path, monkeypatch):
+    """The seed (0.3) fails every start; the sweep down certifies 0.2 from the built-in
+    guess. The sweep up has no donor: once the sweep down has a certified point its
+    failures count, so it gives up after `give_up_after` (2) cold failures instead of a
+    cold solve at every speed to the grid's end; the basin passes then carry 0.2's
+    optimum up through 0.5, as far as a warm start reaches."""
+    def outcome(v, label, donor):
+        warm = label.startswith("neighbour pass")
+        return v < 0.25 or (warm and v < 0.55), 0.2, "a"
+
+    calls, summary = run_stand_in(tmp_path, monkeypatch, outcome,
+                                  {"velocities": [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8],
+                                   "start_velocity": 0.3, "give_up_after": 2})
+    cold = sorted(v for _, v, lab in calls if lab == "built-in guess")
+    assert cold == [0.2, 0.3, 0.4, 0.5, 0.6], calls
+    for v in (0.3, 0.4, 0.5):
+        assert cot_of(tmp_path, v) == 0.2
+    assert summary["certified"] == 5
+
+
 def test_a_converged_seed_whose_certificate_failed_still_starts_its_chain(tmp_path,
                                                                           monkeypatch):
     """The seed converges but is not certified: the sweeps start warm from it (each
