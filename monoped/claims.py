@@ -21,7 +21,9 @@ Verdicts (stated in the rendered section too):
   paper's Fig. 2 shows PEA/SEA alone at the top speeds);
   C6's "nearly the same": the median absolute gap over the high speeds within 5 %;
 * the reach: PEA/SEA's highest certified speed is 1.825 and no other configuration's is
-  as high;
+  as high; C3's and C5's gaps are also read at the chain's own highest certified speed,
+  where the paper took them ("the last solution found"), since a longer reach moves
+  that point;
 * the losses: damping is the largest of damping, negative motor work and collision at
   most positive-work points, and the collision's median share is below 20 %.
 
@@ -278,6 +280,19 @@ def _losses(s: Study) -> tuple[str, str]:
     return text, "yes" if ok else "no"
 
 
+def _gap_at_reach(a: str, b: str, cost: str, paper: float
+                  ) -> Callable[[Study], tuple[str, str]]:
+    """The gap a vs b at a's highest certified speed: the paper's C3 and C5 figures are
+    taken at "the last solution found" for a, where a chain runs into its limits."""
+    def measure(s: Study) -> tuple[str, str]:
+        top = s.reach(a, cost)
+        ours = Gap(cost, top, a, b).value(s) if not math.isnan(top) else math.nan
+        if math.isnan(ours):
+            return "-", "-"
+        return f"{_percent(ours)} at {top:g}", gap_verdict(ours, paper)
+    return measure
+
+
 def _cot(conf: str, cost: str, v: float, paper: float) -> Callable[[Study], tuple[str, str]]:
     def measure(s: Study) -> tuple[str, str]:
         ours = s.cot(conf, cost, v)
@@ -298,6 +313,8 @@ CLAIMS: tuple[Claim, ...] = (
     _gap_claim("C2", Gap(PMW, 1.025, "SEA/PEA", "PEA/SEA"), 13.86),
     _gap_claim("C2", Gap(PMW, 1.025, "PEA/PEA", "PEA/SEA"), 31.68),
     _gap_claim("C3", Gap(PMW, 1.425, "SEA/SEA", "PEA/SEA"), 38.72),
+    Claim("C3", f"SEA/SEA vs PEA/SEA, {COST_LABEL[PMW]}, at SEA/SEA's highest certified speed",
+          "+38.72 % at 1.425 (its last)", _gap_at_reach("SEA/SEA", "PEA/SEA", PMW, 38.72)),
     Claim("C4", f"highest certified speed, {COST_LABEL[PMW]}",
           "PEA/SEA 1.825, PEA/PEA 1.525, SEA/SEA 1.425", _reach(PMW)),
     Claim("C4", f"highest certified speed, {COST_LABEL[EL]}",
@@ -305,6 +322,8 @@ CLAIMS: tuple[Claim, ...] = (
     Claim("C5", "PEA/SEA optimal, electrical losses, over most speeds", "most speeds (Fig. 2b)",
           _optimal("PEA/SEA", EL)),
     _gap_claim("C5", Gap(EL, 0.825, "PEA/PEA", "PEA/SEA"), 153.0, "+153 %"),
+    Claim("C5", f"PEA/PEA vs PEA/SEA, {COST_LABEL[EL]}, at PEA/PEA's highest certified speed",
+          "+153 % at 0.825 (its last)", _gap_at_reach("PEA/PEA", "PEA/SEA", EL, 153.0)),
     Claim("C6", f"SEA/PEA optimal, positive electrical work, v < {LOW_SPEED:g}",
           "at low speeds (Fig. 2c)", _optimal("SEA/PEA", PEW, lambda v: v < LOW_SPEED)),
     Claim("C6", f"SEA/SEA vs PEA/SEA, positive electrical work, v >= {HIGH_SPEED:g}",

@@ -111,6 +111,11 @@ def test_the_papers_own_figures_reproduce_the_quoted_gaps(tmp_path):
         .startswith("+38.7 %")
     assert cells(table, "PEA/PEA vs PEA/SEA, electrical losses, v = 0.825")[3] \
         .startswith("+153.0 %")
+    # C3 and C5 at the chain's last certified speed, as the paper takes them
+    assert cells(table, "SEA/SEA vs PEA/SEA, positive motor work, at SEA/SEA's highest "
+                 "certified speed")[3] == "+38.7 % at 1.425 **yes**"
+    assert cells(table, "PEA/PEA vs PEA/SEA, electrical losses, at PEA/PEA's highest "
+                 "certified speed")[3] == "+153.0 % at 0.825 **yes**"
     assert cells(table, "PEA/SEA optimal, positive motor work, over most speeds")[3] \
         .endswith("**yes**")
     reach = cells(table, "highest certified speed, positive motor work")[3]
@@ -131,6 +136,10 @@ def test_a_flipped_ranking_is_not_reproduced(tmp_path):
     assert cells(table, "SEA/SEA vs PEA/SEA, positive motor work, v = 1.425")[3] == \
         "-10.0 % **no**"
     assert cells(table, "PEA/PEA vs PEA/SEA, electrical losses, v = 0.825")[3] == "-"
+    assert cells(table, "SEA/SEA vs PEA/SEA, positive motor work, at SEA/SEA's highest "
+                 "certified speed")[3] == "-10.0 % at 1.825 **no**"
+    assert cells(table, "PEA/PEA vs PEA/SEA, electrical losses, at PEA/PEA's highest "
+                 "certified speed")[3] == "-"
 
 
 def test_variant_columns_and_first_order_predictions(tmp_path):
