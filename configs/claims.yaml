@@ -1,7 +1,9 @@
-# The variant studies behind the paper's claims C1-C3 and C5 (docs/model.md, The paper's
-# claims; results/paper/README.md): configs/paper.yaml's study under model choices the
-# paper leaves open, each in its folder beside results/paper. The base study is
-# results/paper itself (study.variants_only: this launch neither re-runs nor touches it).
+# The variant studies behind the paper's claims C1-C3 and C5 (results/paper/README.md,
+# Claims): configs/paper.yaml's study under model choices the paper leaves open, and one
+# Table I value the sensitivities single out, each in its folder beside results/paper.
+# The base study is results/paper itself (study.variants_only: this launch neither
+# re-runs nor touches it); every variant point is also started from its optimum there
+# (study.basin_from).
 #   monoped-opt study configs/claims.yaml
 #   monoped-opt compare results/paper results/paper-zeta_alpha0 results/paper-hip-rotor \
 #       results/paper-zeta_l0.4 results/paper-zeta_alpha0.1 results/paper-j_unsc_alpha0.45

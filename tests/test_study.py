@@ -71,7 +71,10 @@ def study(tmp_path_factory):
         "problem": {"intervals": {"descent": 4, "stance": 6, "ascent": 4}},
         "solver": {"starts": [{"flight_time": 0.6, "k_alpha": 0.01}],
                    "homotopy": warm_last_stage()},
-        "study": {"velocities": [0.925, 1.025], "configurations": ["PEA/SEA", "PEA/PEA"],
+        # 0.975: PEA/PEA's step from 1.025 to 0.925 on this grid failed warm, its half
+        # step and the retry from it too (80 s), then converged cold: the machinery
+        # wants a step that works
+        "study": {"velocities": [0.975, 1.025], "configurations": ["PEA/SEA", "PEA/PEA"],
                   "costs": ["positive_motor_work"], "output": str(out), "workers": 2},
     }))
     first = subprocess.Popen(command("study", str(cfg)), cwd=ROOT, stdout=subprocess.DEVNULL,
