@@ -527,6 +527,12 @@ class StudyRun:
         chain (and across the costs) within one pass."""
         passes = self.config.study.neighbour_passes
         self.everywhere = passes > 0
+        for src in self.config.study.basin_from:
+            n = sum(1 for p in self.points if self._from_folder(src, p) is not None)
+            self.say(f"basin starts from {src}: its certified optimum at {n} of "
+                     f"{len(self.points)} points" + ("" if n else " (a start needs the "
+                                                     "point's result.json, not only its "
+                                                     "motion.json)"))
         for _ in range(max(passes, 1)):
             before = {p: report_rank(self._doc(p) or {}) for p in self.points}
             jobs = self._basin_jobs(self.points)

@@ -430,9 +430,11 @@ def test_basin_passes_start_each_point_from_another_studys_optimum(tmp_path, mon
                 solution={"basin": "low"})
     fake_result(base, "PEA/SEA", "positive_motor_work", 0.2, False)
     fake_result(base, "PEA/SEA", "positive_motor_work", 0.4, True, 0.05)
+    lines: list[str] = []
     calls, summary = run_stand_in(tmp_path, monkeypatch, outcome,
                                   {"velocities": [0.2, 0.3, 0.4], "start_velocity": 0.2,
-                                   "output": str(out), "basin_from": [str(base)]})
+                                   "output": str(out), "basin_from": [str(base)]}, lines)
+    assert f"basin starts from {base}: its certified optimum at 1 of 3 points" in lines
     assert [lab for _, v, lab in calls if v == 0.3][:2] == [
         "warm from v = 0.2 (COT 0.4)", f"from {base} (COT 0.05)"]
     assert len(calls) == len(set(calls))
