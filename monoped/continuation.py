@@ -33,7 +33,14 @@ from typing import Any
 import numpy as np
 
 from monoped.config import Config, config_from_dict, config_to_dict
-from monoped.solve import Candidate, build_model, report_rank, solve_stride, write_result
+from monoped.solve import (
+    Candidate,
+    build_model,
+    lower_basin,
+    report_rank,
+    solve_stride,
+    write_result,
+)
 from monoped.stride import PHASE_NAMES
 from shooting.guess import Guess, Multipliers
 from shooting.parametric import ParametricSensitivity
@@ -271,7 +278,7 @@ def solve_task(task: dict[str, Any]) -> dict[str, Any]:
     # the point's result so far (the caller's), as (uncertified, COT): no files for an
     # optimum that would not replace it (they cost a KKT factorization)
     incumbent = tuple(task.get("incumbent") or (True, math.inf))
-    if best is not None and report_rank(best.best.report) >= incumbent:
+    if best is not None and not lower_basin(report_rank(best.best.report), incumbent):
         best = None
     return {"attempts": [o.record for o in log],
             "best": None if best is None else _files(best, use_tangent)}

@@ -311,6 +311,20 @@ def report_rank(report: dict[str, Any]) -> tuple[bool, float]:
     return (not report.get("certified"), cot)
 
 
+# a COT lower by less than this fraction is the same optimum to the solver's tolerance:
+# a study keeps the result it has (no files rewritten, nothing handed on)
+SAME_OPTIMUM = 1e-4
+
+
+def lower_basin(new: tuple[bool, float], old: tuple[bool, float]) -> bool:
+    """Is the rank ``new`` (`report_rank`) a better optimum than ``old``: certified where
+    ``old`` is not, or a COT lower by more than ``SAME_OPTIMUM``?"""
+    if new[0] != old[0]:
+        return new[0] < old[0]
+    return new[1] < old[1] * (1.0 - SAME_OPTIMUM) if math.isfinite(old[1]) else \
+        math.isfinite(new[1])
+
+
 def _rank(c: Candidate) -> tuple:
     """Certified optima first, then converged ones, lowest cost of transport first; of
     starts that failed, the one that got furthest through the homotopy (its reasons are
@@ -546,5 +560,5 @@ def write_result(out: Path, best: Candidate, candidates: list[Candidate],
 
 
 __all__ = ["Candidate", "base_spec", "build_model", "solve_stride", "stride_report",
-           "report_rank", "write_result", "write_text_atomic"]
+           "lower_basin", "report_rank", "write_result", "write_text_atomic"]
 

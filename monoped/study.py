@@ -24,8 +24,9 @@ back and the client writes them) or in this process.
    chain one grid step either way, primal and dual; the other costs at its speed, primal
    only), and from the certified optimum at the same point in each folder of
    ``study.basin_from`` (another study: a variant's base). The better certified optimum
-   is kept, better meaning a COT lower by more than ``SAME_OPTIMUM`` (less is the same
-   optimum to the solver's tolerance, and replaces nothing). The passes repeat while one
+   is kept, better meaning a COT lower by more than ``monoped.solve.SAME_OPTIMUM`` (less
+   is the same optimum to the solver's tolerance, and replaces nothing; a task returns
+   no files for it). The passes repeat while one
    improves (at most ``study.neighbour_passes`` times; 0: only failing or spiking
    points, once). The summary reports how many points such starts improved and by how
    much.
@@ -49,7 +50,6 @@ import csv
 import dataclasses
 import io
 import json
-import math
 import os
 import statistics
 import sys
@@ -66,7 +66,7 @@ from monoped.continuation import (
     solve_task,
     warm_label,
 )
-from monoped.solve import report_rank, solve_stride, write_text_atomic
+from monoped.solve import lower_basin, report_rank, solve_stride, write_text_atomic
 
 Progress = Callable[[str], None]
 Point = tuple[str, str, float]
@@ -87,18 +87,6 @@ MOTION_KEYS = ("configuration", "cost", "velocity", "coordinates", "initial_stat
                "controls", "parameters", "phase_durations", "cot", "sensitivities")
 SPIKE = 1.25   # a COT this many times both neighbours' is worth another start
 COLD_LABELS = ("built-in guess", "retry: built-in guess")   # a seed's, a sweep's
-# a certified COT lower by less than this fraction is the same optimum to the solver's
-# tolerance: it neither replaces the point's result nor is handed on to the neighbours
-SAME_OPTIMUM = 1e-4
-
-
-def lower_basin(new: tuple[bool, float], old: tuple[bool, float]) -> bool:
-    """Is the rank ``new`` (`report_rank`) a better optimum than ``old``: certified where
-    ``old`` is not, or a COT lower by more than ``SAME_OPTIMUM``?"""
-    if new[0] != old[0]:
-        return new[0] < old[0]
-    return new[1] < old[1] * (1.0 - SAME_OPTIMUM) if math.isfinite(old[1]) else \
-        math.isfinite(new[1])
 
 
 def point_dir(out: Path, configuration: str, cost: str, v: float) -> Path:
@@ -346,7 +334,8 @@ class StudyRun:
 
     def _keep(self, p: Point, folder: Path, best: dict[str, Any], task: _Task) -> None:
         """Write the task's optimum if it beats the point's (certified first, then a COT
-        lower by more than ``SAME_OPTIMUM``: the same optimum again changes no file)."""
+        lower by more than ``monoped.solve.SAME_OPTIMUM``: the same optimum again changes
+        no file)."""
         from monoped.outdir import write_files
 
         doc = best["result"]

@@ -181,7 +181,7 @@ def stand_in(outcome, calls):
     order (donor, alternates, built-in guess; stopping at the first certified one) with
     ``outcome(v, label, donor) -> (certified, cot, basin[, converged])`` (an uncertified
     start converged with ``converged`` true, else infeasible), each call logged."""
-    from monoped.solve import report_rank
+    from monoped.solve import lower_basin, report_rank
 
     def solve_task(task):
         v, attempts, best = task["velocity"], [], None
@@ -208,7 +208,8 @@ def stand_in(outcome, calls):
                 break
         # as solve_task: nothing that would not replace the point's result so far (an
         # unconverged start leaves no result.json)
-        if report_rank(best) >= tuple(task.get("incumbent") or (True, math.inf)):
+        if not lower_basin(report_rank(best), tuple(task.get("incumbent") or
+                                                    (True, math.inf))):
             return {"attempts": attempts, "best": None}
         return {"attempts": attempts, "best": {"result": best, "trajectory": None}}
 
