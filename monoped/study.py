@@ -212,6 +212,11 @@ def _descends_from(donor: dict[str, Any], here: dict[str, Any]) -> bool:
     return start.endswith(named) or f"{named} (COT {here['cot']:.6g})" in start
 
 
+def _tried_cold(folder: Path) -> bool:
+    """Was the point started from the built-in guess before (as a seed or a retry)?"""
+    return any(at.get("label") in COLD_LABELS for at in _attempts(folder))
+
+
 def _tried(folder: Path, label: str) -> bool:
     """Was the point started from this donor optimum before (by a sweep or a pass)?"""
     if "warm from " in label:
@@ -398,9 +403,8 @@ class StudyRun:
                 fronts = [_Front(c, k, vs, up), _Front(c, k, vs, down)]
                 fronts[0].sibling, fronts[1].sibling = fronts[1], fronts[0]
                 p = (c, k, vs[i])
-                folder = point_dir(self.out, *p)
-                if self._finished(p) or not s.retry_failed and any(
-                        at.get("label") in COLD_LABELS for at in _attempts(folder)):
+                if self._finished(p) or not s.retry_failed and \
+                        _tried_cold(point_dir(self.out, *p)):
                     self._start(fronts, p)      # solved, or failed every start before
                 else:
                     self._submit("seed", p, {"cold": True, "cold_label": "built-in guess"},
@@ -449,8 +453,7 @@ class StudyRun:
             again = self.config.study.retry_failed
             if donor is not None and not again and _tried(folder, warm_label(donor)):
                 donor = None
-            cold_before = not again and any(at.get("label") in COLD_LABELS
-                                            for at in _attempts(folder))
+            cold_before = not again and _tried_cold(folder)
             # past a speed that failed from the built-in guess too, the chain is most
             # likely past its reach: the next speeds get the warm steps only (a cold
             # retry, two full homotopies, at each of give_up_after infeasible speeds
@@ -582,9 +585,10 @@ class StudyRun:
                                             "donor_label": label, "halvings": 0}))
             for src in self.config.study.basin_from:
                 doc = self._from_folder(src, p)
-                label = "" if doc is None else f"from {src} (COT {doc['cot']:.6g})"
-                if doc is not None and (p, label) not in self.inflight and \
-                        not _tried(folder, label):
+                if doc is None:
+                    continue
+                label = f"from {src} (COT {doc['cot']:.6g})"
+                if (p, label) not in self.inflight and not _tried(folder, label):
                     # another model's optimum at this speed: its tangent is not this one's
                     jobs.append((p, label, {"donor": {**donor_payload(doc), "tangent": None},
                                             "donor_label": label, "halvings": 0}))
