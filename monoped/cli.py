@@ -148,12 +148,21 @@ def summary(report: dict) -> str:
 
 
 def _study(args: argparse.Namespace) -> int:
-    from monoped.study import run_study
+    from monoped.study import check_basin_from, run_study
     from monoped.variants import study_configs
 
     config = load_config(args.config, overrides=args.set)
+    runs = study_configs(config)
+    if config.study.variants_only and not Path(config.study.output).is_dir():
+        raise ConfigError(config.source, "study.variants_only", "study.output to be the "
+                          "folder of a study made before (its variants start from it)",
+                          config.study.output)
+    for i, (name, cfg) in enumerate(runs):     # before the first solve, not hours into it
+        check_basin_from(cfg, made=[c.study.output for _, c in runs[:i]],
+                         key="study.basin_from" if name is None
+                         else f"study.variants.{name}.study.basin_from")
     status = 0
-    for name, cfg in study_configs(config):     # the base study, then each study.variants
+    for name, cfg in runs:                     # the base study, then each study.variants
         if name is not None:
             print(f"variant {name}: {cfg.study.output}", flush=True)
         summary = run_study(cfg, progress=lambda m: print(m, flush=True))

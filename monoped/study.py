@@ -715,6 +715,20 @@ def warm_up(config: Config) -> float:
     return time.perf_counter() - t
 
 
+def check_basin_from(config: Config, made: Iterable[str] = (),
+                     key: str = "study.basin_from") -> None:
+    """Raise `ConfigError` (at ``key``) unless every ``study.basin_from`` folder is
+    another study's: one that exists, or one in ``made`` (the outputs of the studies a
+    launch runs before this one: a variant may start from an earlier variant's optima)."""
+    out = Path(config.study.output).resolve()
+    earlier = {Path(m).resolve() for m in made}
+    for i, src in enumerate(config.study.basin_from):
+        where = Path(src).resolve()
+        if where == out or not (where.is_dir() or where in earlier):
+            raise ConfigError(config.source, f"{key}[{i}]", "the folder of another study",
+                              src)
+
+
 def run_study(config: Config, progress: Progress | None = None,
               executor: Executor | None = None) -> dict[str, Any]:
     """Run (or resume) the study of ``config``; returns a summary."""
@@ -723,10 +737,7 @@ def run_study(config: Config, progress: Progress | None = None,
     out = Path(config.study.output)
     outdir.check_folder(out, f"study.output of {config.source}", ("config.resolved.json",
                                                                  "index.csv", "summary.json"))
-    for i, src in enumerate(config.study.basin_from):
-        if not Path(src).is_dir() or Path(src).resolve() == out.resolve():
-            raise ConfigError(config.source, f"study.basin_from[{i}]",
-                              "the folder of another study", src)
+    check_basin_from(config)
     outdir.claim(out, f"study.output of {config.source}")   # held until the process ends
     write_text_atomic(out / "config.resolved.json",
                       json.dumps(config_to_dict(config), indent=1))
@@ -877,6 +888,7 @@ def read_index(out: Path) -> list[dict[str, str]]:
     return list(last.values())
 
 
-__all__ = ["INDEX_FIELDS", "InlineExecutor", "StudyRun", "chains", "motion_document",
+__all__ = ["INDEX_FIELDS", "InlineExecutor", "StudyRun", "chains", "check_basin_from",
+           "motion_document",
            "point_dir", "read_index", "run_study", "segments", "solve_task", "warm_up",
            "write_index"]

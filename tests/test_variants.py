@@ -97,9 +97,38 @@ def test_study_command_runs_the_base_then_each_variant(tmp_path, monkeypatch):
     assert cli.main(["study", str(path), "--set", "study.variants={}"]) == 0
     assert launched == [str(out)]
     launched.clear()
+    # the variants of a study made before: without its folder nothing is launched
+    assert cli.main(["study", str(path), "--set", "study.variants_only=true"]) == \
+        cli.EXIT_USAGE
+    assert launched == []
+    out.mkdir()
     assert cli.main(["study", str(path), "--set", "study.variants_only=true"]) == \
         cli.EXIT_NOT_CERTIFIED
     assert launched == [f"{out}-zeta0", f"{out}-rotor"]     # the base study left alone
+
+
+def test_a_bad_basin_from_stops_the_launch_before_its_first_study(tmp_path, monkeypatch,
+                                                                 capsys):
+    """A variant's ``study.basin_from`` may name an earlier variant's folder, made later
+    in the same launch; a folder that neither exists nor is made earlier exits 2 before
+    any study runs, naming the variant's key."""
+    launched = []
+    monkeypatch.setattr("monoped.study.run_study", lambda config, progress=None:
+                        launched.append(config.study.output) or {"problems": 1,
+                                                                 "certified": 1})
+    out = tmp_path / "out"
+    for folder, status, runs in ((f"{out}-a", 0, [str(out), f"{out}-a", f"{out}-b"]),
+                                 (f"{out}-typo", cli.EXIT_USAGE, [])):
+        path = tmp_path / "s.yaml"
+        path.write_text(f"study:\n  output: {out}\n  variants:\n"
+                        "    a: {model.parameters.zeta_alpha: 0.0}\n"
+                        "    b: {model.parameters.zeta_alpha: 0.1, "
+                        f"study.basin_from: [{folder}]}}\n")
+        launched.clear()
+        assert cli.main(["study", str(path)]) == status
+        assert launched == runs
+    err = capsys.readouterr().err
+    assert "study.variants.b.study.basin_from[0]" in err and "typo" in err, err
 
 
 def test_variants_only_without_variants_is_a_config_error():
