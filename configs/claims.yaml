@@ -12,10 +12,9 @@
 # pays it on the whole swing velocity, a SEA hip only on its spring's deflection rate,
 # and dCOT*/dzeta_alpha is 3.5 times larger for PEA/SEA at v = 0.825-0.925. C5 (PEA/PEA
 # 153 % above PEA/SEA, electrical losses, v = 0.825) moves most toward the paper's sign
-# with the leg damping zeta_l. The hip rotor's inertia j_unsc_alpha moves C1 and C3 together:
-# to first order 0.45 (Table I: 0.251) gives C3's +38 % at 1.425, lifts SEA/SEA to
-# PEA/SEA's COT at 0.625 (+0.1 %) and above it at 0.925 (+5 %), and raises PEA/SEA's COT
-# at 1.025 by 7 % (C2).
+# with the leg damping zeta_l. The hip rotor's inertia j_unsc_alpha moves C1 and C3 together,
+# and 0.45 (Table I: 0.251) is where, to first order, C3 reaches the paper's figure (the
+# claims table's "lin." beside each re-solved gap).
 study:
   velocities: {start: 0.025, stop: 1.825, step: 0.1}
   configurations: [PEA/SEA, SEA/SEA]
