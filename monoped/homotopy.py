@@ -116,7 +116,8 @@ class HomotopyResult:
 
 def stage_spec(base: StrideSpec, stage: Stage, guess: Guess) -> StrideSpec:
     """The stride problem of one stage, starting from ``guess``."""
-    spec = replace(base, intervals=guess.intervals,
+    grids = None if guess.grids is None else tuple(tuple(g.tolist()) for g in guess.grids)
+    spec = replace(base, intervals=guess.intervals, grids=grids,
                    objective=EFFORT if stage.objective == "effort" else base.objective,
                    smoothing=base.smoothing if stage.smoothing is None else stage.smoothing,
                    motor_limits=base.motor_limits and stage.motor_limits,

@@ -1,7 +1,7 @@
 """The one-stride optimal-control problem of MODEL.md section 4 as a `shooting.Ocp`.
 
 descent flight (apex -> touchdown) --impact--> stance --liftoff--> ascent flight (-> apex),
-each phase with a free duration and its own uniform shooting grid:
+each phase with a free duration and its own shooting grid (uniform unless refined):
 
 * start at apex: x(0) = 0, ydot(0) = 0 (apex height y(0) free), body pitch phi(0) = 0
   (a symmetry direction otherwise; README, departures);
@@ -78,6 +78,7 @@ class StrideSpec:
     durations: tuple[tuple[float, float], ...] = ((0.02, 2.0), (0.05, 2.0), (0.02, 2.0))
     parameter_scale: tuple[float, ...] = (10.0, 10.0, 1.0, 1.0, 0.1, 0.1)
     objective_scale: float = 0.3
+    grids: tuple[tuple[float, ...] | None, ...] | None = None
     extra: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -85,6 +86,15 @@ class StrideSpec:
             raise ValueError(f"objective must be one of {OBJECTIVES}, got {self.objective!r}")
         if len(self.intervals) != 3 or min(self.intervals) < 1:
             raise ValueError(f"intervals: three positive counts, got {self.intervals}")
+        if self.grids is not None:
+            if len(self.grids) != 3 or any(g is not None and len(g) != n + 1 for g, n in
+                                           zip(self.grids, self.intervals, strict=True)):
+                raise ValueError(f"grids: per phase None or intervals + 1 node times, got "
+                                 f"{self.grids} for intervals {self.intervals}")
+
+    def grid(self, phase: int) -> tuple[float, ...] | None:
+        """The node times of phase ``phase`` (None: uniform)."""
+        return None if self.grids is None else self.grids[phase]
 
 
 def clearance_taper(tau: float, phase: str, width: float = 0.25) -> float:
@@ -229,15 +239,16 @@ def stride_ocp(model: Monoped, spec: StrideSpec) -> Ocp:
                  path=limit_rows("flight", None) + bounds_on_steps("flight")
                  + [clearance(PHASE_NAMES[0], range(Nd))],
                  lagrange=lagrange, guard=Guard(kn.touchdown_guard, -1, name="touchdown"),
-                 jump=Jump(kn.impact_jump, name="impact"), state_scale=scale),
+                 jump=Jump(kn.impact_jump, name="impact"), state_scale=scale,
+                 grid=spec.grid(0)),
         OcpPhase(PHASE_NAMES[1], stance, Ns, durations[1], lo, hi, path=stance_path,
                  lagrange=lagrange, guard=Guard(kn.liftoff_guard, -1, name="liftoff"),
-                 entry_data=contact_at_entry, state_scale=scale),
+                 entry_data=contact_at_entry, state_scale=scale, grid=spec.grid(1)),
         OcpPhase(PHASE_NAMES[2], flight, Na, durations[2], lo, hi,
                  path=limit_rows("flight", range(1, Na)) + bounds_on_steps("flight")
                  + [clearance(PHASE_NAMES[2], range(1, Na))],
                  lagrange=lagrange, guard=Guard(apex_guard, -1, name="apex"), switching=False,
-                 section=True, state_scale=scale),
+                 section=True, state_scale=scale, grid=spec.grid(2)),
     ]
     shift = np.zeros(nx)
     shift[kn.Q_X] = spec.velocity

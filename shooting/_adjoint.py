@@ -59,8 +59,13 @@ def _pull(Jrow, w, si, nx, nu, npar, yb, g):
 
 @njit(cache=True, _nrt=False)
 def _sweep(rhs, quad, A, B, C, grid, t0, h, xs, u0, u1, p, data, lam_x, w_q, inj, g,
-           Y, F, J, Fb, xb, yb, u, fq, Jq):
-    """One interval's backward sweep; the work arrays are written before they are read."""
+           Y, Fs, Js, stored, Fb, xb, yb, u, fq, Jq):
+    """One interval's backward sweep; the work arrays are written before they are read.
+
+    ``stored``: the forward pass kept every step's stages and their Jacobians
+    (``Fs[j]``, ``Js[j]`` for step j, as :func:`shooting._rk.rk_step` writes them), so
+    the sweep calls the dynamics no more; else ``Fs[0]``, ``Js[0]`` are scratch and the
+    stages are recomputed from the step states ``xs``."""
     ns = B.shape[0]
     nx = xs.shape[1]
     nu = u0.shape[0]
@@ -80,11 +85,18 @@ def _sweep(rhs, quad, A, B, C, grid, t0, h, xs, u0, u1, p, data, lam_x, w_q, inj
         ds = grid[j + 1] - s
         dsh = ds * h
         x = xs[j]
-        # the step's stages, recomputed from its start state with their Jacobians
-        for i in range(ns):
-            stage_state(A, h, ds, x, F, i, Y[i])
-            control(u0, u1, s + C[i] * ds, u)
-            rhs(t0 + h * (s + C[i] * ds), Y[i], u, p, data, F[i], J[i], True)
+        F = Fs[j] if stored else Fs[0]
+        J = Js[j] if stored else Js[0]
+        if stored:
+            if use_q:
+                for i in range(ns):
+                    stage_state(A, h, ds, x, F, i, Y[i])
+        else:
+            # the step's stages, recomputed from its start state with their Jacobians
+            for i in range(ns):
+                stage_state(A, h, ds, x, F, i, Y[i])
+                control(u0, u1, s + C[i] * ds, u)
+                rhs(t0 + h * (s + C[i] * ds), Y[i], u, p, data, F[i], J[i], True)
         # x_new = x + dsh sum_i B_i F_i
         for i in range(ns):
             acc = 0.0
@@ -141,8 +153,8 @@ def interval_gradients_core(kernels, A, B, C, grid_flat, grid_ptr, t0s, hs, x_st
     nq = w_q.shape[0]
     ncolk = nx + nu + npar + 1
     Y = np.zeros((ns, nx))
-    F = np.zeros((ns, nx))
-    J = np.zeros((ns, nx, ncolk))
+    F = np.zeros((1, ns, nx))
+    J = np.zeros((1, ns, nx, ncolk))
     Fb = np.zeros((ns, nx))
     xb = np.zeros(nx)
     yb = np.zeros(nx)
@@ -152,5 +164,5 @@ def interval_gradients_core(kernels, A, B, C, grid_flat, grid_ptr, t0s, hs, x_st
     for i in range(x_steps.shape[0]):
         grid = grid_flat[grid_ptr[i]:grid_ptr[i + 1]]
         _sweep(rhs, quad, A, B, C, grid, t0s[i], hs[i], x_steps[i], U0[i], U1[i], Pm[i], data,
-               lam_x[i], w_q, inj[i], G[i], Y, F, J, Fb, xb, yb, u, fq, Jq)
+               lam_x[i], w_q, inj[i], G[i], Y, F, J, False, Fb, xb, yb, u, fq, Jq)
 

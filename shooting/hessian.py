@@ -28,17 +28,19 @@ t0_k = start + T_i tau_k) are linear maps applied afterwards. Second derivatives
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 import numpy as np
 
-from shooting.integrate import integrate_intervals, interval_gradients
+from shooting._hessian_core import interval_hessians_core, node_hessians_core
+from shooting.contract import kernel_address, null_kernel
+from shooting.integrate import _phase_grids, _scheme, integrate_intervals
 from shooting.transcription import (
     EvaluationError,
     MultipleShooting,
     _PhaseLayout,
     _row_bound,
-    step_z,
 )
 
 
@@ -80,6 +82,9 @@ class BlockHessian:
             self._tpos.append(self._extra_index[pos:pos + t + 1])
             pos += t + 1
         self.stats = {"evaluations": 0, "integrations": 0}
+        self._compiled = [_CompiledPhase(nlp, lay) if lay.steps is not None else None
+                          for lay in nlp.layouts]
+        self._threads: ThreadPoolExecutor | None = None
 
     def structure(self) -> tuple[np.ndarray, np.ndarray]:
         return self.rows, self.cols
@@ -179,41 +184,60 @@ class BlockHessian:
         keep[-1] = not (lay.system.autonomous or bool(fixed[nlp.tcols[:lay.index + 1]].all()))
         return np.flatnonzero(keep)
 
-    def _interval_blocks(self, lay: _PhaseLayout, w: np.ndarray, lam: np.ndarray,
-                         omega: float) -> np.ndarray:
-        """Hessian blocks (N, L, L) of the intervals' part of the Lagrangian on their NLP
-        columns: matching rows, step constraints, the Lagrange integrand (weight omega)."""
+    def interval_inputs(self, lay: _PhaseLayout, w: np.ndarray) -> np.ndarray:
+        """Every interval's z = [x0 | u0 | u1 | p | h | t0] at w (N, nz)."""
         nlp = self.nlp
-        N, nx, nu, npar = lay.N, lay.nx, nlp.nu, nlp.np
-        nz = nx + 2 * nu + npar + 2
+        N, nu = lay.N, nlp.nu
         S = w[lay.xcols]
-        Ug = w[nlp.uoff:nlp.uoff + nlp.n_controls * nu].reshape(-1, nu)
-        U = Ug[lay.gidx]
-        p = w[nlp.pcols]
+        U = w[nlp.uoff:nlp.uoff + nlp.n_controls * nu].reshape(-1, nu)[lay.gidx]
         T = w[nlp.tcols]
         H, T0 = lay.interval_times(T, np.concatenate([[0.0], np.cumsum(T)[:-1]]))
-        Z = np.hstack([S[:-1], U[:-1], U[1:], np.tile(p, (N, 1)), H[:, None],
-                       T0[:, None]])                                    # (N, nz)
+        return np.hstack([S[:-1], U[:-1], U[1:], np.tile(w[nlp.pcols], (N, 1)), H[:, None],
+                          T0[:, None]])
+
+    def _interval_blocks(self, lay: _PhaseLayout, w: np.ndarray, lam: np.ndarray,
+                         omega: float, route: str = "compiled") -> np.ndarray:
+        """Hessian blocks (N, L, L) of the intervals' part of the Lagrangian on their NLP
+        columns: matching rows, step constraints, the Lagrange integrand (weight omega).
+        ``route``: the compiled core where the steps are fixed, or ``"forward"``: finite
+        differences of the gradients from the forward sensitivities (any scheme; the
+        reference the compiled blocks are tested against)."""
+        Z = self.interval_inputs(lay, w)
         delta = self._deltas(lay)
         active = self._active_z(lay)
+        compiled = self._compiled[lay.index]
+        if compiled is not None and route == "compiled":
+            Hz = compiled.blocks(Z, lam, omega, active, delta, self._pool())
+        else:
+            Hz = self._forward_blocks(lay, Z, lam, omega, active, delta)
+        return _map_time(Hz, lay.interval_tcoef)
+
+    def _pool(self) -> ThreadPoolExecutor | None:
+        """The threads of ``ShootingOptions.threads`` (None: one, this one)."""
+        threads = self.nlp.options.threads
+        if threads <= 1:
+            return None
+        if self._threads is None:
+            self._threads = ThreadPoolExecutor(threads, thread_name_prefix="hessian")
+        return self._threads
+
+    def _forward_blocks(self, lay: _PhaseLayout, Z: np.ndarray, lam: np.ndarray,
+                        omega: float, active: np.ndarray, delta: np.ndarray) -> np.ndarray:
+        N, nz = Z.shape
         na = active.size
         # copies: the base point, then (interval k, active column c) -> Z[k] + delta_c e_c
         Zc = np.repeat(Z[:, None, :], na + 1, axis=1)                     # (N, na + 1, nz)
         Zc[:, 1 + np.arange(na), active] += delta[active]
         Zc = Zc.reshape(-1, nz)
         copies = na + 1
-        args = (lay, Zc, lam, omega, copies)
-        G = self._gradients_adjoint(*args) if lay.steps is not None else \
-            self._gradients_forward(*args)
-        G = G.reshape(N, copies, nz)
+        G = self._gradients_forward(lay, Zc, lam, omega, copies).reshape(N, copies, nz)
         Hz = np.zeros((N, nz, nz))
         Hz[:, active, :] = (G[:, 1:, :] - G[:, :1, :]) / delta[active][None, :, None]
         # symmetric: a skipped (fixed or inert) direction keeps the row its partner wrote
-        Hz = np.where(np.isin(np.arange(nz), active)[None, :, None] &
-                      np.isin(np.arange(nz), active)[None, None, :],
-                      0.5 * (Hz + np.transpose(Hz, (0, 2, 1))),
-                      Hz + np.transpose(Hz, (0, 2, 1)))
-        return _map_time(Hz, lay.interval_tcoef)
+        return np.where(np.isin(np.arange(nz), active)[None, :, None] &
+                        np.isin(np.arange(nz), active)[None, None, :],
+                        0.5 * (Hz + np.transpose(Hz, (0, 2, 1))),
+                        Hz + np.transpose(Hz, (0, 2, 1)))
 
     def _integrate(self, lay: _PhaseLayout, Zc: np.ndarray, copies: int,
                    sensitivities: bool, step_sensitivities: bool) -> Any:
@@ -255,38 +279,6 @@ class BlockHessian:
             _add_rows(G, rows, np.einsum("km,kmz->kz", lam_s, R))
         return G
 
-    def _gradients_adjoint(self, lay: _PhaseLayout, Zc: np.ndarray, lam: np.ndarray,
-                           omega: float, copies: int) -> np.ndarray:
-        """The same gradient by the integrator's discrete adjoint (fixed steps only): a
-        plain integration and one backward sweep per copy; the step constraints enter as
-        their multiplier-weighted linearization at each copy's own step states."""
-        nlp = self.nlp
-        N, nx, nu, npar = lay.N, lay.nx, nlp.nu, nlp.np
-        i_u0, i_u1, i_p = nx, nx + nu, nx + 2 * nu
-        U0, U1 = Zc[:, i_u0:i_u1], Zc[:, i_u1:i_p]
-        P = np.ascontiguousarray(Zc[:, i_p:i_p + npar])
-        r = self._integrate(lay, Zc, copies, False, False)
-        lam_m = np.repeat(lam[lay.matching.rows].reshape(N, nx), copies, axis=0)  # (M, nx)
-        which = np.repeat(np.arange(N), copies)
-        inj = np.zeros(r.x_steps.shape)
-        direct = np.zeros((Zc.shape[0], Zc.shape[1]))
-        memo: dict = {}
-        for c, _, _, blk_s in lay.path_blocks:
-            if blk_s is None:
-                continue
-            _, J, rows, idx, pos, s = nlp.step_kernel(lay, c, r, U0, U1, P, True, which, memo)
-            lam_s = lam[blk_s.rows].reshape(-1, c.m)[pos]                    # (K', m)
-            v = np.einsum("km,kmc->kc", lam_s, J)                            # (K', ncolk)
-            inj[rows, idx] += v[:, :nx]          # one sample per (row, step)
-            _add_rows(direct, rows, step_z(v[:, None, :], s, nx, nu)[:, 0, :])
-        w_q = np.zeros(lay.system.nquad)
-        if w_q.size:
-            w_q[0] = omega
-        return direct + interval_gradients(lay.system, r.x_steps, U0, U1, P, Zc[:, -2],
-                                           Zc[:, -1], lam_m, method=nlp.options.method,
-                                           n_steps=np.repeat(lay.steps, copies), w_q=w_q,
-                                           inj=inj)
-
     def _node_blocks(self, item: dict[str, Any], w: np.ndarray, lam: np.ndarray,
                      sigma: float = 1.0) -> np.ndarray:
         """Hessian blocks (n, L, L) of a node kernel's part of the Lagrangian (a terminal
@@ -305,21 +297,14 @@ class BlockHessian:
         d = self._deltas(lay)
         delta = np.concatenate([d[:nx + nu], d[nx + 2 * nu:nx + 2 * nu + npar],
                                 [nlp.ocp.duration_scale * self.step]])
-        Yc = np.repeat(Y[:, None, None, :], ncol, axis=1).repeat(2, axis=2)
-        idx = np.arange(ncol)
-        Yc[:, idx, 0, idx] += delta
-        Yc[:, idx, 1, idx] -= delta
-        Yc = Yc.reshape(-1, ncol)
-        _, J = nlp._points(item["kernel"], item["n_out"], Yc[:, -1], Yc[:, :nx],
-                           Yc[:, nx:nx + nu], np.ascontiguousarray(Yc[:, nx + nu:nx + nu + npar]),
-                           lay.system.data, True)
         m = len(item["rows"])
         lam_i = item["sign"] * (lam[item["mult"]].reshape(n, m) if item["mult"] is not None
                                 else np.full((n, m), sigma))
-        G = np.einsum("nr,nrc->nc", np.repeat(lam_i, 2 * ncol, axis=0),
-                      J[:, list(item["rows"]), :]).reshape(n, ncol, 2, ncol)
-        Hy = (G[:, :, 0, :] - G[:, :, 1, :]) / (2.0 * delta[None, :, None])
-        Hy = 0.5 * (Hy + np.transpose(Hy, (0, 2, 1)))
+        W = np.zeros((n, item["n_out"]))
+        W[:, list(item["rows"])] = lam_i
+        Hy = np.empty((n, ncol, ncol))
+        node_hessians_core(nlp._address(item["kernel"]), np.ascontiguousarray(Y),
+                           lay.system.data, W, np.ascontiguousarray(delta), nx, nu, Hy)
         # t = start + tau T_i: its row/column spread over the durations (node_tcoef)
         coef = lay.node_tcoef[nodes]                                         # (n, i + 1)
         k = ncol - 1
@@ -329,6 +314,87 @@ class BlockHessian:
         out[:, k:, :k] = np.transpose(out[:, :k, k:], (0, 2, 1))
         out[:, k:, k:] = Hy[:, k:, k:] * coef[:, :, None] * coef[:, None, :]
         return out
+
+
+class _CompiledPhase:
+    """The fixed data of one phase's compiled interval blocks
+    (:func:`shooting._hessian_core.interval_hessians_core`): kernel addresses, step grids,
+    and the step-constraint items with, per constraint, where its multipliers go."""
+
+    def __init__(self, nlp: MultipleShooting, lay: _PhaseLayout) -> None:
+        opt = nlp.options
+        self.lay = lay
+        self.threads = max(1, int(opt.threads))
+        sys_ = lay.system
+        self.kernels = np.array([kernel_address(sys_.rhs),
+                                 kernel_address(sys_.quad or null_kernel)], dtype=np.int64)
+        self.tab = _scheme(opt.method, 1, None).tab
+        self.grid_flat, self.grid_ptr, _ = _phase_grids(_scheme(opt.method, 1, None),
+                                                        lay.steps, None, lay.N, 0)
+        steps = [(c, blk_s) for c, _, _, blk_s in lay.path_blocks if blk_s is not None]
+        kernels: list = []
+        for c, _ in steps:
+            if not any(c.kernel is k for k in kernels):
+                kernels.append(c.kernel)
+        self.ckern = np.array([kernel_address(k) for k in kernels] or [0], dtype=np.int64)
+        nout = [next(c.n_out for c, _ in steps if c.kernel is k) for k in kernels]
+        self.cnout = np.array(nout or [1], dtype=np.int64)
+        self.mo = int(max(nout, default=1))
+        sm = lay.samples
+        keys: dict[tuple[int, int, int], int] = {}
+        per_constraint = []
+        for c, blk_s in steps:
+            kid = next(j for j, k in enumerate(kernels) if k is c.kernel)
+            item = np.array([keys.setdefault((int(i), int(k), kid), len(keys))
+                             for i, k in zip(sm.interval.tolist(), sm.step.tolist(),
+                                             strict=True)], dtype=np.int64)
+            per_constraint.append((blk_s.rows, (item[:, None] * self.mo +
+                                                np.asarray(c.rows)[None, :]).ravel()))
+        order = sorted(keys, key=lambda key: (key[0], key[1], key[2]))
+        remap = np.empty(max(len(keys), 1), dtype=np.int64)
+        for new, key in enumerate(order):
+            remap[keys[key]] = new
+        self.per_constraint = [(rows, remap[t // self.mo] * self.mo + t % self.mo)
+                               for rows, t in per_constraint]
+        items = np.array(order, dtype=np.int64).reshape(-1, 3)
+        self.samp_step = np.ascontiguousarray(items[:, 1])
+        self.samp_kern = np.ascontiguousarray(items[:, 2])
+        self.samp_ptr = np.searchsorted(items[:, 0], np.arange(lay.N + 1)).astype(np.int64)
+        self.n_items = items.shape[0]
+
+    def blocks(self, Z: np.ndarray, lam: np.ndarray, omega: float, active: np.ndarray,
+               delta: np.ndarray, pool: ThreadPoolExecutor | None = None) -> np.ndarray:
+        """Hz (N, nz, nz) of every interval at Z (N, nz); with a ``pool``, its threads
+        share the intervals (the core runs without the GIL), split by integration steps."""
+        lay = self.lay
+        N, nz = Z.shape
+        w = np.zeros(max(self.n_items, 1) * self.mo)
+        for rows, target in self.per_constraint:
+            w += np.bincount(target, weights=lam[rows], minlength=w.size)
+        w_q = np.zeros(lay.system.nquad)
+        if w_q.size:
+            w_q[0] = omega
+        Hz = np.empty((N, nz, nz))
+        tab = self.tab
+        args = (self.kernels, self.ckern, self.cnout, tab.A, tab.B, tab.C, self.grid_flat,
+                self.grid_ptr, np.ascontiguousarray(Z), lay.system.data,
+                np.ascontiguousarray(lam[lay.matching.rows].reshape(N, lay.nx)), w_q,
+                self.samp_ptr, self.samp_step, self.samp_kern, w.reshape(-1, self.mo),
+                active.astype(np.int64), np.ascontiguousarray(delta), lay.system.nu)
+        if pool is None or N < 2:
+            interval_hessians_core(*args, 0, N, Hz)
+            return Hz
+        cuts = self.cuts(self.threads)
+        jobs = [pool.submit(interval_hessians_core, *args, int(a), int(b), Hz)
+                for a, b in zip(cuts[:-1], cuts[1:], strict=True) if b > a]
+        for job in jobs:
+            job.result()
+        return Hz
+
+    def cuts(self, parts: int) -> np.ndarray:
+        """Interval indices that cut the phase into ``parts`` runs of about equal steps."""
+        cum = np.concatenate([[0], np.cumsum(self.lay.steps)])
+        return np.searchsorted(cum, cum[-1] * np.arange(parts + 1) / parts)
 
 
 def _add_rows(out: np.ndarray, rows: np.ndarray, vals: np.ndarray) -> None:

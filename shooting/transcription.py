@@ -73,6 +73,10 @@ class ShootingOptions:
     Jacobian compared with central differences (:mod:`shooting.check`), and a wrong one
     raises :class:`~shooting.check.DerivativeError` with a table of its worst entries.
 
+    ``threads``: how many threads share the exact Hessian's interval blocks (its compiled
+    core runs without the GIL); 1 where other processes use the other cores (a study's
+    workers).
+
     ``transcription``: ``"lifted"`` (:class:`MultipleShooting`) or ``"condensed"``
     (:class:`~shooting.condensing.CondensedShooting`); build either with
     :func:`shooting.condensing.transcribe`, which reads it.
@@ -89,6 +93,7 @@ class ShootingOptions:
     eager_derivatives: bool = True
     transcription: str = "lifted"   # or "condensed" (shooting.condensing.transcribe)
     check_derivatives: bool = False
+    threads: int = 1
 
     def __post_init__(self) -> None:
         # read back from JSON, the counts come as lists: one hashable, comparable form

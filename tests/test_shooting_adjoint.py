@@ -60,25 +60,27 @@ def test_adjoint_refuses_an_adaptive_scheme():
 
 @pytest.mark.parametrize(("n_steps", "samples", "stride"),
                          [(3, None, None), ((3, (3, 5, 4, 9), 4), 2, 3)])
-def test_hessian_gradients_by_adjoint_equal_those_by_forward_sensitivities(n_steps, samples,
-                                                                           stride):
-    """The block-wise Hessian's two routes to the Lagrangian's interval gradients at its
-    perturbed copies (matching rows, the Lagrange term, step constraints) agree."""
+def test_compiled_hessian_blocks_equal_those_from_forward_sensitivities(n_steps, samples,
+                                                                        stride):
+    """The interval blocks of the compiled core (one adjoint sweep per perturbed copy, the
+    step constraints linearized at the copy's steps) equal the finite differences of the
+    gradients from the forward sensitivities (matching rows, Lagrange term, step
+    constraints), with one thread and with two sharing a phase."""
+    from dataclasses import replace
+
     from shooting.hessian import BlockHessian
+    from shooting.transcription import MultipleShooting
 
     _, nlp, w = stride_point("SEA", "SEA", seed=2, n_steps=n_steps, path_samples=samples,
                              path_stride=stride)
     lam = np.random.default_rng(7).normal(size=nlp.m)
     hb = BlockHessian(nlp)
+    threaded = BlockHessian(MultipleShooting(nlp.ocp, replace(nlp.options, threads=2)))
     for lay in nlp.layouts:
-        nu = nlp.nu
-        Z = np.hstack([w[lay.xcols[:-1]], np.zeros((lay.N, 2 * nu)),
-                       np.tile(w[nlp.pcols], (lay.N, 1)), np.full((lay.N, 1), 0.07),
-                       np.zeros((lay.N, 1))])
-        Ug = w[nlp.uoff:nlp.uoff + nlp.n_controls * nu].reshape(-1, nu)[lay.gidx]
-        Z[:, lay.nx:lay.nx + nu], Z[:, lay.nx + nu:lay.nx + 2 * nu] = Ug[:-1], Ug[1:]
-        Zc = np.repeat(Z, 2, axis=0)
-        Zc[1::2, 0] += 1e-3
-        fwd = hb._gradients_forward(lay, Zc, lam, 0.3, 2)
-        adj = hb._gradients_adjoint(lay, Zc, lam, 0.3, 2)
-        np.testing.assert_allclose(adj, fwd, atol=1e-11 * np.abs(fwd).max(), rtol=0)
+        fwd = hb._interval_blocks(lay, w, lam, 0.3, route="forward")
+        cmp = hb._interval_blocks(lay, w, lam, 0.3)
+        # the same differences of gradients that agree to round-off (1e-13 of |G|),
+        # divided by steps of 1e-7 of the variables' scales
+        np.testing.assert_allclose(cmp, fwd, atol=1e-5 * np.abs(fwd).max(), rtol=0)
+        np.testing.assert_array_equal(threaded._interval_blocks(threaded.nlp.layouts[
+            lay.index], w, lam, 0.3), cmp)
