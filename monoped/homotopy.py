@@ -4,7 +4,7 @@ A stage is plain data (:class:`Stage`, the YAML's ``solver.homotopy`` entries): 
 objective, which parameters and durations are free, whether and how loosely the motor
 limits hold, the smoothing of max(., 0), a grid. Each stage starts from the previous
 stage's solution (primal, and dual where the NLP is the same), and after each solve the
-integration error of the solution is estimated (:mod:`shooting.refine`): if it exceeds
+integration error of the solution is estimated (:mod:`shooting.accuracy`): if it exceeds
 the tolerance, the step counts are raised and the stage solved again, so no stage hands
 on an optimum of the integrator's error.
 
@@ -41,10 +41,10 @@ from typing import Any
 from monoped.knobs import Stage
 from monoped.model import Monoped
 from monoped.ocp import EFFORT, StrideSpec, stride_ocp
+from shooting.accuracy import integration_error, largest, steps_for_tolerance
 from shooting.condensing import transcribe
 from shooting.guess import Guess, resample
 from shooting.nlp import Nlp
-from shooting.refine import integration_error, largest, steps_for_tolerance
 from shooting.solve import OcpResult, SolverOptions, solve
 from shooting.transcription import ShootingOptions
 

@@ -15,7 +15,7 @@ class Stage:
     "effort"; ``smoothing`` None keeps the problem's; ``parameters``/``durations``:
     "free" or "fixed" (at the stage's start values); ``intervals`` re-grids first;
     ``integration_tolerance`` is what the stage's solution must meet (the integration
-    error estimate of :mod:`shooting.refine`, state-scale units), strict only where an
+    error estimate of :mod:`shooting.accuracy`, state-scale units), strict only where an
     optimum is handed out, loose where a stage only finds the way; ``tolerance`` is Ipopt's
     ``tol`` for the stage (None: the solver's); ``restart`` also solves
     the stage afresh (default barrier, no multipliers) beside the warm solve and goes on

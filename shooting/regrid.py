@@ -22,27 +22,36 @@ would still ramp across both halves after a bisection, as wide as before:
   between the nodes. The samples are taken on the certificate's re-simulation where one
   is given, else they are the interval's two nodes.
 
-:func:`solve_refined` is the loop ``solve -> certify -> regrid -> re-solve`` that
-:func:`shooting.workflow.solve_ocp` runs with ``refine_intervals``: each round starts from
-the last solution resampled onto the new grid (exact for the controls, since the new grid
-contains the old nodes), and the certificate decides when to stop.
+The intervals these criteria mark are split only where they are at least
+``width_fraction`` as long (in time) as the longest one marked: a feature resolved far
+finer than another waits until the other has caught up.
+
+* ``curvature``: where the control is smooth, the error of its linear pieces is
+  ``h^2 |u''| / 8``; the intervals where that estimate (second differences of the node
+  values) is at least ``curvature`` times its largest (maximum marking) and above
+  ``curvature_floor`` (of the control's range), so that a problem whose controls never
+  switch or touch a bound is refined too.
+
+:func:`coarsen` does the opposite where a grid made for one solution carries another (a
+continuation's next speed): it merges neighbouring intervals where the control is
+straight across their common node and no criterion marks them, never coarser than a
+given spacing. :func:`refined_steps` keeps the integrator's step size on the new grid.
+:mod:`shooting.refinement` runs the rounds and estimates the objective's distance to
+its continuous-time value.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
-from typing import Any
 
 import numpy as np
 
-from shooting.certificate import CertificateOptions, certify
-from shooting.condensing import transcribe
 from shooting.guess import Guess, resample
 from shooting.hybrid import ControlGrid, HybridSolution, control_at
 from shooting.ocp import Ocp, bound_at
 from shooting.result import Result
-from shooting.solve import OcpResult, SolverOptions, solve
-from shooting.transcription import MultipleShooting, ShootingOptions, _row_bound
+from shooting.transcription import MultipleShooting, _row_bound
 
 
 @dataclass(frozen=True)
@@ -60,6 +69,9 @@ class RegridOptions:
     samples: int = 8
     pieces: int = 3
     min_interval: float = 1e-6
+    curvature: float = 0.5
+    curvature_floor: float = 1e-6
+    width_fraction: float = 0.1
 
 
 def regrid(nlp: MultipleShooting, solution: Guess, options: RegridOptions | None = None,
@@ -80,20 +92,40 @@ def regrid(nlp: MultipleShooting, solution: Guess, options: RegridOptions | None
     span = np.where(np.isfinite(lo) & np.isfinite(hi), hi - lo,
                     U_all.max(axis=0) - U_all.min(axis=0))
     span = np.where(span > 0.0, span, _row_bound(ocp.control_scale, nlp.nu, "control_scale"))
-    reasons = {"control": 0, "bound": 0, "extremum": 0, "path": 0}
+    reasons = {"control": 0, "bound": 0, "extremum": 0, "path": 0, "curvature": 0}
     split, grids = [], []
+    curv: list[np.ndarray] = [np.zeros(0)] * len(nlp.layouts)
+    all_marks = []
+    others = []
     for i in range(len(nlp.layouts)):
         marks = _control_marks(solution.controls[i], lo, hi, span, opt)
         marks["path"] = _path_marks(nlp, solution, i, opt, simulation)
+        all_marks.append(marks)
+        others.append(np.logical_or.reduce(list(marks.values())))
+        # the smooth error where no discrete criterion marks an interval already (a
+        # switch's second differences are huge and would hide every smooth one)
+        curv[i] = _curvature(solution.node_times(i), solution.controls[i] / span, others[i])
+    top = max((float(c.max()) for c in curv if c.size), default=0.0)
+    # a feature already resolved far finer than the coarsest one marked waits for it (a
+    # switch's ramp trisected again and again costs nodes, not accuracy)
+    widths = [np.diff(solution.node_times(i)) for i in range(len(nlp.layouts))]
+    widest = max((float(w[o].max()) for w, o in zip(widths, others, strict=True)
+                  if np.any(o)), default=0.0)
+    for i, marks in enumerate(all_marks):
+        other = others[i]
+        narrow = widths[i] < opt.width_fraction * widest
+        for name in list(marks):
+            marks[name] = marks[name] & ~narrow
+        marks["curvature"] = (curv[i] >= opt.curvature * top) & \
+            (curv[i] > opt.curvature_floor) & ~other if opt.curvature > 0.0 else \
+            np.zeros_like(other)
         for name, m in marks.items():
             reasons[name] += int(m.sum())
         taus = solution.taus(i)
         wide = np.diff(taus) >= opt.pieces * opt.min_interval
         which = np.flatnonzero(np.logical_or.reduce(list(marks.values())) & wide)
         split.append(which)
-        inner = np.arange(1, opt.pieces) / opt.pieces
-        new = taus[which, None] + np.diff(taus)[which, None] * inner[None, :]
-        grids.append(np.sort(np.concatenate([taus, new.ravel()])))
+        grids.append(split_grid(taus, which, opt.pieces))
     intervals = [g.shape[0] - 1 for g in grids]
     guess = resample(solution, intervals, grids)
     return Result(split=split, reasons=reasons, n_split=int(sum(s.size for s in split)),
@@ -101,13 +133,111 @@ def regrid(nlp: MultipleShooting, solution: Guess, options: RegridOptions | None
                   guess=guess)
 
 
-def on_grids(ocp: Ocp, guess: Guess) -> Ocp:
-    """``ocp`` with every phase on the grid of ``guess`` (its interval counts and node
-    times): the problem a refined solution solves."""
+def split_grid(taus: np.ndarray, which: np.ndarray, pieces: int) -> np.ndarray:
+    """The node times ``taus`` with the intervals ``which`` cut into ``pieces`` equal parts."""
+    inner = np.arange(1, pieces) / pieces
+    new = taus[which, None] + np.diff(taus)[which, None] * inner[None, :]
+    return np.sort(np.concatenate([taus, new.ravel()]))
+
+
+def refined_steps(old_taus: np.ndarray, steps: np.ndarray | None,
+                  new_taus: np.ndarray) -> np.ndarray | None:
+    """Fixed step counts (N',) on the grid ``new_taus`` that keep the step size of the
+    old grid's interval each new interval lies in (at least one step), so that a re-solve
+    starts as accurately integrated as the solution it refines."""
+    if steps is None:
+        return None
+    k = np.clip(np.searchsorted(old_taus, new_taus[:-1], side="right") - 1, 0,
+                steps.shape[0] - 1)
+    frac = np.diff(new_taus) / np.diff(old_taus)[k]
+    return np.maximum(1, np.ceil(steps[k] * frac - 1e-9)).astype(np.int64)
+
+
+def _curvature(t: np.ndarray, U: np.ndarray, marked: np.ndarray) -> np.ndarray:
+    """Per interval (N,) the error ``h^2 |u''| / 8`` of a linear piece of a smooth control
+    (node times t, values U (N + 1, nu) in units of their range), with u'' the larger
+    second difference at its end nodes, all controls; 0 for the ``marked`` intervals and
+    at the nodes next to them (their kink is a switch's, which the marks resolve)."""
+    N = t.shape[0] - 1
+    if N < 2:
+        return np.zeros(N)
+    h = np.diff(t)
+    slope = np.diff(U, axis=0) / h[:, None]
+    second = np.abs(np.diff(slope, axis=0)).max(axis=1) / (0.5 * (h[1:] + h[:-1]))
+    second[marked[1:] | marked[:-1]] = 0.0          # interior node k + 1 sits between k, k+1
+    node = np.zeros(N + 1)
+    node[1:-1] = second
+    node[0], node[-1] = second[0], second[-1]
+    out = h**2 * np.maximum(node[:-1], node[1:]) / 8.0
+    out[marked] = 0.0
+    return out
+
+
+def coarsen(nlp: MultipleShooting, solution: Guess, finest: Sequence[float],
+            options: RegridOptions | None = None, simulation: Result | None = None
+            ) -> list[np.ndarray]:
+    """Per phase the node times of ``solution``'s grid with the nodes removed where a grid
+    made for another solution is finer than this one needs (module docstring): an
+    interior node goes if the control is straight across it (the change of slope there
+    under ``control_change / 4`` of the control's range per interval), no criterion of
+    :func:`regrid` marks either interval at it, and the merged interval is at most
+    ``finest[i]`` long (normalized time of phase i; e.g. the uniform starting grid's
+    spacing). Every other node stays, so a coarsened grid keeps its resolved switches."""
+    opt = options or RegridOptions()
+    marked = regrid(nlp, solution, replace(opt, curvature=0.0), simulation)
+    lo = _row_bound(nlp.ocp.control_lower, nlp.nu, "control_lower")
+    hi = _row_bound(nlp.ocp.control_upper, nlp.nu, "control_upper")
+    U_all = np.vstack(solution.controls)
+    span = np.where(np.isfinite(lo) & np.isfinite(hi), hi - lo,
+                    U_all.max(axis=0) - U_all.min(axis=0))
+    span = np.where(span > 0.0, span, _row_bound(nlp.ocp.control_scale, nlp.nu,
+                                                 "control_scale"))
+    out = []
+    for i, taus in enumerate(solution.taus(j) for j in range(len(solution.states))):
+        U = solution.controls[i] / span
+        keep = np.ones(taus.shape[0], dtype=bool)
+        busy = np.zeros(taus.shape[0] - 1, dtype=bool)
+        busy[marked.split[i]] = True
+        k = 1
+        while k < taus.shape[0] - 1:
+            a = k - 1
+            while not keep[a]:
+                a -= 1
+            straight = np.all(np.abs(_interp(taus, U, a, k + 1, k) - U[k]) <=
+                              0.25 * opt.control_change)
+            if (straight and not busy[k - 1] and not busy[k]
+                    and taus[k + 1] - taus[a] <= finest[i] + 1e-12):
+                keep[k] = False
+            k += 1
+        out.append(taus[keep])
+    return out
+
+
+def _interp(taus: np.ndarray, U: np.ndarray, a: int, b: int, k: int) -> np.ndarray:
+    """The straight line from node a to node b at node k."""
+    f = (taus[k] - taus[a]) / (taus[b] - taus[a])
+    return (1.0 - f) * U[a] + f * U[b]
+
+
+def on_grids(ocp: Ocp, grids: Guess | Sequence[np.ndarray | None]) -> Ocp:
+    """``ocp`` with every phase on the grid of a guess (its interval counts and node
+    times: the problem a refined solution solves), or on ``grids`` (per phase the node
+    times in normalized phase time; None: the phase as it is)."""
+    if isinstance(grids, Guess):
+        taus = [grids.taus(i) for i in range(len(grids.states))]
+        grids = None if grids.grids is None else taus
+        if grids is None:
+            return replace(ocp, phases=[replace(ph, intervals=t.shape[0] - 1, grid=None)
+                                        for ph, t in zip(ocp.phases, taus, strict=True)])
     phases = []
-    for i, ph in enumerate(ocp.phases):
-        grid = None if guess.grids is None else tuple(guess.grids[i].tolist())
-        phases.append(replace(ph, intervals=guess.intervals[i], grid=grid))
+    for ph, g in zip(ocp.phases, grids, strict=True):
+        if g is None:
+            phases.append(ph)
+            continue
+        g = np.asarray(g, dtype=float)
+        uniform = np.allclose(g, np.linspace(0.0, 1.0, g.shape[0]), rtol=0.0, atol=1e-12)
+        phases.append(replace(ph, intervals=g.shape[0] - 1,
+                              grid=None if uniform else tuple(g.tolist())))
     return replace(ocp, phases=phases)
 
 
@@ -166,63 +296,4 @@ def _path_marks(nlp: MultipleShooting, solution: Guess, i: int, opt: RegridOptio
     return marks
 
 
-def solve_refined(ocp: Ocp, guess: Guess, options: ShootingOptions | None = None,
-                  solver: SolverOptions | None = None,
-                  certificate: CertificateOptions | None = None, rounds: int = 4,
-                  regrid_options: RegridOptions | None = None,
-                  objective_tolerance: float = 1e-8,
-                  **certify_args: Any) -> tuple[OcpResult, Result]:
-    """Solve and certify ``ocp`` from ``guess``, then up to ``rounds`` times split the
-    intervals :func:`regrid` marks and re-solve from the last solution on the new grid.
-
-    Stops when the certificate passes and the objective moved by at most
-    ``objective_tolerance`` (relative to 1 + |J|) since the last round, when no interval
-    is marked, or when a round fails (its solve or its certificate: the last certified
-    round is kept). Returns ``(result, certificate)`` of the round kept; ``result.rounds``
-    lists every round ({intervals, objective, success, certified, split, reasons}),
-    ``result.refinement`` says why the loop stopped; ``result.solution`` carries its grid
-    (``on_grids(ocp, result.solution)`` is the problem it solves). ``rounds=0`` is the
-    plain solve and certificate, and adds neither key."""
-    opt = options or ShootingOptions()
-    if rounds and opt.transcription != "lifted":
-        raise ValueError("refining the shooting grid needs the lifted transcription (the "
-                         f"condensed one assumes uniform intervals), got {opt.transcription!r}")
-    history: list[dict[str, Any]] = []
-
-    def run(problem: Ocp, start: Guess) -> tuple[MultipleShooting, OcpResult, Result]:
-        nlp = transcribe(problem, opt)
-        res = solve(nlp, start, solver)
-        cert = certify(nlp, res.solution, certificate, **certify_args)
-        history.append({"intervals": res.solution.intervals, "objective": res.objective,
-                        "success": bool(res.success), "certified": bool(cert.success)})
-        return nlp, res, cert
-
-    nlp, result, cert = run(ocp, guess)
-    why = "no refinement asked"
-    for _ in range(rounds):
-        if len(history) > 1 and cert.success and abs(
-                history[-1]["objective"] - history[-2]["objective"]) <= \
-                objective_tolerance * (1.0 + abs(history[-1]["objective"])):
-            why = "certified, and the objective changed by less than its tolerance"
-            break
-        new = regrid(nlp, result.solution, regrid_options, cert.simulation)
-        history[-1].update(split=new.n_split, reasons=new.reasons)
-        if not new.n_split:
-            why = "no interval needs splitting"
-            break
-        attempt = run(new.ocp, new.guess)
-        if not (attempt[1].success and (attempt[2].success or not cert.success)):
-            why = f"round {len(history) - 1} failed ({attempt[1].status_name}, certified: " \
-                  f"{attempt[2].success}); the round before it is kept"
-            break
-        nlp, result, cert = attempt
-    else:
-        if rounds:
-            why = f"{rounds} rounds done"
-    if rounds:
-        result["rounds"] = history
-        result["refinement"] = why
-    return result, cert
-
-
-__all__ = ["RegridOptions", "on_grids", "regrid", "solve_refined"]
+__all__ = ["RegridOptions", "coarsen", "on_grids", "refined_steps", "regrid", "split_grid"]

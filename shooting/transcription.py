@@ -57,7 +57,7 @@ class ShootingOptions:
 
     ``n_steps`` fixed steps of ``method`` per interval: one number for every phase, or per
     phase a number or a tuple with one count per interval (fixed steps are the default,
-    and required for path constraints on the integrator's steps; :mod:`shooting.refine`
+    and required for path constraints on the integrator's steps; :mod:`shooting.accuracy`
     chooses them from an error estimate); or ``n_steps=None`` for the scheme's error
     control (``rtol``, ``atol``; derivatives then freeze the step sequence).
 
@@ -86,7 +86,7 @@ class ShootingOptions:
     n_steps: int | tuple[int | tuple[int, ...], ...] | None = 4
     path_samples: int | tuple[int, ...] | None = None
     path_stride: int | None = None
-    refine_per_interval: bool = True  # shooting.refine: step counts per interval, or per phase
+    refine_per_interval: bool = True  # shooting.accuracy: step counts per interval, or per phase
     rtol: float = 1e-8
     atol: float = 1e-10
     max_steps: int = 2000

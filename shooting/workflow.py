@@ -20,7 +20,8 @@ from typing import Any
 from shooting.certificate import CertificateOptions
 from shooting.guess import Guess
 from shooting.ocp import Ocp
-from shooting.regrid import RegridOptions, solve_refined
+from shooting.refinement import solve_refined
+from shooting.regrid import RegridOptions
 from shooting.result import Result
 from shooting.solve import OcpResult, SolverOptions
 from shooting.transcription import ShootingOptions
@@ -32,19 +33,25 @@ EXACT = SolverOptions(hessian_approximation="exact", warm_start_mu=1e-6)
 def solve_ocp(ocp: Ocp, guess: Guess, options: ShootingOptions | None = None,
               solver: SolverOptions | None = None,
               certificate: CertificateOptions | None = None, refine_intervals: int = 0,
-              regrid: RegridOptions | None = None, objective_tolerance: float = 1e-8,
+              regrid: RegridOptions | None = None,
+              discretization_tolerance: float | None = 1e-3,
+              estimate_discretization: bool = True,
               **certify_args: Any) -> tuple[OcpResult, Result]:
     """Transcribe ``ocp`` by ``options``, solve it from ``guess`` with ``solver`` and
     certify the solution; returns ``(result, certificate)`` (the three calls of the module
     docstring, to be made one by one where the NLP itself is wanted: re-solves, reports).
     ``certify_args`` go to :func:`~shooting.certificate.certify` (``quad``, ``nquad``).
 
-    ``refine_intervals`` > 0: up to that many rounds of refining the shooting grid where
-    the solution needs it (``regrid``'s criteria) and re-solving, until the certificate
-    passes and the objective moves by at most ``objective_tolerance``
-    (:func:`shooting.regrid.solve_refined`; ``result.rounds`` reports each round)."""
+    Every optimum also says how far its objective is from the continuous-time optimum:
+    ``result.discretization_error`` (relative to ``max(|J|, 1)``), from one warm re-solve
+    on the uniformly bisected grid (``estimate_discretization``), with a
+    :class:`~shooting.refinement.DiscretizationWarning` when it exceeds
+    ``discretization_tolerance``. ``refine_intervals`` > 0: up to that many rounds of
+    refining the grid where the solution needs it (``regrid``'s criteria) and re-solving
+    warm, until the estimate meets the tolerance (:func:`shooting.refinement.refine`;
+    ``result.rounds`` reports each round, ``result.refinement`` why it stopped)."""
     return solve_refined(ocp, guess, options, solver, certificate, refine_intervals, regrid,
-                         objective_tolerance, **certify_args)
+                         discretization_tolerance, estimate_discretization, **certify_args)
 
 
 __all__ = ["EXACT", "solve_ocp"]

@@ -55,14 +55,16 @@ def test_refined_grid_reaches_the_bang_bang_minimum_time_with_few_intervals():
     1e3 times worse (uniform: ~800 intervals for 6 digits)."""
     t_star = 2.0
     r, cert = solve_ocp(min_time(4), still(4), RK4, TIGHT, refine_intervals=10,
-                        objective_tolerance=1e-7)
+                        discretization_tolerance=1e-7)
     assert r.success and cert.success, cert.reasons
     error = abs(r.objective - t_star)
     n = r.solution.intervals[0]
     assert error < 1e-7 and n <= 40, (error, n, r.rounds)
-    assert r.rounds[0]["intervals"] == (4,) and r.rounds[-1]["certified"]
-    assert all(rd["reasons"]["control"] > 0 for rd in r.rounds[:-1])
-    assert "certified" in r.refinement
+    assert r.rounds[0]["intervals"] == [4] and r.rounds[-1]["certified"]
+    assert all(rd["reasons"]["control"] > 0 for rd in r.rounds[1:])
+    assert "within the tolerance" in r.refinement
+    # the estimate bounds the true error
+    assert error <= r.discretization_error * abs(r.objective) + 1e-12
     # the nodes went where the control switches: around tau = 1/2, intervals of < 1e-3
     taus = r.solution.taus(0)
     k = int(np.searchsorted(taus, 0.5))
@@ -114,7 +116,7 @@ def test_a_path_constraint_whose_activity_changes_inside_an_interval_marks_it():
                    [2.0])
     r = regrid(nlp, motion)
     assert [s.tolist() for s in r.split] == [[1, 3]]
-    assert r.reasons == {"control": 0, "bound": 0, "extremum": 0, "path": 2}
+    assert r.reasons == {"control": 0, "bound": 0, "extremum": 0, "path": 2, "curvature": 0}
     assert r.intervals == (9,)
     v[4] = 0.7                                      # over the limit at node 4
     r = regrid(nlp, Guess([np.stack([np.linspace(0, 1, 6), v], axis=1)],

@@ -1,4 +1,4 @@
-"""Accuracy control of the shooting integration (shooting.refine), per interval.
+"""Accuracy control of the shooting integration (shooting.accuracy), per interval.
 
 On x' = x^2 (exact solution x0 / (1 - x0 t)) the solution steepens along the phase, so the
 error of a fixed-step integration grows from interval to interval:
@@ -15,10 +15,10 @@ import numpy as np
 import pytest
 
 from shooting import OdeSystem
+from shooting.accuracy import integration_error, largest, steps_for_tolerance
 from shooting.examples import effort_quad, riccati_rhs
 from shooting.guess import Guess
 from shooting.ocp import Ocp, OcpPhase, PathConstraint
-from shooting.refine import integration_error, largest, steps_for_tolerance
 from shooting.transcription import MultipleShooting, ShootingOptions
 
 X0, T, N = 0.8, 1.0, 5

@@ -1,0 +1,107 @@
+"""Grid refinement and its error estimate (shooting.refinement) on problems whose
+continuous-time optimum is known (tests/problems.py and the bang-bang minimum time of
+test_regrid): the estimate of every accepted round bounds the true error, adaptive
+refinement reaches 1e-4 in fewer intervals than a uniform grid, and an unrefined solve
+says when its grid is too coarse.
+"""
+
+import math
+import warnings
+
+import numpy as np
+import pytest
+from problems import (
+    brachistochrone,
+    brachistochrone_guess,
+    brachistochrone_optimum,
+    hypersensitive,
+    hypersensitive_guess,
+    hypersensitive_optimum,
+)
+from test_regrid import RK4, TIGHT, min_time, still
+
+from shooting import EXACT, ShootingOptions, solve_ocp
+from shooting.refinement import DiscretizationWarning, error_estimate
+
+RK8 = ShootingOptions("rk8", 4)
+SOLVER = EXACT.__class__(hessian_approximation="exact", warm_start_mu=1e-6, tolerance=1e-10,
+                         constraint_tolerance=1e-10)
+
+
+def test_error_estimate_is_the_geometric_tail_of_the_last_change():
+    """v_k - v_inf for v_k = 1 + 3^-k: the ratio 1/3 is observed, the tail is exact; one
+    change alone counts as its own tail (r = 1/2); fewer than two values: no estimate."""
+    v = [1.0 + 3.0**-k for k in range(5)]
+    assert error_estimate(v) == pytest.approx(3.0**-4 / v[-1], rel=1e-12)
+    assert error_estimate(v[:2]) == pytest.approx((v[0] - v[1]) / v[1], rel=1e-12)
+    assert math.isinf(error_estimate(v[:1]))
+
+
+def _honest(r, optimum):
+    """Every accepted round's estimate bounds its true error (relative to max(|J|, 1))."""
+    for rd in r.rounds:
+        if rd["accepted"] and rd["error"] is not None:
+            true = abs(rd["value"] - optimum) / max(abs(rd["value"]), 1.0)
+            assert true <= rd["error"] * 1.05 + 1e-12, (rd, true)
+
+
+def test_bang_bang_minimum_time_converges_with_an_honest_estimate():
+    """Minimum time s'' = u, |u| <= 1: from 4 intervals to 1e-4 of T* = 2 (the switch
+    between nodes resolved by trisection); every estimate bounds the true error; a
+    uniform grid of as many intervals is more than 100 times worse."""
+    r, cert = solve_ocp(min_time(4), still(4), RK4, TIGHT, refine_intervals=10,
+                        discretization_tolerance=1e-4)
+    assert r.success and cert.success
+    assert abs(r.objective - 2.0) <= r.discretization_error * 2.0 <= 2e-4
+    _honest(r, 2.0)
+    n = r.solution.intervals[0]
+    u, cu = solve_ocp(min_time(n), still(n), RK4, TIGHT, estimate_discretization=False)
+    assert abs(u.objective - 2.0) > 100 * abs(r.objective - 2.0), (n, u.objective)
+
+
+def test_hypersensitive_boundary_layers_converge_with_an_honest_estimate():
+    """The hypersensitive problem's boundary layers (smooth controls: the curvature
+    criterion): adaptive rounds from 8 uniform intervals to 1e-4 of J*, every estimate
+    bounding the true error, in fewer intervals than the uniform grid that reaches it."""
+    optimum = hypersensitive_optimum()
+    r, cert = solve_ocp(hypersensitive(8), hypersensitive_guess(8), RK8, SOLVER,
+                        refine_intervals=12, discretization_tolerance=1e-4)
+    assert r.success and cert.success, cert.reasons
+    assert abs(r.objective - optimum) / optimum <= 1e-4, (r.objective, optimum, r.rounds)
+    _honest(r, optimum)
+    n = r.solution.intervals[0]
+    assert sum(rd["reasons"]["curvature"] for rd in r.rounds[1:]) > 0
+    u, _ = solve_ocp(hypersensitive(n), hypersensitive_guess(n), RK8, SOLVER,
+                     estimate_discretization=False)
+    assert abs(u.objective - optimum) / optimum > 1e-4, (n, u.objective, optimum)
+
+
+def test_brachistochrone_converges_to_the_cycloid_time():
+    """The brachistochrone's smooth control: refined to 1e-6 of the cycloid's T*, with an
+    honest estimate at every round."""
+    optimum = brachistochrone_optimum()
+    r, cert = solve_ocp(brachistochrone(6), brachistochrone_guess(6), RK8, SOLVER,
+                        refine_intervals=8, discretization_tolerance=1e-6)
+    assert r.success and cert.success, cert.reasons
+    assert abs(r.objective - optimum) <= 1e-6 * optimum, (r.objective, optimum, r.rounds)
+    _honest(r, optimum)
+
+
+def test_a_coarse_grid_is_reported_and_warned_about():
+    """Without refinement a solve still says how far its optimum is from J*: the
+    hypersensitive problem on 6 uniform intervals warns, and its estimate is within a
+    factor of the true error (the bisected grid's re-solve, warm)."""
+    optimum = hypersensitive_optimum()
+    with pytest.warns(DiscretizationWarning, match="continuous-time value"):
+        r, cert = solve_ocp(hypersensitive(6), hypersensitive_guess(6),
+                            ShootingOptions("rk8", 16), SOLVER)
+    assert cert.success, cert.reasons
+    assert r.success and r.solution.intervals == (6,)
+    true = abs(r.objective - optimum) / max(r.objective, 1.0)
+    assert true > 1e-2 and r.discretization_error >= 0.5 * true
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", DiscretizationWarning)
+        fine, _ = solve_ocp(min_time(4), still(4), RK4, TIGHT, refine_intervals=10,
+                            discretization_tolerance=1e-5)
+    assert fine.discretization_error <= 1e-5
+    assert np.isfinite(fine.discretization_error)
