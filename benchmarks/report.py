@@ -39,6 +39,7 @@ BENCHMARKS: dict[str, list[str]] = {
     "integrator": [],
     "compile_time": [],
     "solve": ["--skip-hessian"],
+    "convergence": [],
     "scaling": [],
     "study": [],
     "configurations": ["--velocities", "1.025", "--jobs", "2"],

@@ -20,6 +20,10 @@ problem:
     descent: 8                # flight, apex -> touchdown
     stance: 12
     ascent: 8                 # flight, liftoff -> apex
+  discretization:             # the grid refined from `intervals` until the COT is converged in it (README: Accuracy)
+    tolerance: 1.0e-3         # estimated relative distance of the COT from the continuous-time optimum to reach (null: no refinement, no estimate)
+    max_rounds: 6             # refinement rounds at most, each warm from the last optimum
+    max_intervals: 600        # all phases together
   constraints:
     leg_length: true          # l_min <= l <= l_max
     motor_position: true      # SEA |u_alpha| <= pi/4, |u_l| <= 0.15

@@ -15,10 +15,13 @@ Verdicts (stated in the rendered section too):
 * a gap ``a vs b`` = COT_a / COT_b - 1 at one speed: **yes** when it has the paper's sign
   and lies within half the paper's figure of it (a paper figure of 0, "roughly the same":
   within 5 %), **sign** when only the sign agrees, **tie** when it is within 0.1 % (no
-  sign: the two layouts reach the same optimum), **no** otherwise;
+  sign: the two layouts reach the same optimum) or within its error bar (both COTs'
+  estimated distances from the continuous-time optimum, ``discretization_error``: the
+  grid cannot tell the sign), **no** otherwise;
 * "optimal over most speeds": the configuration has the lowest certified COT at more
   than half the speeds where any configuration is certified (one alone counts: the
-  paper's Fig. 2 shows PEA/SEA alone at the top speeds);
+  paper's Fig. 2 shows PEA/SEA alone at the top speeds; a speed where the runner-up is
+  within the two error bars is a tie, no configuration's);
   C6's "nearly the same": the median absolute gap over the high speeds within 5 %;
 * the reach: PEA/SEA's highest certified speed is 1.825 and no other configuration's is
   as high; C3's and C5's gaps are also read at the chain's own highest certified speed,
@@ -101,6 +104,13 @@ class Study:
         row = self.rows.get((conf, cost, round(v, 9)))
         return _number(row["cot"]) if row and row.get("certified") == "1" else math.nan
 
+    def error(self, conf: str, cost: str, v: float) -> float:
+        """The COT's estimated relative distance from the continuous-time optimum
+        (index.csv ``discretization_error``); nan where the study has no estimate."""
+        row = self.rows.get((conf, cost, round(v, 9)))
+        return _number(row.get("discretization_error")) if row and \
+            row.get("certified") == "1" else math.nan
+
     def speeds(self, cost: str) -> list[float]:
         return sorted({v for (_, k, v) in self.rows if k == cost})
 
@@ -163,6 +173,13 @@ class Gap:
     def value(self, s: Study) -> float:
         return 100.0 * (s.cot(self.a, self.cost, self.v) / s.cot(self.b, self.cost, self.v) - 1)
 
+    def error(self, s: Study) -> float:
+        """The gap's error bar (%): both COTs' discretization errors, to first order
+        (1 + gap) (e_a + e_b); nan where either has no estimate."""
+        ea = s.error(self.a, self.cost, self.v)
+        eb = s.error(self.b, self.cost, self.v)
+        return 100.0 * (1.0 + self.value(s) / 100.0) * (ea + eb)
+
     def predicted(self, base: Study, name: str, change: float) -> float:
         cot = []
         for conf in (self.a, self.b):
@@ -174,21 +191,25 @@ class Gap:
         return f"{self.a} vs {self.b}, {COST_LABEL[self.cost]}, v = {self.v:g}"
 
 
-def gap_verdict(ours: float, paper: float, sign_only: bool = False) -> str:
-    """yes / sign / no (module docstring); ``sign_only``: the paper gives the sign alone."""
+def gap_verdict(ours: float, paper: float, sign_only: bool = False,
+                error: float = math.nan) -> str:
+    """yes / sign / no (module docstring); ``sign_only``: the paper gives the sign alone;
+    ``error``: the gap's error bar (%), within which it has no sign (a tie)."""
     if math.isnan(ours):
         return "-"
     if paper == 0.0:
         return "yes" if abs(ours) <= SAME else "no"
-    if abs(ours) < TIE:
+    if abs(ours) < TIE or abs(ours) <= error:
         return "tie"
     if math.copysign(1.0, ours) != math.copysign(1.0, paper):
         return "no"
     return "yes" if sign_only or abs(ours - paper) <= 0.5 * abs(paper) else "sign"
 
 
-def _percent(x: float) -> str:
-    return "-" if math.isnan(x) else f"{x:+.1f} %"
+def _percent(x: float, error: float = math.nan) -> str:
+    if math.isnan(x):
+        return "-"
+    return f"{x:+.1f} %" if math.isnan(error) else f"{x:+.1f} % ± {error:.2f}"
 
 
 @dataclass(frozen=True)
@@ -205,8 +226,8 @@ class Claim:
 def _gap_claim(key: str, gap: Gap, paper: float, paper_text: str | None = None,
                sign_only: bool = False) -> Claim:
     def measure(s: Study) -> tuple[str, str]:
-        ours = gap.value(s)
-        return _percent(ours), gap_verdict(ours, paper, sign_only)
+        ours, err = gap.value(s), gap.error(s)
+        return _percent(ours, err), gap_verdict(ours, paper, sign_only, err)
     return Claim(key, gap.label(), paper_text or f"{paper:+.2f} %", measure, gap)
 
 
@@ -219,6 +240,13 @@ def _optimal(conf: str, cost: str, speeds: Callable[[float], bool] = lambda v: T
             vals = {c: x for c, x in vals.items() if not math.isnan(x)}
             if vals:
                 best = min(vals, key=vals.__getitem__)
+                # a speed where the runner-up lies within the two COTs' error bars is a tie
+                rest = [c for c in vals if c != best]
+                if rest:
+                    second = min(rest, key=vals.__getitem__)
+                    bar = _nan0(s.error(best, cost, v)) + _nan0(s.error(second, cost, v))
+                    if vals[second] - vals[best] <= bar * vals[best]:
+                        best = "tie"
                 wins[best] = wins.get(best, 0) + 1
         total = sum(wins.values())
         if not total:
@@ -239,6 +267,10 @@ def _reach(cost: str) -> Callable[[Study], tuple[str, str]]:
         ok = top == 1.825 and all(not r >= top for c, r in reach.items() if c != "PEA/SEA")
         return shown, "yes" if ok else "no"
     return measure
+
+
+def _nan0(x: float) -> float:
+    return 0.0 if math.isnan(x) else x
 
 
 def _nan_low(x: float) -> float:
@@ -286,10 +318,12 @@ def _gap_at_reach(a: str, b: str, cost: str, paper: float
     taken at "the last solution found" for a, where a chain runs into its limits."""
     def measure(s: Study) -> tuple[str, str]:
         top = s.reach(a, cost)
-        ours = Gap(cost, top, a, b).value(s) if not math.isnan(top) else math.nan
+        gap = Gap(cost, top, a, b)
+        ours = gap.value(s) if not math.isnan(top) else math.nan
         if math.isnan(ours):
             return "-", "-"
-        return f"{_percent(ours)} at {top:g}", gap_verdict(ours, paper)
+        err = gap.error(s)
+        return f"{_percent(ours, err)} at {top:g}", gap_verdict(ours, paper, error=err)
     return measure
 
 

@@ -122,6 +122,20 @@ def _run(args: argparse.Namespace) -> int:
     return 0 if best.certified else EXIT_NOT_CERTIFIED
 
 
+def _grid_line(report: dict) -> str:
+    """The intervals per phase and how far the COT is from its continuous-time value."""
+    grid = "/".join(str(n) for n in report["intervals"].values())
+    err = report.get("discretization_error")
+    rec = report.get("discretization")
+    if rec is None:
+        return f"{grid} intervals (not refined: no estimate of the COT's grid error)"
+    rounds = sum(1 for r in rec["rounds"][1:])
+    verdict = "within the tolerance" if rec["converged"] else f"NOT converged: {rec['reason']}"
+    shown = "unknown" if err is None else f"{err:.2g}"
+    return (f"{grid} intervals after {rounds} refinement round(s); COT within {shown} "
+            f"(relative) of the continuous-time optimum, {verdict}")
+
+
 def summary(report: dict) -> str:
     """The few lines a run ends with: status, COT, morphology, iterations, times."""
     t = report["timing"]
@@ -132,6 +146,7 @@ def summary(report: dict) -> str:
         f"COT           {report['cot']:.6g} ({report['cost']}, exact on the re-simulation;"
         f" solver's smoothed {report['cot_smoothed']})",
         "parameters    " + ", ".join(f"{k} {v:.5g}" for k, v in report["parameters"].items()),
+        "grid          " + _grid_line(report),
         f"apex height   {report['apex_height']:.5g}, durations "
         + ", ".join(f"{k} {v:.4g}" for k, v in report["phase_durations"].items()),
         f"iterations    {report['iterations']} over {len(report['stages'])} stages",

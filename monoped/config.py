@@ -127,10 +127,24 @@ class IntegratorConfig:
 
 
 @dataclass(frozen=True)
+class DiscretizationConfig:
+    """How fine the shooting grid gets (shooting.refinement): from ``intervals``, rounds of
+    refinement (each warm from the last optimum) until the COT's estimated distance from
+    the continuous-time optimum is within ``tolerance``."""
+
+    # relative; null: the grid of `intervals` as it is, and no estimate
+    tolerance: float | None = field(default=1e-3, metadata=_bounds(0.0, 1.0, open_lo=True))
+    max_rounds: int = field(default=6, metadata=_bounds(1, 50))
+    # all phases together: a round that would exceed it is not made
+    max_intervals: int = field(default=600, metadata=_bounds(3, 100_000))
+
+
+@dataclass(frozen=True)
 class ProblemConfig:
     cost: Cost = "positive_motor_work"
     velocity: float = field(default=1.025, metadata=_bounds(0.0, 10.0, open_lo=True))
     intervals: IntervalsConfig = field(default_factory=IntervalsConfig)
+    discretization: DiscretizationConfig = field(default_factory=DiscretizationConfig)
     constraints: ConstraintsConfig = field(default_factory=ConstraintsConfig)
     # Width of the smooth max(., 0) used by the solver; reported COTs use the exact max.
     smoothing: float = field(default=1e-3, metadata=_bounds(0.0, 1.0, open_lo=True))

@@ -246,7 +246,9 @@ def solve_task(task: dict[str, Any]) -> dict[str, Any]:
     replace it). Returns
     ``attempts`` (one record per solve, intermediate half steps included) and ``best``:
     None, or {``result``: the result document, ``trajectory``: the trajectory file's
-    bytes or None} of the best optimum of this task (certified first, lowest COT)."""
+    bytes or None} of the best optimum of this task (certified first, lowest COT).
+    ``refine``: a result document whose grid is to be refined (the config's
+    ``problem.discretization``), warm from its optimum; ``refine_label`` its label."""
     config = config_from_dict(task["config"], source=task.get("source", "<task>"))
     v = float(task["velocity"])
     cfg = point_config(config, task["configuration"], task["cost"], v)
@@ -255,6 +257,12 @@ def solve_task(task: dict[str, Any]) -> dict[str, Any]:
     stop = task.get("stop_at_first", True)
     log: list[_Outcome] = []
     finals: list[_Outcome] = []
+    if task.get("refine") is not None:
+        # the point's certified optimum on the starting grid, its grid refined (a warm
+        # re-solve on its own grid first: a few iterations)
+        finals.append(_attempt(cfg, warm_document(task["refine"]),
+                               task.get("refine_label", "grid refinement"), None))
+        log.append(finals[-1])
     if task.get("donor") is not None:
         halvings = task.get("halvings", s.step_halvings)
         finals.append(_continue(cfg, task["donor"], v, task["donor_label"], halvings,
@@ -278,7 +286,8 @@ def solve_task(task: dict[str, Any]) -> dict[str, Any]:
     # the point's result so far (the caller's), as (uncertified, COT): no files for an
     # optimum that would not replace it (they cost a KKT factorization)
     incumbent = tuple(task.get("incumbent") or (True, math.inf))
-    if best is not None and not lower_basin(report_rank(best.best.report), incumbent):
+    if best is not None and task.get("refine") is None and \
+            not lower_basin(report_rank(best.best.report), incumbent):
         best = None
     return {"attempts": [o.record for o in log],
             "best": None if best is None else _files(best, use_tangent)}

@@ -152,11 +152,14 @@ class _Attempt:
 
 def _solve_stage(model: Monoped, spec: StrideSpec, stage: Stage, guess: Guess,
                  solver: SolverOptions, shoot: ShootingOptions, max_resolves: int,
-                 label: str, previous: Nlp | None = None) -> _Attempt:
+                 label: str, previous: Nlp | None = None,
+                 continue_barrier: bool = False) -> _Attempt:
     """Solve one stage from ``guess``; re-solve on more steps until its integration error
     meets the stage's tolerance, each re-solve warm from the solution before it
     (:meth:`~shooting.nlp.Nlp.transfer`). ``previous``: the NLP ``guess`` solved, when this
-    stage is its re-solve on another discretization (warm from it too)."""
+    stage is its re-solve on another discretization (warm from it too);
+    ``continue_barrier``: ``guess`` carries this NLP's multipliers already (an optimum
+    moved onto a refined grid), and its barrier goes on from theirs as a re-solve's."""
     ts = time.perf_counter()
     iterations, resolves = 0, 0
     timing = {"first_evaluation": 0.0, "evaluation": 0.0, "ipopt": 0.0}
@@ -170,8 +173,8 @@ def _solve_stage(model: Monoped, spec: StrideSpec, stage: Stage, guess: Guess,
                        if stage.max_iterations is None else stage.max_iterations,
                        tolerance=solver.tolerance if stage.tolerance is None
                        else stage.tolerance)
-        if previous is not None and guess.multipliers is not None and \
-                guess.multipliers.mu is not None:
+        if (previous is not None or continue_barrier) and guess.multipliers is not None \
+                and guess.multipliers.mu is not None:
             # the same stage on more steps: its optimum moves by the integration error,
             # so the barrier goes on from where it ended; started at warm_start_mu (set
             # for the next stage's other problem) it walks away from the optimum and back

@@ -34,6 +34,7 @@ import numpy as np
 
 from monoped import kernels as kn
 from monoped.config import Config, StageConfig, StartConfig
+from monoped.discretization import REFINABLE, finer_discretization
 from monoped.guess import HopGuess, hop_guess
 from monoped.homotopy import HomotopyResult, Stage, run_homotopy, steps_text
 from monoped.model import COST_NAMES, Monoped
@@ -49,10 +50,13 @@ from shooting.solve import SolverOptions
 from shooting.transcription import (
     EvaluationError,
     ShootingOptions,
-    phase_step_counts,
 )
 
 Log = Callable[[str], None]
+
+# a warm step's checkpoints (iteration, constraint violation): still infeasible by more
+# than this there, it stops (shooting.solve.SolverOptions.stall)
+STALL = ((50, 1e-2), (100, 1e-4))
 
 
 def _silent(msg: str) -> None:
@@ -170,6 +174,10 @@ def solve_stride(config: Config, warm_start: dict[str, Any] | None = None,
         final = replace(stages[-1], restart=False) if stages else Stage("cost")
         if warm_iterations is not None:
             final = replace(final, max_iterations=warm_iterations)
+            # a study's step: one that is still far from feasible after tens of
+            # iterations rarely converges later; it hands over (a half step, another
+            # start) at a tenth of the cap's cost
+            solver = replace(solver, stall=STALL)
         log(f"warm start from {warm_start.get('source', 'a result')} "
             f"(v = {warm_start.get('velocity')}), one stage")
         jobs = [("warm start", guess, warm_shooting(config, warm_start), (final,), False)]
@@ -189,8 +197,13 @@ def solve_stride(config: Config, warm_start: dict[str, Any] | None = None,
         cert = _certify(config, hom)
         history = []
         final = job_stages[-1]
-        for _ in range(config.certificate.refinements):
-            finer = _refined(hom.nlp, cert)
+        # with a grid refinement to come, a failure between the samples is its to fix
+        # (more nodes are more samples); without, the discretization of this grid is
+        # refined in steps and samples
+        refinements = 0 if config.problem.discretization.tolerance is not None else \
+            config.certificate.refinements
+        for _ in range(refinements):
+            finer = finer_discretization(hom.nlp, cert)
             if finer is None:
                 break
             history.append(_plain({k: v for k, v in cert.items() if k != "simulation"}))
@@ -218,7 +231,47 @@ def solve_stride(config: Config, warm_start: dict[str, Any] | None = None,
         log(f"  -> {report['status']}, COT {report['cot']:.6g} ({verdict}), "
             f"{hom.seconds:.1f} s")
     best = min(candidates, key=_rank)
+    if config.problem.discretization.tolerance is not None:
+        # the best optimum whose certificate passed, or failed only where more nodes help
+        best = min((c for c in candidates if _refinable(c)), key=_rank, default=best)
+    if _refinable(best) and config.problem.discretization.tolerance is not None:
+        best = _refined_grid(config, model, best, stages[-1] if stages else Stage("cost"),
+                             solver, log)
+        candidates = [best if c.label == best.label else c for c in candidates]
     return best, candidates
+
+
+def _refinable(cand: Candidate) -> bool:
+    """A converged optimum whose certificate passed or failed only on checks a finer grid
+    can pass (nodes, switching times, constraints between the samples), with a COT."""
+    if cand.certificate is None or not cand.homotopy.result.success:
+        return False
+    if cand.certified:
+        return True
+    checks = cand.report["certificate"]["checks"]
+    failed = [k for k, c in checks.items() if not c["passed"]]
+    return bool(failed) and all(k in REFINABLE for k in failed) and \
+        math.isfinite(cand.report.get("cot", math.nan))
+
+
+def _refined_grid(config: Config, model: Monoped, cand: Candidate, stage: Stage,
+                  solver: SolverOptions, log: Log) -> Candidate:
+    """The candidate on the grid its COT is converged in (`monoped.discretization`), with
+    ``discretization_error`` and the rounds in its report."""
+    from monoped.discretization import refine_stride
+
+    log(f"{cand.label}: refining the grid to a COT within "
+        f"{config.problem.discretization.tolerance:g} of the continuous-time optimum:")
+    hom, cert, record = refine_stride(
+        config, model, cand.homotopy, cand.certificate,
+        lambda sol, c: _physics(config, model, sol, c), stage, solver,
+        certificate_options(config), log)
+    report = stride_report(config, model, hom, cert)
+    report["certificate_history"] = cand.report.get("certificate_history", [])
+    report["discretization_error"] = _plain(record.error) if math.isfinite(record.error) \
+        else None
+    report["discretization"] = _plain(record.to_dict())
+    return Candidate(cand.label, hom, cert, report)
 
 
 def result_scheme(doc: dict[str, Any]) -> str | None:
@@ -245,63 +298,6 @@ def _certify(config: Config, hom: HomotopyResult) -> Result | None:
         return None
     return certify(hom.nlp, hom.result.solution, certificate_options(config),
                    quad=kn.accounting_quad, nquad=kn.N_ACCOUNTING)
-
-
-_REFINABLE = ("node_states", "sections", "path_constraints", "state_bounds",
-              "switching_times")
-
-
-def _refined(nlp: Nlp, cert: Result | None) -> ShootingOptions | None:
-    """The shooting options of a re-solve when the certificate failed only where a finer
-    discretization can help, else None: twice the steps in a phase whose nodes, switching
-    time or section the re-simulation misses, twice the constraint samples everywhere
-    when a path constraint or state bound fails between the samples."""
-    if cert is None or cert.success:
-        return None
-    checks = cert.checks
-    if any(not c["passed"] for k, c in checks.items() if k not in _REFINABLE):
-        return None
-    failed = {k: c.get("phase") for k, c in checks.items() if not c["passed"]}
-    lays = nlp.layouts
-    if any(lay.steps is None for lay in lays):       # error-controlled: nothing to refine
-        return None
-    steps = [lay.steps.copy() for lay in lays]
-    opt = nlp.options
-    samples = None if opt.path_samples is None else \
-        [int(nlp.lifted.phase_samples(i)) for i in range(len(lays))]
-    stride = opt.path_stride
-
-    def denser(i: int) -> None:            # twice the samples of phase i
-        samples[i] *= 2
-        steps[i] = np.maximum(steps[i], samples[i] + 1)
-
-    if "switching_times" in failed:
-        steps = [2 * n for n in steps]
-        # the first phase to end off time ended by a guard between samples (lambda_y or
-        # the foot's clearance grazing zero): sample its constraints more densely
-        sw = checks["switching_times"]
-        off = [i for i, (a, b) in enumerate(zip(sw.get("simulated", []), sw.get("nlp", []),
-                                                strict=False))
-               if abs(a - b) > sw["tolerance"]]
-        if off and samples is not None:
-            denser(off[0])
-    else:
-        for phase in {failed.get("node_states"), failed.get("sections")} & set(PHASE_NAMES):
-            steps[PHASE_NAMES.index(phase)] *= 2
-    # a constraint failing between the samples: every phase sampled twice as densely
-    # (a re-solve moves the worst violation to another phase as often as not; samples
-    # cost constraint rows only)
-    if {"path_constraints", "state_bounds"} & failed.keys():
-        stride = None if stride is None else max(1, stride // 2)
-        for i in range(len(lays)):
-            if samples is None:
-                steps[i] *= 2
-            else:
-                denser(i)
-    finer = replace(opt, n_steps=tuple(phase_step_counts(n) for n in steps),
-                    path_samples=None if samples is None else tuple(samples),
-                    path_stride=stride)
-    return None if finer == opt else finer
 
 
 def report_rank(report: dict[str, Any]) -> tuple[bool, float]:
@@ -367,6 +363,10 @@ def stride_report(config: Config, model: Monoped, hom: HomotopyResult,
         "intervals": dict(zip(PHASE_NAMES, sol.intervals, strict=True)),
         "constraint_violation": float(r.constraint_violation),
         "binding": list(r.binding[:20]),
+        # set by a grid refinement (`monoped.discretization`): the estimated relative
+        # distance of the COT from the continuous-time optimum, and the rounds
+        "discretization_error": None,
+        "discretization": None,
         "coordinates": list(model.coordinates),
         "initial_state": sol.states[0][0].tolist(),
         "controls": {name: {"times": sol.node_times(i).tolist(),

@@ -81,10 +81,11 @@ INDEX_FIELDS = (
     "positive_work_hip", "positive_work_leg", "electrical_losses_hip",
     "electrical_losses_leg", "energy_balance_residual", "resimulation_max_error",
     "contact_drift", "peak_friction_ratio", "iterations", "seconds", "binding",
-    "dcot_dv",
+    "dcot_dv", "intervals", "discretization_error",
 )
 MOTION_KEYS = ("configuration", "cost", "velocity", "coordinates", "initial_state",
-               "controls", "parameters", "phase_durations", "cot", "sensitivities")
+               "controls", "parameters", "phase_durations", "cot", "sensitivities",
+               "intervals", "discretization_error")
 SPIKE = 1.25   # a COT this many times both neighbours' is worth another start
 COLD_LABELS = ("built-in guess", "retry: built-in guess")   # a seed's, a sweep's
 
@@ -163,7 +164,7 @@ class _Task:
     timing projection), and what to do once its result is written."""
 
     id: int
-    kind: str                       # seed | step | basin
+    kind: str                       # seed | step | basin | refine
     point: Point
     after: int | None
     then: Callable[[], None] | None
@@ -212,6 +213,18 @@ def _descends_from(donor: dict[str, Any], here: dict[str, Any]) -> bool:
     return start.endswith(named) or f"{named} (COT {here['cot']:.6g})" in start
 
 
+def coarse_config(config: Config) -> Config:
+    """``config`` on its starting grid: no refinement (the sweeps' and basin passes')."""
+    return dataclasses.replace(config, problem=dataclasses.replace(
+        config.problem, discretization=dataclasses.replace(config.problem.discretization,
+                                                           tolerance=None)))
+
+
+def _refined(doc: dict[str, Any]) -> bool:
+    """Was the point's optimum refined in its grid (it carries the refinement's record)?"""
+    return doc.get("discretization") is not None
+
+
 def _tried_cold(folder: Path) -> bool:
     """Was the point started from the built-in guess before (as a seed or a retry)?"""
     return any(at.get("label") in COLD_LABELS for at in _attempts(folder))
@@ -232,7 +245,12 @@ class StudyRun:
 
     def __init__(self, config: Config, out: Path, pool: Executor, say: Progress) -> None:
         self.config, self.out, self.pool, self.say = config, out, pool, say
-        self.cd, self.source = config_to_dict(config), config.source
+        self.source = config.source
+        # the sweeps and basin passes run on the starting grid (a continuation step on a
+        # refined grid made for the speed before it converged in 150 iterations or not at
+        # all); each certified point's grid is refined after them (the refinement phase)
+        self.refined_cd = config_to_dict(config)
+        self.cd = config_to_dict(coarse_config(config))
         self.todo = chains(config)
         self.points = [(c, k, v) for c, k, vs in self.todo for v in vs]
         self.docs: dict[Point, dict[str, Any] | None] = {}
@@ -242,6 +260,7 @@ class StudyRun:
         self.gains: list[dict[str, Any]] = []
         self.records: list[dict[str, Any]] = []
         self.basin_starts = 0
+        self.refining = 0
         self.submitted = 0
         self.inflight: set[tuple[Point, str]] = set()
         self.skipped_cross = 0
@@ -290,7 +309,8 @@ class StudyRun:
                 then: Callable[[], None] | None = None) -> None:
         c, k, v = p
         old = self._doc(p)
-        task = {"config": self.cd, "source": self.source, "configuration": c, "cost": k,
+        task = {"config": self.refined_cd if kind == "refine" else self.cd,
+                "source": self.source, "configuration": c, "cost": k,
                 "velocity": v, "incumbent": None if old is None else list(report_rank(old)),
                 **fields}
         fn = sys.modules[__name__].solve_task      # looked up late: a test's stand-in
@@ -345,7 +365,8 @@ class StudyRun:
 
         doc = best["result"]
         old = self._doc(p)
-        if old is not None and not lower_basin(report_rank(doc), report_rank(old)):
+        if old is not None and not lower_basin(report_rank(doc), report_rank(old)) and \
+                not (task.kind == "refine" and _refined(doc) and not _refined(old)):
             return
         doc["attempts"] = len(_attempts(folder))
         certified = bool(doc.get("certified"))
@@ -365,6 +386,11 @@ class StudyRun:
     def _count(self) -> None:
         done = len(self.settled)
         el = time.perf_counter() - self.t0
+        if self.refining:
+            left = sum(1 for t in self.pending.values() if t.kind == "refine")
+            self.say(f"{done}/{len(self.points)} points, {el:.0f} s, grids refined: "
+                     f"{self.refining - left} of {self.refining}")
+            return
         if self.basin_starts:   # in the basin passes the points left are past every reach
             left = sum(1 for t in self.pending.values() if t.kind == "basin")
             self.say(f"{done}/{len(self.points)} points, {el:.0f} s, basin starts: "
@@ -597,6 +623,29 @@ class StudyRun:
                      if (p, o[0]) not in self.inflight]
         return jobs
 
+    # -- grids ------------------------------------------------------------------------
+    def refine(self) -> None:
+        """Every certified point's grid refined until its COT is converged in it
+        (``problem.discretization``; `monoped.discretization`), warm from its optimum on
+        the starting grid; one task per point, all independent."""
+        if self.config.problem.discretization.tolerance is None:
+            return
+        todo = [p for p in self.points if (doc := self._certified(p)) is not None and
+                not _refined(doc)]
+        if not todo:
+            return
+        self.say(f"grids: refining {len(todo)} certified optima to a COT within "
+                 f"{self.config.problem.discretization.tolerance:g} of the continuous-time "
+                 "optimum")
+        self.refining = len(todo)
+        for p in todo:
+            doc = self._doc(p)
+            self._submit("refine", p, {"refine": donor_payload(doc),
+                                       "refine_label": f"grid refinement (coarse COT "
+                                                       f"{doc['cot']:.6g})"},
+                         self.produced.get(p))
+        self._drain()
+
     def _spike(self, vs: list[float], p: Point, i: int) -> bool:
         c, k, _ = p
         cots = []
@@ -756,6 +805,8 @@ def run_study(config: Config, progress: Progress | None = None,
         run.sweeps()
         t_sweeps = time.perf_counter() - t0
         run.basins()
+        t_basins = time.perf_counter() - t0
+        run.refine()
     finally:
         if own:
             pool.shutdown() if hasattr(pool, "shutdown") else pool.close()
@@ -765,7 +816,8 @@ def run_study(config: Config, progress: Progress | None = None,
     summary = {"problems": total,
                "certified": sum(1 for r in launched if r["certified"] == "1"),
                "seconds": wall, "compile_seconds": compile_s,
-               "sweeps_seconds": t_sweeps, "solves": len(run.records),
+               "sweeps_seconds": t_sweeps, "basins_seconds": t_basins - t_sweeps,
+               "refinement_seconds": wall - t_basins, "solves": len(run.records),
                "retries": sum(1 for r in run.records if r["label"].startswith(
                    ("retry", "from the"))),
                "basins": run.basin_summary()}
@@ -812,6 +864,10 @@ def index_row(doc: dict[str, Any]) -> dict[str, Any]:
         "iterations": doc.get("iterations"), "seconds": doc.get("timing", {}).get("total"),
         "binding": " ".join(doc.get("binding", [])[:5]),
         "dcot_dv": (doc.get("sensitivities") or {}).get("velocity"),
+        # the final grid (descent/stance/ascent intervals) and the COT's estimated
+        # relative distance from the continuous-time optimum on it
+        "intervals": "/".join(str(n) for n in (doc.get("intervals") or {}).values()) or None,
+        "discretization_error": doc.get("discretization_error"),
     }
     for k in ("positive_motor_work", "electrical_losses", "positive_electrical_work"):
         row[f"cost_{k}"] = costs.get(k)

@@ -56,8 +56,9 @@ def steps_for_tolerance(nlp: MultipleShooting, errors: list[np.ndarray], toleran
                         max_steps: int = 256) -> tuple[int | tuple[int, ...], ...]:
     """Per interval, the step counts n' = n (safety err / tol)^(1/q) (never fewer than
     now, at least 1.5 n where the tolerance is missed); one number for a phase whose
-    intervals all get the same, or for every phase without
-    ``ShootingOptions.refine_per_interval`` (the largest of its intervals')."""
+    intervals all get the same. Without ``ShootingOptions.refine_per_interval``, one step
+    size per phase: the smallest any of its intervals needs (on a uniform grid, the
+    largest count for every interval)."""
     q = get_tableau(nlp.options.method).order
     out: list[int | tuple[int, ...]] = []
     for lay, err in zip(nlp.layouts, errors, strict=True):
@@ -68,7 +69,12 @@ def steps_for_tolerance(nlp: MultipleShooting, errors: list[np.ndarray], toleran
                        np.minimum(max_steps, np.ceil(n * np.maximum(factor, 1.5))), n)
         new = np.maximum(new, n).astype(np.int64)
         if not nlp.options.refine_per_interval:
-            new[:] = new.max()
+            # one step size for the phase, the smallest any interval needs (on a uniform
+            # grid: the largest count everywhere; on a refined one, short intervals
+            # get few steps)
+            widths = np.diff(lay.taus)
+            size = float(np.min(widths / new))
+            new = np.maximum(n, np.ceil(widths / size - 1e-9)).astype(np.int64)
         out.append(phase_step_counts(new))
     return tuple(out)
 

@@ -161,7 +161,8 @@ def refine(nlp: MultipleShooting, result: OcpResult, build: Build, resolve: Reso
         value, certificate = measure(nlp, result)
     rounds: list[dict[str, Any]] = [_round(nlp, result, value, certificate, 0.0, None,
                                            None, True)]
-    values = [value]
+    # a starting optimum without a measure (its certificate failed) starts no sequence
+    values = [value] if math.isfinite(value) else []
     kept = (nlp, result, certificate)
     reason = "no refinement asked"
     uniform = opt.tolerance is None

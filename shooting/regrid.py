@@ -11,7 +11,10 @@ would still ramp across both halves after a bisection, as wide as before:
 
 * ``control``: the control changes across the interval by more than ``control_change``
   of its range (the span of its bounds where both are finite, else the span it takes in
-  the solution);
+  the solution). Where it crosses the middle of that range inside the interval (a
+  switch), the interval is cut just around the crossing, at its fraction -+
+  ``switch_width`` / 2, so that the ramp is a tenth of the interval after one round
+  instead of a third (no crossing: ``pieces`` equal parts);
 * ``bound``: a control bound is active at one end of the interval and not at the other
   (the control leaves or reaches it inside);
 * ``extremum``: the control's slope changes sign at a node of the interval, with the
@@ -72,6 +75,7 @@ class RegridOptions:
     curvature: float = 0.5
     curvature_floor: float = 1e-6
     width_fraction: float = 0.1
+    switch_width: float = 0.1
 
 
 def regrid(nlp: MultipleShooting, solution: Guess, options: RegridOptions | None = None,
@@ -92,6 +96,9 @@ def regrid(nlp: MultipleShooting, solution: Guess, options: RegridOptions | None
     span = np.where(np.isfinite(lo) & np.isfinite(hi), hi - lo,
                     U_all.max(axis=0) - U_all.min(axis=0))
     span = np.where(span > 0.0, span, _row_bound(ocp.control_scale, nlp.nu, "control_scale"))
+    bounded = np.isfinite(lo) & np.isfinite(hi)
+    level = 0.5 * (U_all.max(axis=0) + U_all.min(axis=0))
+    level[bounded] = 0.5 * (lo[bounded] + hi[bounded])
     reasons = {"control": 0, "bound": 0, "extremum": 0, "path": 0, "curvature": 0}
     split, grids = [], []
     curv: list[np.ndarray] = [np.zeros(0)] * len(nlp.layouts)
@@ -125,7 +132,12 @@ def regrid(nlp: MultipleShooting, solution: Guess, options: RegridOptions | None
         wide = np.diff(taus) >= opt.pieces * opt.min_interval
         which = np.flatnonzero(np.logical_or.reduce(list(marks.values())) & wide)
         split.append(which)
-        grids.append(split_grid(taus, which, opt.pieces))
+        # a switch (a control crossing its mid-level) gets a ramp of switch_width of the
+        # interval around the crossing, not a third of it
+        cross = _crossings(solution.controls[i], level, span) if opt.switch_width else \
+            np.full(taus.shape[0] - 1, np.nan)
+        switch = np.where(marks["control"], cross, np.nan)
+        grids.append(split_grid(taus, which, opt.pieces, switch, opt.switch_width))
     intervals = [g.shape[0] - 1 for g in grids]
     guess = resample(solution, intervals, grids)
     return Result(split=split, reasons=reasons, n_split=int(sum(s.size for s in split)),
@@ -133,11 +145,24 @@ def regrid(nlp: MultipleShooting, solution: Guess, options: RegridOptions | None
                   guess=guess)
 
 
-def split_grid(taus: np.ndarray, which: np.ndarray, pieces: int) -> np.ndarray:
-    """The node times ``taus`` with the intervals ``which`` cut into ``pieces`` equal parts."""
+def split_grid(taus: np.ndarray, which: np.ndarray, pieces: int,
+               switch: np.ndarray | None = None, width: float = 0.1) -> np.ndarray:
+    """The node times ``taus`` with the intervals ``which`` cut into ``pieces`` equal
+    parts, or, where ``switch`` (N,) gives the fraction of the interval at which a control
+    switches, cut at that fraction -+ ``width`` / 2 (clipped to the interval's inner
+    tenths): the switch's ramp ``width`` of the interval long."""
+    h = np.diff(taus)
+    new = []
     inner = np.arange(1, pieces) / pieces
-    new = taus[which, None] + np.diff(taus)[which, None] * inner[None, :]
-    return np.sort(np.concatenate([taus, new.ravel()]))
+    for k in np.asarray(which, dtype=np.int64).tolist():
+        f = np.nan if switch is None else float(switch[k])
+        if np.isfinite(f):
+            c = min(max(f, 0.1 + 0.5 * width), 0.9 - 0.5 * width)
+            parts = np.array([c - 0.5 * width, c + 0.5 * width])
+        else:
+            parts = inner
+        new.append(taus[k] + h[k] * parts)
+    return np.sort(np.concatenate([taus, *new])) if new else taus.copy()
 
 
 def refined_steps(old_taus: np.ndarray, steps: np.ndarray | None,
@@ -257,6 +282,18 @@ def _control_marks(U: np.ndarray, lo: np.ndarray, hi: np.ndarray, span: np.ndarr
     extremum[:-1] |= turn
     return {"control": change.any(axis=1), "bound": bound.any(axis=1),
             "extremum": extremum.any(axis=1)}
+
+
+def _crossings(U: np.ndarray, level: np.ndarray, span: np.ndarray) -> np.ndarray:
+    """Per interval (N,) where the control that changes most across it (relative to its
+    span) crosses its mid-level, as a fraction of the interval; NaN where it does not."""
+    dU = np.diff(U, axis=0) / span
+    j = np.argmax(np.abs(dU), axis=1)
+    k = np.arange(U.shape[0] - 1)
+    a, b = U[k, j] - level[j], U[k + 1, j] - level[j]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        f = a / (a - b)
+    return np.where((a * b < 0.0) & np.isfinite(f), f, np.nan)
 
 
 def _path_marks(nlp: MultipleShooting, solution: Guess, i: int, opt: RegridOptions,

@@ -45,6 +45,9 @@ class SolverOptions:
     ``constraint_tolerance`` is Ipopt's ``constr_viol_tol`` (absolute, unscaled): the
     matching conditions must hold far below the re-simulation's tolerance. A warm start
     (a guess with multipliers of the same NLP) starts the barrier at ``warm_start_mu``.
+    ``stall``: checkpoints (iteration, violation): a solve still infeasible by more than
+    the violation at that iteration stops there (``User_Requested_Stop``), so a start that
+    is not converging costs tens of iterations, not ``max_iterations``.
     """
 
     tolerance: float = 1e-6
@@ -55,6 +58,7 @@ class SolverOptions:
     warm_start_mu: float = 1e-4
     max_wall_time: float | None = None
     options: dict[str, Any] = field(default_factory=dict)
+    stall: tuple[tuple[int, float], ...] = ()
 
 
 class IpoptProblem:
@@ -130,6 +134,19 @@ class ExactHessianProblem(IpoptProblem):
             self.hessian_time += time.perf_counter() - t0
 
 
+def _stalled(checkpoints: tuple[tuple[int, float], ...],
+             then: Callable[[dict[str, float]], bool | None] | None
+             ) -> Callable[[dict[str, float]], bool]:
+    """An iteration callback that stops Ipopt at a checkpoint it reaches still infeasible
+    (``SolverOptions.stall``), else defers to ``then``."""
+    def watch(rec: dict[str, float]) -> bool:
+        for it, violation in checkpoints:
+            if rec["iteration"] == it and rec["inf_pr"] > violation:
+                return False
+        return then is None or then(rec) is not False
+    return watch
+
+
 def _user_objective(nlp: Nlp, value: float) -> float:
     """Ipopt's objective (``sign * J``) as the Ocp's objective J (its ``sense``)."""
     if nlp.ocp.sense == "maximize":
@@ -176,8 +193,8 @@ def solve(nlp: Nlp, guess: Guess, options: SolverOptions | None = None,
                                                       "total": time.perf_counter() - t_start},
                          evaluations=1, failed_evaluations=1, history=[], binding=[])
     exact = opt.hessian_approximation == "exact"
-    adapter = ExactHessianProblem(nlp, on_iteration) if exact else IpoptProblem(nlp,
-                                                                                on_iteration)
+    watch = on_iteration if not opt.stall else _stalled(opt.stall, on_iteration)
+    adapter = ExactHessianProblem(nlp, watch) if exact else IpoptProblem(nlp, watch)
     problem = cyipopt.Problem(n=nlp.n, m=nlp.m, problem_obj=adapter, lb=nlp.lower,
                               ub=nlp.upper, cl=nlp.cl, cu=nlp.cu)
     problem.set_problem_scaling(nlp.obj_scaling, nlp.x_scaling, nlp.g_scaling)

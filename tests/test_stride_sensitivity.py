@@ -28,7 +28,8 @@ pytestmark = pytest.mark.slow
 @pytest.fixture(scope="module")
 def solved():
     config = config_from_dict({
-        "problem": {"intervals": {"descent": 4, "stance": 6, "ascent": 4}},
+        "problem": {"intervals": {"descent": 4, "stance": 6, "ascent": 4},
+                    "discretization": {"tolerance": None}},
         "solver": {"starts": [{"flight_time": 0.6, "k_alpha": 0.01}]},
     })
     best, _ = solve_stride(config)

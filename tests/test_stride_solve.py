@@ -23,11 +23,55 @@ from monoped.solve import solve_stride
 @pytest.fixture(scope="module")
 def coarse_default():
     config = config_from_dict({
-        "problem": {"intervals": {"descent": 4, "stance": 6, "ascent": 4}},
+        "problem": {"intervals": {"descent": 4, "stance": 6, "ascent": 4},
+                    "discretization": {"tolerance": 3e-3}},
         "solver": {"starts": [{"flight_time": 0.6, "k_alpha": 0.01}]},
     })
     best, candidates = solve_stride(config)
     return config, best
+
+
+def test_the_refined_optimums_error_estimate_is_honest(coarse_default):
+    """From 4/6/4 intervals the grid is refined until the COT's estimated distance from
+    the continuous-time optimum is within 3e-3, every round certified; a re-solve on the
+    final grid with every interval bisected (warm, the same branch) lands no lower than
+    COT (1 - error) - 1e-4 COT: the estimate bounds what a finer grid still gains."""
+    import numpy as np
+
+    from monoped.discretization import StrideGrids
+    from monoped.solve import (
+        _physics,
+        build_model,
+        certificate_options,
+        solver_options,
+        stages_of,
+    )
+    from shooting.regrid import refined_steps, split_grid
+    from shooting.transfer import onto_grid
+
+    config, best = coarse_default
+    rep = best.report
+    rec = rep["discretization"]
+    assert rec is not None and rec["converged"], rec
+    err = rep["discretization_error"]
+    assert 0.0 < err <= 3e-3
+    rounds = rec["rounds"]
+    assert len(rounds) >= 2 and all(r["certified"] for r in rounds[1:] if r["accepted"])
+    assert sum(rep["intervals"].values()) > 14
+    assert rounds[0]["value"] is None or rep["cot"] < rounds[0]["value"]
+    model = build_model(config)
+    hom = best.homotopy
+    grids = StrideGrids(model, hom, lambda sol, c: _physics(config, model, sol, c),
+                        stages_of(config)[-1], solver_options(config),
+                        certificate_options(config), lambda m: None)
+    fine = [split_grid(lay.taus, np.arange(lay.N), 2) for lay in hom.nlp.layouts]
+    steps = tuple(tuple(int(n) for n in refined_steps(lay.taus, lay.steps, g))
+                  for lay, g in zip(hom.nlp.layouts, fine, strict=True))
+    new = grids.build(fine, steps)
+    nlp, res = grids.resolve(new, onto_grid(hom.nlp, hom.result.solution, new))
+    cot2, cert2 = grids.measure(nlp, res)
+    assert cert2.success, cert2.reasons
+    assert cot2 >= rep["cot"] * (1.0 - err) - 1e-4 * rep["cot"], (cot2, rep["cot"], err)
 
 
 def test_coarse_default_problem_is_certified(coarse_default):

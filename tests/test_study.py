@@ -68,7 +68,10 @@ def study(tmp_path_factory):
     out = folder / "out"
     cfg = folder / "study.yaml"
     cfg.write_text(yaml.safe_dump({
-        "problem": {"intervals": {"descent": 4, "stance": 6, "ascent": 4}},
+        # the grid refinement has its own test (its phase after the sweeps, with a
+        # stand-in): here the sweeps and the resume
+        "problem": {"intervals": {"descent": 4, "stance": 6, "ascent": 4},
+                    "discretization": {"tolerance": None}},
         "solver": {"starts": [{"flight_time": 0.6, "k_alpha": 0.01}],
                    "homotopy": warm_last_stage()},
         # 0.975: PEA/PEA's step from 1.025 to 0.925 on this grid failed warm, its half
@@ -158,7 +161,8 @@ def test_a_study_runs_on_a_local_dask_cluster(tmp_path):
 
     out = tmp_path / "dask"
     config = config_from_dict({
-        "problem": {"intervals": {"descent": 3, "stance": 4, "ascent": 3}},
+        "problem": {"intervals": {"descent": 4, "stance": 6, "ascent": 4},
+                    "discretization": {"tolerance": None}},
         "solver": {"starts": [{"flight_time": 0.6, "k_alpha": 0.01}],
                    "homotopy": warm_last_stage()},
         "study": {"velocities": [0.925, 1.025], "configurations": ["PEA/SEA"],
@@ -185,6 +189,21 @@ def stand_in(outcome, calls):
 
     def solve_task(task):
         v, attempts, best = task["velocity"], [], None
+        if task.get("refine") is not None:
+            # a grid refinement: the point's optimum 1 % lower, with its record
+            calls.append((task["cost"], v, "refine"))
+            hip, leg = task["configuration"].split("/")
+            doc = {"configuration": {"hip": hip, "leg": leg}, "cost": task["cost"],
+                   "velocity": v, "certified": True, "cot": 0.99 * task["refine"]["cot"],
+                   "status": "Solve_Succeeded", "success": True, "start": "refine",
+                   "solution": task["refine"]["solution"], "discretization_error": 1e-4,
+                   "discretization": {"rounds": [], "error": 1e-4, "converged": True,
+                                      "reason": "stand-in", "kept": 0},
+                   "intervals": {"descent": 24, "stance": 36, "ascent": 24}}
+            return {"attempts": [{"label": task["refine_label"], "certified": True,
+                                  "cot": doc["cot"], "status": doc["status"],
+                                  "seconds": 1.0, "reasons": []}],
+                    "best": {"result": doc, "trajectory": None}}
         starts = ([(task["donor_label"], task["donor"])] if task.get("donor") else []) + \
             [tuple(a) for a in task.get("alternates", [])]
         if task.get("cold"):
@@ -216,8 +235,9 @@ def stand_in(outcome, calls):
     return solve_task
 
 
-def run_stand_in(tmp_path, monkeypatch, outcome, study, lines=None):
-    """A study through `run_study` in this process with the stand-in; its calls."""
+def run_stand_in(tmp_path, monkeypatch, outcome, study, lines=None, refine=None):
+    """A study through `run_study` in this process with the stand-in; its calls (the
+    grids refined after the sweeps and basins only with a ``refine`` tolerance)."""
     import monoped.study as st
 
     calls = []
@@ -225,7 +245,8 @@ def run_stand_in(tmp_path, monkeypatch, outcome, study, lines=None):
     monkeypatch.setattr(st, "warm_up", lambda config: 0.0)
     cfg = config_from_dict({"study": {"configurations": ["PEA/SEA"],
                                       "costs": ["positive_motor_work"],
-                                      "output": str(tmp_path), **study}})
+                                      "output": str(tmp_path), **study},
+                            "problem": {"discretization": {"tolerance": refine}}})
     summary = st.run_study(cfg, progress=(lines.append if lines is not None else None),
                            executor=st.InlineExecutor())
     return calls, summary
@@ -559,3 +580,43 @@ def test_a_launch_on_some_chains_keeps_the_other_rows_of_the_index(tmp_path):
     assert got[("PEA/SEA", 0.5)] == ("Solve_Succeeded", "0.2")
     assert got[("PEA/SEA", 0.6)][0] == "not solved"
     assert got[("SEA/SEA", 0.6)] == ("Solve_Succeeded", "0.4")
+
+
+def test_each_certified_point_gets_its_grid_refined_after_the_basins(tmp_path, monkeypatch):
+    """With problem.discretization.tolerance, the sweeps and basin passes run on the
+    starting grid (their tasks' config has no refinement) and every certified point is
+    then refined once (a task of kind "refine" from its own optimum, after every basin
+    start), its result replaced with the refined one and index.csv carrying the grid and
+    the estimate; a resume refines nothing again."""
+    import monoped.study as st
+
+    seen = []
+    real = stand_in(lambda v, label, donor: (v < 1.2, 1.0 + v, "a"), [])
+
+    def spy(task):
+        seen.append((task.get("refine") is not None,
+                     task["config"]["problem"]["discretization"]["tolerance"]))
+        return real(task)
+
+    monkeypatch.setattr(st, "solve_task", spy)
+    monkeypatch.setattr(st, "warm_up", lambda config: 0.0)
+    cfg = config_from_dict({"study": {"configurations": ["PEA/SEA"],
+                                      "costs": ["positive_motor_work"],
+                                      "velocities": [0.925, 1.025, 1.125, 1.225],
+                                      "output": str(tmp_path)},
+                            "problem": {"discretization": {"tolerance": 1e-3}}})
+    st.run_study(cfg, executor=st.InlineExecutor())
+    kinds = [t["kind"] for t in json.loads((tmp_path / "timing.json").read_text())["tasks"]]
+    first = kinds.index("refine")
+    assert kinds[first:] == ["refine"] * 3 and "refine" not in kinds[:first]
+    assert all(tol is None for ref, tol in seen if not ref)
+    assert all(tol == 1e-3 for ref, tol in seen if ref) and sum(r for r, _ in seen) == 3
+    rows = {float(r["velocity"]): r for r in csv.DictReader((tmp_path / "index.csv").open())}
+    for v in (0.925, 1.025, 1.125):
+        assert float(rows[v]["cot"]) == pytest.approx(0.99 * (1.0 + v))
+        assert rows[v]["intervals"] == "24/36/24"
+        assert float(rows[v]["discretization_error"]) == pytest.approx(1e-4)
+    assert rows[1.225]["certified"] == "0" and rows[1.225]["intervals"] == ""
+    seen.clear()
+    st.run_study(cfg, executor=st.InlineExecutor())
+    assert not any(ref for ref, _ in seen)
