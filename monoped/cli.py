@@ -13,6 +13,7 @@ import signal
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import yaml
 
@@ -114,12 +115,28 @@ def _run(args: argparse.Namespace) -> int:
         if signals.received() is not None:       # a solve stopped by it, nothing raised
             raise signals.Interrupted(signals.received())
         resolved = config_to_dict(config)
-        write_result(out, best, candidates, resolved,
+        extra = {"sensitivities": _sensitivities(config, best)} if best.certified else None
+        write_result(out, best, candidates, resolved, extra=extra,
                      files={"config.resolved.yaml": yaml.safe_dump(resolved, sort_keys=False)})
     print(summary(best.report))
     written = [p for p in (out / "result.json", out / "trajectory.npz") if p.exists()]
     print("written: " + ", ".join(map(str, written)))
     return 0 if best.certified else EXIT_NOT_CERTIFIED
+
+
+def _sensitivities(config: Config, best: Any) -> dict[str, Any]:
+    """The certified optimum's dCOT*/dv and dCOT*/dtheta (as a study's points have them),
+    with one line said about them."""
+    from monoped.point_sensitivities import optimum_sensitivities
+
+    sens, _ = optimum_sensitivities(config, best)
+    if "error" in sens:
+        print(f"sensitivities  not computed: {sens['error']}", flush=True)
+    else:
+        rates = sorted(sens["parameters"].items(), key=lambda kv: -abs(kv[1]))[:3]
+        print(f"sensitivities dCOT*/dv {sens['velocity']:.4g}; largest dCOT*/dtheta: "
+              + ", ".join(f"{k} {v:.3g}" for k, v in rates), flush=True)
+    return sens
 
 
 def summary(report: dict) -> str:

@@ -74,6 +74,8 @@ def warm_document(doc: dict[str, Any], with_multipliers: bool = True) -> dict[st
             "constraint_samples": doc.get("constraint_samples"),
             "config": doc.get("config", {}), "velocity": doc.get("velocity"),
             "source": f"{doc.get('cost')} at v = {doc.get('velocity')}"}
+    if doc.get("ipopt"):
+        warm["ipopt"] = doc["ipopt"]
     if not with_multipliers:
         warm["solution"].pop("multipliers", None)
     return warm
@@ -235,10 +237,36 @@ def _continue(cfg: Config, donor: dict[str, Any], v: float, label: str, halvings
     return again
 
 
+def _fitted(doc: dict[str, Any], cfg: Config, label: str, log: list[_Outcome]
+            ) -> dict[str, Any] | None:
+    """A start document fitted to the point's config (`monoped.warmstart.warm_start_for`:
+    a committed motion's nodes re-simulated, a solution with other interval counts, of
+    another study, interpolated onto this grid); None, with the attempt recorded as
+    failed, where it does not fit. A solution with this grid's interval counts (this
+    study's own) is handed on as it is."""
+    from monoped.config import ConfigError
+    from monoped.motion import is_motion
+    from monoped.warmstart import warm_start_for
+
+    iv = cfg.problem.intervals
+    phases = (doc.get("solution") or {}).get("phases") or {}
+    counts = tuple(len((phases.get(ph) or {}).get("states") or ()) - 1 for ph in PHASE_NAMES)
+    if not is_motion(doc) and counts == (iv.descent, iv.stance, iv.ascent):
+        return doc
+    try:
+        return warm_start_for(doc, cfg, lambda message: None)
+    except ConfigError as err:
+        log.append(_Outcome({"label": label, "status": "error", "certified": False,
+                             "cot": None, "seconds": 0.0, "iterations": 0,
+                             "velocity": cfg.problem.velocity, "reasons": [str(err)]}))
+        return None
+
+
 def solve_task(task: dict[str, Any]) -> dict[str, Any]:
     """Solve one point (module docstring). ``task``: ``config`` (a config document),
-    ``source``, ``configuration``, ``cost``, ``velocity``; starts: ``donor`` (a result
-    document or None), its ``donor_label`` and ``halvings`` (default
+    ``source``, ``configuration``, ``cost``, ``velocity``; starts: ``committed`` [label,
+    the point's own committed motion.json] (tried first), ``donor`` (a result or a
+    motion document, or None), its ``donor_label`` and ``halvings`` (default
     ``study.step_halvings``), ``alternates`` [[label, document], ...],
     ``cold`` (may the built-in guess be tried), ``cold_label``; ``stop_at_first``: stop at
     the first certified start (a sweep) or try every start (a basin pass); ``incumbent``:
@@ -255,9 +283,18 @@ def solve_task(task: dict[str, Any]) -> dict[str, Any]:
     stop = task.get("stop_at_first", True)
     log: list[_Outcome] = []
     finals: list[_Outcome] = []
-    if task.get("donor") is not None:
+    if task.get("committed"):
+        label, doc = task["committed"]
+        start = _fitted(doc, cfg, label, log)
+        if start is not None:
+            out = _attempt(cfg, start, label, s.warm_iterations)
+            log.append(out)
+            finals.append(out)
+    donor = None if task.get("donor") is None or (stop and any(o.certified for o in finals)) \
+        else _fitted(task["donor"], cfg, task["donor_label"], log)
+    if donor is not None:
         halvings = task.get("halvings", s.step_halvings)
-        finals.append(_continue(cfg, task["donor"], v, task["donor_label"], halvings,
+        finals.append(_continue(cfg, donor, v, task["donor_label"], halvings,
                                 s.warm_iterations, use_tangent, log))
     for label, doc in task.get("alternates", []):
         if stop and any(o.certified for o in finals):
@@ -303,19 +340,11 @@ def _files(out: _Outcome, use_tangent: bool) -> dict[str, Any]:
 
 
 def _sensitivities(out: _Outcome) -> tuple[dict[str, Any], ParametricSensitivity | None]:
-    """result.json's ``sensitivities`` of a certified optimum (velocity and every fixed
-    parameter, :func:`monoped.sensitivity.cot_sensitivities`: the tangent for the
-    velocity, the parameters by the envelope theorem alone) and the velocity's
-    sensitivity behind them (None if it failed: the document then says why)."""
-    from monoped.sensitivity import cot_sensitivities, velocity_tangent
+    """result.json's ``sensitivities`` of a certified optimum and the velocity's
+    sensitivity behind them (:func:`monoped.point_sensitivities.optimum_sensitivities`)."""
+    from monoped.point_sensitivities import optimum_sensitivities
 
-    model = build_model(out.config)
-    hom = out.best.homotopy
-    try:
-        sens = velocity_tangent(model, hom)
-        return cot_sensitivities(model, hom, sens=sens, tangent_parameters=False), sens
-    except (ArithmeticError, ValueError, RuntimeError, np.linalg.LinAlgError) as err:
-        return {"error": f"{type(err).__name__}: {err}"}, None
+    return optimum_sensitivities(out.config, out.best)
 
 
 __all__ = ["cross_cost_label", "point_config", "predicted", "solve_task", "tangent_document",

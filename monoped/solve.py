@@ -173,6 +173,10 @@ def solve_stride(config: Config, warm_start: dict[str, Any] | None = None,
         log(f"warm start from {warm_start.get('source', 'a result')} "
             f"(v = {warm_start.get('velocity')}), one stage")
         jobs = [("warm start", guess, warm_shooting(config, warm_start), (final,), False)]
+        # a start without multipliers may name Ipopt options (monoped.warmstart: the
+        # barrier started small, next to the given point); the config's own options win
+        if warm_start.get("ipopt"):
+            solver = replace(solver, options={**warm_start["ipopt"], **solver.options})
     else:
         jobs = []
         for i, start in enumerate(config.solver.starts):

@@ -36,7 +36,11 @@ Every attempt of a point is kept in its ``attempts.json``; its best certified op
 small ``motion.json`` (the optimal motion and morphology, for re-simulation with another
 model), written as one set the moment it is known; one row is appended to
 ``index.csv``. A killed study loses at most the solves in flight: the same command
-resumes (points with a ``result.json`` are not solved again). ``index.csv`` is
+resumes (points with a ``result.json`` are not solved again). Only the motion.json
+files are committed: a point that has one but no result.json (a clean clone) is first
+started from it (its nodes re-simulated, onto this config's grid and model,
+`monoped.warmstart`), then from the sweep's starts; ``study.basin_from`` reads another
+study's result.json or, without it, its motion.json. ``index.csv`` is
 rewritten at the end with one row per problem, ``summary.json`` and ``timing.json`` (the
 launch's wall time, workers, cores, and every task's kind, dependency and seconds, from
 which ``benchmarks/study.py`` projects the wall time on more workers) beside it. After
@@ -66,6 +70,7 @@ from monoped.continuation import (
     solve_task,
     warm_label,
 )
+from monoped.motion import is_motion, load_motion
 from monoped.solve import lower_basin, report_rank, solve_stride, write_text_atomic
 
 Progress = Callable[[str], None]
@@ -83,8 +88,13 @@ INDEX_FIELDS = (
     "contact_drift", "peak_friction_ratio", "iterations", "seconds", "binding",
     "dcot_dv",
 )
+# a committed point: the motion (to re-simulate it with another model), its COT and
+# sensitivities, and the discretization its NLP had (a warm start from it rebuilds that
+# NLP: results/paper's PEA/PEA optimum at 1.025 took 8 iterations on it, 115 with a
+# certificate's re-solve on the config's own; monoped.warmstart)
 MOTION_KEYS = ("configuration", "cost", "velocity", "coordinates", "initial_state",
-               "controls", "parameters", "phase_durations", "cot", "sensitivities")
+               "controls", "parameters", "phase_durations", "cot", "sensitivities",
+               "n_steps", "constraint_samples")
 SPIKE = 1.25   # a COT this many times both neighbours' is worth another start
 COLD_LABELS = ("built-in guess", "retry: built-in guess")   # a seed's, a sweep's
 
@@ -190,7 +200,10 @@ class _Front:
 
 
 def donor_payload(doc: dict[str, Any]) -> dict[str, Any]:
-    """What a task needs of a donor's result.json (the rest stays here)."""
+    """What a task needs of a donor's result.json (the rest stays here); a committed
+    motion.json whole (it is small; the task re-simulates its nodes)."""
+    if is_motion(doc):
+        return dict(doc)
     keys = ("solution", "tangent", "n_steps", "constraint_samples", "config", "velocity",
             "cot", "cost")
     return {k: doc.get(k) for k in keys}
@@ -210,6 +223,12 @@ def _descends_from(donor: dict[str, Any], here: dict[str, Any]) -> bool:
     start = str(donor.get("start", ""))
     named = f"warm from v = {here['velocity']:g}"
     return start.endswith(named) or f"{named} (COT {here['cot']:.6g})" in start
+
+
+def committed_label(doc: dict[str, Any]) -> str:
+    """How a start from a point's own committed motion.json is labelled (with its COT: a
+    motion committed since is a new start)."""
+    return f"its committed motion.json (COT {doc['cot']:.6g})"
 
 
 def _tried_cold(folder: Path) -> bool:
@@ -272,13 +291,26 @@ class StudyRun:
         return doc if doc is not None and doc.get("certified") else None
 
     def _from_folder(self, src: str, p: Point) -> dict[str, Any] | None:
-        """The certified optimum at ``p`` in another study's folder (``study.basin_from``;
-        None where it has none, or only its motion.json, as in a clean clone)."""
+        """The certified optimum at ``p`` in another study's folder (``study.basin_from``):
+        its result.json, else its committed motion.json (a clean clone's); None where it
+        has neither."""
         if (src, p) not in self.foreign:
-            doc = load_result(point_dir(Path(src), *p))
+            folder = point_dir(Path(src), *p)
+            doc = load_result(folder)
             self.foreign[src, p] = doc if doc is not None and doc.get("certified") and \
-                doc.get("solution") else None
+                doc.get("solution") else load_motion(folder)
         return self.foreign[src, p]
+
+    def _committed(self, p: Point) -> dict[str, Any]:
+        """A task's start from the point's own committed motion.json, where it has no
+        result.json (a clean clone's study folder, resumed or re-run on another grid or
+        model) and was not started from it before: {"committed": [label, motion]}, else
+        {}."""
+        folder = point_dir(self.out, *p)
+        motion = load_motion(folder) if self._doc(p) is None else None
+        if motion is None or _tried(folder, committed_label(motion)):
+            return {}
+        return {"committed": [committed_label(motion), motion]}
 
     def _finished(self, p: Point) -> bool:
         doc = self._doc(p)
@@ -407,7 +439,8 @@ class StudyRun:
                         _tried_cold(point_dir(self.out, *p)):
                     self._start(fronts, p)      # solved, or failed every start before
                 else:
-                    self._submit("seed", p, {"cold": True, "cold_label": "built-in guess"},
+                    self._submit("seed", p, {"cold": True, "cold_label": "built-in guess",
+                                             **self._committed(p)},
                                  None, lambda fr=fronts, q=p: self._start(fr, q))
         self._drain()
 
@@ -460,12 +493,14 @@ class StudyRun:
             # would cost more than the rest of the chain)
             cold = (front.donor is None or not front.cold_failed) and not cold_before
             alternates = self._other_costs(p)
-            if donor is None and not alternates and not cold:
+            committed = self._committed(p)
+            if donor is None and not alternates and not cold and not committed:
                 self._account(front, p)
                 front.cold_failed |= cold_before
                 continue
             fields: dict[str, Any] = {"alternates": alternates, "cold": cold,
-                                      "cold_label": COLD_LABELS[front.donor is not None]}
+                                      "cold_label": COLD_LABELS[front.donor is not None],
+                                      **committed}
             if donor is not None:
                 fields.update(donor=donor_payload(donor), donor_label=warm_label(donor))
 
@@ -522,9 +557,7 @@ class StudyRun:
         for src in self.config.study.basin_from:
             n = sum(1 for p in self.points if self._from_folder(src, p) is not None)
             self.say(f"basin starts from {src}: its certified optimum at {n} of "
-                     f"{len(self.points)} points" + ("" if n else " (a start needs the "
-                                                     "point's result.json, not only its "
-                                                     "motion.json)"))
+                     f"{len(self.points)} points")
         for _ in range(max(passes, 1)):
             before = {p: report_rank(self._doc(p) or {}) for p in self.points}
             jobs = self._basin_jobs(self.points)
@@ -889,6 +922,6 @@ def read_index(out: Path) -> list[dict[str, str]]:
 
 
 __all__ = ["INDEX_FIELDS", "InlineExecutor", "StudyRun", "chains", "check_basin_from",
-           "motion_document",
+           "committed_label", "motion_document",
            "point_dir", "read_index", "run_study", "segments", "solve_task", "warm_up",
            "write_index"]

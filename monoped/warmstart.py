@@ -1,14 +1,21 @@
 """A warm start (`monoped-opt run --warm-start RESULT`) read and checked against the
 config before anything is written.
 
-A result.json fits a config when it is of the same monoped (hip and leg actuators: the
-state has other coordinates otherwise), holds a finite solution (``solution.phases`` with
-the node states and controls of each phase, ``durations``, ``parameters``) and lies on
-the config's grid (intervals per phase). A result on another grid is resampled onto the
-config's grid (`shooting.guess.resample`; its multipliers, of another NLP, are dropped)
-and that is said; a result of another cost or speed is a start like any other and is
-said too. Anything else is a `ConfigError` naming the file, the key, what was expected
-and what was found.
+RESULT is a run's or a study point's result.json, a study's committed motion.json, or the
+folder of either (its result.json where there is one, else its motion.json: a clean
+clone's study folders hold only the motion.json files).
+
+A start fits a config when it is of the same monoped (hip and leg actuators: the state
+has other coordinates otherwise) and holds a finite solution: a result.json's
+``solution.phases`` (the node states and controls of each phase, ``durations``,
+``parameters``, the multipliers), or a motion.json's motion, whose node states are
+re-simulated with the config's model (`monoped.motion`; it has no multipliers, so the
+start is primal only, a clean start of Ipopt's barrier). A start on another grid (other
+interval counts, or node times not the config's uniform ones) is interpolated onto the
+config's grid in normalized time per phase (`shooting.guess.resample`; multipliers of
+another NLP are dropped) and that is said; a start of another cost, speed or model is a
+start like any other and is said too. Anything else is a `ConfigError` naming the file,
+the key, what was expected and what was found.
 """
 
 from __future__ import annotations
@@ -21,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from monoped.config import PHASES, Config, ConfigError
+from monoped.motion import is_motion, motion_solution
 from shooting.guess import Guess, resample
 
 Log = Callable[[str], None]
@@ -41,15 +49,21 @@ def _check_finite(name: str, key: str, values: Any) -> None:
         raise ConfigError(name, f"{key}{index}", "a number (finite)", float(got))
 
 
+START_FILES = ("result.json", "motion.json")     # in a folder, the first there is
+
+
 def read_result(path: Path, key: str = "--warm-start") -> dict[str, Any]:
-    """The document of a result.json (or of a folder's result.json), with ``source``."""
-    path = path / "result.json" if path.is_dir() else path
+    """The document of a result.json or motion.json (or of a folder's, ``START_FILES``),
+    with ``source``."""
+    if path.is_dir():
+        path = next((path / f for f in START_FILES if (path / f).exists()),
+                    path / START_FILES[0])
     name = str(path)
     try:
         text = path.read_bytes().decode("utf-8")
     except FileNotFoundError:
-        raise ConfigError(name, key, "a result.json of monoped-opt run", "<no such file>") \
-            from None
+        raise ConfigError(name, key, "a result.json of monoped-opt run or a study's "
+                          "motion.json (or its folder)", "<no such file>") from None
     except (OSError, UnicodeDecodeError) as err:
         raise ConfigError(name, key, "a readable result.json of monoped-opt run",
                           f"<{getattr(err, 'strerror', None) or err}>") from None
@@ -95,20 +109,85 @@ def _guess(doc: dict[str, Any], name: str) -> Guess:
                           "phase, durations and parameters", f"<{err}>") from None
 
 
+def _layout(doc: dict[str, Any]) -> tuple[str, str | None]:
+    """The hip/leg layout a start records and the key it is at (None: not recorded)."""
+    model = doc.get("config", {}).get("model", {}) if isinstance(doc.get("config"), dict) \
+        else {}
+    if model:
+        return "config.model", f"{model.get('hip')}/{model.get('leg')}"
+    conf = doc.get("configuration")
+    if isinstance(conf, dict):
+        return "configuration", f"{conf.get('hip')}/{conf.get('leg')}"
+    return "config.model", None
+
+
+def on_grid(guess: Guess, grid: tuple[int, ...]) -> bool:
+    """Is ``guess`` on the uniform grid of ``grid`` intervals per phase?"""
+    return guess.intervals == tuple(grid) and guess.grids is None
+
+
+def primal_start(config: Config) -> dict[str, Any]:
+    """Ipopt's options for a start without multipliers next to an optimum: the barrier
+    started at ``solver.warm_start_mu`` (as a warm start's), the point pushed off its
+    bounds by 1e-8 only, the bound multipliers mu / slack. Ipopt's defaults (mu 0.1,
+    push 0.01) move it far: from results/paper's PEA/PEA optimum at v = 1.025 (motion.json,
+    k_alpha at its bound) a default start ended 1.4 % above it in another basin (k_l 21.5
+    against 10.4, 177 iterations); with these, 1 % below it in the same basin."""
+    push = 1e-8
+    return {"mu_init": config.solver.warm_start_mu, "bound_push": push, "bound_frac": push,
+            "slack_bound_push": push, "slack_bound_frac": push,
+            "bound_mult_init_method": "mu-based"}
+
+
+# what belongs to the NLP a solution solved (its grid), not to the motion
+OTHER_NLP = ("n_steps", "constraint_samples", "tangent")
+
+
+def refined_once(config: Config) -> dict[str, Any] | None:
+    """The discretization of the config refined once as a failing certificate refines it
+    for a path constraint between the samples (`monoped.solve`: twice the samples per
+    interval, at least one step more than samples, the sample stride halved), as
+    ``n_steps`` and ``constraint_samples`` of a warm start; None for an error-controlled
+    scheme (no step counts). Most certified optima were certified on it: the foot grazes
+    the ground after liftoff between the default samples (results/paper's PEA/PEA optimum
+    at v = 1.025 from its motion.json: 8 iterations back to its COT on it; on the
+    unrefined 2 steps and 3 samples the solve moved 1 % lower through the ground between
+    samples, and the certificate's re-solve took 96 more)."""
+    i, c = config.problem.integrator, config.problem.constraints
+    if i.scheme not in ("rk4", "rk8"):
+        return None
+    steps, samples = i.steps_per_interval, c.samples_per_interval
+    if samples is None:                          # every step a sample: twice the steps
+        steps, per = 2 * steps, None
+    else:
+        per = 2 * samples
+        steps = max(steps, per + 1)
+    stride = None if c.sample_stride is None else max(1, c.sample_stride // 2)
+    return {"n_steps": [steps] * len(PHASES),
+            "constraint_samples": {"per_interval": None if per is None else [per] * len(PHASES),
+                                   "stride": stride}}
+
+
 def warm_start_for(doc: dict[str, Any], config: Config, log: Log) -> dict[str, Any]:
-    """``doc`` (a result.json document) checked against ``config`` and, when it lies on
-    another grid, resampled onto the config's (said through ``log``); raises a
-    `ConfigError` when it does not fit (module docstring)."""
+    """``doc`` (a result.json or motion.json document) checked against ``config``, a
+    motion's nodes re-simulated, and a start on another grid interpolated onto the
+    config's (each said through ``log``); raises a `ConfigError` when it does not fit
+    (module docstring)."""
     from monoped.model import Monoped
+    from monoped.solve import build_model
 
     name = str(doc.get("source", "<warm start>"))
     m, p = config.model, config.problem
-    model = doc.get("config", {}).get("model", {}) if isinstance(doc.get("config"), dict) \
-        else {}
-    theirs = f"{model.get('hip')}/{model.get('leg')}"
-    if model and theirs != f"{m.hip}/{m.leg}":
-        raise ConfigError(name, "config.model", f"a result of the config's {m.hip}/{m.leg} "
-                          "monoped (hip/leg)", f"<a {theirs} result>")
+    key, theirs = _layout(doc)
+    if theirs is not None and theirs != f"{m.hip}/{m.leg}":
+        raise ConfigError(name, key, f"a start of the config's {m.hip}/{m.leg} monoped "
+                          "(hip/leg)", f"<a {theirs} start>")
+    doc = dict(doc)
+    moved = is_motion(doc)
+    if moved:
+        doc["solution"] = motion_solution(doc, build_model(config), name).to_dict(PHASES)
+        log(f"warm start: {name} is a motion without its nodes: re-simulated with this "
+            "config's model, primal only (no multipliers)")
     guess = _guess(doc, name)
     monoped = Monoped(m.hip, m.leg)
     for i, ph in enumerate(PHASES):
@@ -123,19 +202,33 @@ def warm_start_for(doc: dict[str, Any], config: Config, log: Log) -> dict[str, A
     if guess.parameters.shape[0] != monoped.np:
         raise ConfigError(name, "solution.parameters", f"{monoped.np} free parameters",
                           f"<{guess.parameters.shape[0]}>")
-    doc = dict(doc)
     grid = (p.intervals.descent, p.intervals.stance, p.intervals.ascent)
-    if guess.intervals != grid:
-        shown = "/".join(map(str, guess.intervals))
+    if not on_grid(guess, grid):
+        shown = "/".join(map(str, guess.intervals)) + \
+            ("" if guess.grids is None else " (non-uniform)")
+        dropped = "" if guess.multipliers is None else " (its multipliers dropped)"
         log(f"warm start: {name} is on the grid {shown}, the config's is "
-            f"{'/'.join(map(str, grid))}: resampled onto the config's grid (its "
-            "multipliers dropped)")
+            f"{'/'.join(map(str, grid))}: resampled onto the config's grid in normalized "
+            f"time per phase{dropped}")
         doc["solution"] = resample(guess, grid).to_dict(PHASES)
-        for key in ("n_steps", "constraint_samples"):      # those of the other grid's NLP
+        for key in OTHER_NLP:                       # those of the other grid's NLP
             doc.pop(key, None)
+        moved = True
+    if moved:
+        # an optimum re-simulated or interpolated: primal only, next to the optimum
+        doc["ipopt"] = primal_start(config)
+        if not doc.get("n_steps") and (finer := refined_once(config)) is not None:
+            doc.update(finer)
+            log(f"warm start: solved on the config's discretization refined once (steps "
+                f"{finer['n_steps'][0]}, constraint samples "
+                f"{finer['constraint_samples']['per_interval'][0]} per interval), as a "
+                "certified optimum most often was")
     cost = doc.get("cost")
     if cost is not None and cost != p.cost:
         log(f"warm start: {name} minimized {cost}; this run minimizes {p.cost}")
+    v = doc.get("velocity")
+    if isinstance(v, int | float) and abs(v - p.velocity) > 1e-12:
+        log(f"warm start: {name} is at v = {v:g}; this run is at v = {p.velocity:g}")
     return doc
 
 
@@ -144,4 +237,5 @@ def load_warm_start(path: Path, config: Config, log: Log) -> dict[str, Any]:
     return warm_start_for(read_result(path), config, log)
 
 
-__all__ = ["load_warm_start", "read_result", "warm_start_for"]
+__all__ = ["OTHER_NLP", "START_FILES", "load_warm_start", "on_grid", "primal_start",
+           "refined_once", "read_result", "warm_start_for"]

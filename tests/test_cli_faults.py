@@ -224,7 +224,8 @@ def test_warm_start_of_another_configuration_exits_2_and_writes_nothing(tmp_path
 
 def test_warm_start_on_another_grid_is_resampled_onto_the_configs_and_said(tmp_path):
     """The run solves the config's grid: the result is resampled, its other NLP's step
-    counts dropped, and the log says so (in-process: the same function the CLI calls)."""
+    counts replaced by the config's discretization refined once, and the log says so
+    (in-process: the same function the CLI calls)."""
     from monoped.warmstart import load_warm_start
 
     warm = tmp_path / "result.json"
@@ -234,7 +235,10 @@ def test_warm_start_on_another_grid_is_resampled_onto_the_configs_and_said(tmp_p
     doc = load_warm_start(tmp_path, config, said.append)
     guess = Guess.from_dict(doc["solution"], PHASES)
     assert guess.intervals == (6, 8, 6)
-    assert "n_steps" not in doc and guess.multipliers is None
+    from monoped.warmstart import refined_once
+
+    assert doc["n_steps"] == refined_once(config)["n_steps"] != [4, 4, 4]
+    assert guess.multipliers is None
     assert any("4/6/4" in m and "6/8/6" in m and "resampled" in m for m in said), said
     assert any("electrical_losses" in m and "positive_motor_work" in m for m in said), said
     same = load_warm_start(warm, load_config(DEFAULT, ["problem.intervals="

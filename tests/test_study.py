@@ -53,6 +53,25 @@ def fake_result(root, configuration, cost, v, certified, cot=None, costs=None,
     return folder
 
 
+def committed_motion(root, configuration, cost, v, cot, basin):
+    """A committed motion.json alone in a point folder (a clean clone's); ``basin``: what
+    the stand-in reads of it."""
+    from monoped.study import point_dir
+
+    folder = point_dir(root, configuration, cost, v)
+    folder.mkdir(parents=True, exist_ok=True)
+    hip, leg = configuration.split("/")
+    (folder / "motion.json").write_text(json.dumps({
+        "configuration": {"hip": hip, "leg": leg}, "cost": cost, "velocity": v,
+        "initial_state": [], "controls": {}, "cot": cot, "basin": basin}))
+    return folder
+
+
+def basin_of(donor):
+    """The stand-in's basin of a start: a result's solution's, or a committed motion's."""
+    return (donor.get("solution") or donor)["basin"]
+
+
 def warm_last_stage():
     """The default homotopy with its last stage warm: the study machinery, not the
     optimum, is under test here (a restart doubles the time of a solve;
@@ -178,14 +197,16 @@ def test_a_study_runs_on_a_local_dask_cluster(tmp_path):
 
 def stand_in(outcome, calls):
     """A stand-in of `monoped.continuation.solve_task`: tries the task's starts in its
-    order (donor, alternates, built-in guess; stopping at the first certified one) with
+    order (committed motion, donor, alternates, built-in guess; stopping at the first
+    certified one) with
     ``outcome(v, label, donor) -> (certified, cot, basin[, converged])`` (an uncertified
     start converged with ``converged`` true, else infeasible), each call logged."""
     from monoped.solve import lower_basin, report_rank
 
     def solve_task(task):
         v, attempts, best = task["velocity"], [], None
-        starts = ([(task["donor_label"], task["donor"])] if task.get("donor") else []) + \
+        starts = ([tuple(task["committed"])] if task.get("committed") else []) + \
+            ([(task["donor_label"], task["donor"])] if task.get("donor") else []) + \
             [tuple(a) for a in task.get("alternates", [])]
         if task.get("cold"):
             starts.append((task.get("cold_label", "built-in guess"), None))
@@ -420,8 +441,8 @@ def test_basin_passes_start_each_point_from_another_studys_optimum(tmp_path, mon
     """``study.basin_from``: another study's certified optimum at the same point (a
     variant's base, another model) is one more start. The sweep follows the high basin
     (COT 2 v); the other study's optimum at 0.3 leads to the low one (COT v), which the
-    passes carry along the chain; a point whose optimum there is uncertified, or has no
-    solution (a folder of motion.json files only), gets no such start."""
+    passes carry along the chain; a point whose optimum there is uncertified, or has
+    neither a solution nor a motion.json, gets no such start."""
     def outcome(v, label, donor):
         basin = donor["solution"]["basin"] if donor else "high"
         return True, v if basin == "low" else 2 * v, basin
@@ -443,6 +464,64 @@ def test_basin_passes_start_each_point_from_another_studys_optimum(tmp_path, mon
     for v in (0.2, 0.3, 0.4):
         assert cot_of(out, v) == pytest.approx(v)
     assert summary["basins"]["improved"] == 3
+
+
+def test_a_clean_clones_study_starts_each_point_from_its_committed_motion(tmp_path,
+                                                                         monkeypatch):
+    """A study folder of committed motion.json files only (a clean clone): each point is
+    started from its own motion first (the seed too, whose built-in guess is then not
+    needed), a new speed from its neighbour; every point gets its result.json, and a
+    second launch solves nothing."""
+    from monoped.motion import is_motion
+
+    for v in (0.1, 0.2, 0.3):
+        committed_motion(tmp_path, "PEA/SEA", "positive_motor_work", v, v, "low")
+
+    def outcome(v, label, donor):
+        if donor is not None and is_motion(donor):
+            assert label == f"its committed motion.json (COT {donor['cot']:.6g})"
+        basin = basin_of(donor) if donor else "high"
+        return True, v if basin == "low" else 2 * v, basin
+
+    study = {"velocities": [0.1, 0.2, 0.3, 0.4], "start_velocity": 0.2}
+    calls, summary = run_stand_in(tmp_path, monkeypatch, outcome, study)
+    first = {}
+    for _, v, lab in calls:
+        first.setdefault(v, lab)
+    for v in (0.1, 0.2, 0.3):
+        assert first[v] == f"its committed motion.json (COT {v:g})", calls
+        assert cot_of(tmp_path, v) == pytest.approx(v)
+    assert first[0.4] == "warm from v = 0.3 (COT 0.3)"
+    assert not any(lab == "built-in guess" for _, _, lab in calls)
+    assert summary["certified"] == 4
+    again, _ = run_stand_in(tmp_path, monkeypatch, outcome, study)
+    assert again == []
+
+
+def test_basin_passes_start_from_another_studys_committed_motion(tmp_path, monkeypatch):
+    """``study.basin_from`` a folder of motion.json files only (a clean clone's
+    results/paper): its optimum at a point is a start there (the motion itself, for the
+    task to re-simulate), and it leads the chain to the lower basin."""
+    from monoped.motion import is_motion
+
+    base, out = tmp_path / "base", tmp_path / "out"
+    committed_motion(base, "PEA/SEA", "positive_motor_work", 0.3, 0.05, "low")
+    donors = {}
+
+    def outcome(v, label, donor):
+        donors[(v, label)] = donor
+        basin = basin_of(donor) if donor else "high"
+        return True, v if basin == "low" else 2 * v, basin
+
+    lines: list[str] = []
+    calls, summary = run_stand_in(tmp_path, monkeypatch, outcome,
+                                  {"velocities": [0.2, 0.3], "start_velocity": 0.2,
+                                   "output": str(out), "basin_from": [str(base)]}, lines)
+    assert f"basin starts from {base}: its certified optimum at 1 of 2 points" in lines
+    donor = donors[(0.3, f"from {base} (COT 0.05)")]
+    assert is_motion(donor) and donor["source"].endswith("motion.json")
+    for v in (0.2, 0.3):
+        assert cot_of(out, v) == pytest.approx(v)
 
 
 @pytest.mark.parametrize("failing", [0.1, 0.3])
