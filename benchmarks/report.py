@@ -47,6 +47,7 @@ BENCHMARKS: dict[str, list[str]] = {
     "sensitivity": [],
     "parametric": [],
     "complex_step": [],
+    "run_sensitivity": ["--jobs", "1"],
 }
 # scripts with a --json that are not benchmarks: the CasADi peer's own solver
 NOT_BENCHMARKS = {"casadi_stride": "the CasADi peer's solver, timed by casadi_baseline.py"}

@@ -41,8 +41,10 @@ VARIANTS: dict[str, tuple[str, ...]] = {
 
 
 def point(study: Path, configuration: str, cost: str, v: float) -> Path:
+    """The study's point folder (its result.json, or in a clean clone its motion.json:
+    either is a warm start)."""
     hip, leg = configuration.split("/")
-    return study / f"{hip.lower()}_{leg.lower()}_{cost}" / f"v{v:.3f}" / "result.json"
+    return study / f"{hip.lower()}_{leg.lower()}_{cost}" / f"v{v:.3f}"
 
 
 def main() -> None:
@@ -63,7 +65,7 @@ def main() -> None:
         for conf in a.configurations:
             hip, leg = conf.split("/")
             warm = point(a.study, conf, a.cost, a.velocity)
-            if not warm.exists():
+            if not any((warm / f).exists() for f in ("result.json", "motion.json")):
                 raise SystemExit(f"{warm}: no study result to warm-start {conf} from")
             tag = f"{name}|{conf}"
             folder = "".join(ch if ch.isalnum() else "_" for ch in tag)
