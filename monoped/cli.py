@@ -258,9 +258,12 @@ def _plot(args: argparse.Namespace) -> int:
     elif (folder / "result.json").exists() or (folder / "trajectory.npz").exists():
         check_run_folder(folder)
         paths = run_figures(folder)
+    elif (folder / "motion.json").exists():       # a committed study point
+        paths = run_figures(folder)
     else:
-        print(f"monoped-opt: error: {folder}: expected a study folder (index.csv) or a run "
-              "folder (result.json, trajectory.npz)", file=sys.stderr)
+        print(f"monoped-opt: error: {folder}: expected a study folder (index.csv), a run "
+              "folder (result.json, trajectory.npz) or a study point (motion.json)",
+              file=sys.stderr)
         return EXIT_USAGE
     for p in paths:
         print(f"written: {p}")

@@ -11,14 +11,13 @@ From a study folder (its ``index.csv``):
 * ``morphology.{png,pdf}``: the optimal stiffnesses, no-load speeds, apex height and
   offsets vs speed.
 
-From a run folder (its ``result.json`` and ``trajectory.npz``): ``trajectories`` (joint
-and motor coordinates, motor forces and powers over the stride, phases shaded) and
-``gait.gif`` (a stick-figure animation). :func:`comparison` is the paper's table.
+From a run folder (its ``result.json`` and ``trajectory.npz``) or a committed study point
+(its ``motion.json``, re-simulated): ``trajectories`` and ``gait.gif``
+(`monoped.stride_plots`). :func:`comparison` is the paper's table.
 """
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 from typing import Any
@@ -300,78 +299,11 @@ def comparison(folder: Path) -> str:
 
 
 def run_figures(folder: Path) -> list[Path]:
-    """Trajectories and the gait animation of one run folder."""
-    import matplotlib
+    """Trajectories and the gait animation of a run folder or of a committed study point
+    (`monoped.stride_plots`)."""
+    from monoped.stride_plots import stride_figures
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    from matplotlib.animation import FuncAnimation, PillowWriter
-
-    doc = json.loads((folder / "result.json").read_text())
-    npz = np.load(folder / "trajectory.npz")
-    t, x, u, phase = npz["t"], npz["x"], npz["u"], npz["phase"]
-    coords = list(doc["coordinates"])
-    nq = len(coords)
-    paths: list[Path] = []
-    fig, axes = plt.subplots(4, 1, figsize=(8, 9), sharex=True)
-
-    def shade(ax: Any) -> None:
-        for k in np.unique(phase):
-            sel = t[phase == k]
-            if k == 1:
-                ax.axvspan(sel.min(), sel.max(), color="0.9", zorder=0)
-
-    for name in coords[2:]:
-        axes[0].plot(t, x[:, coords.index(name)], label=name)
-    axes[0].set_ylabel("coordinates [l_o, rad]")
-    axes[1].plot(t, x[:, 1], label="y (body)")
-    axes[1].set_ylabel("height [l_o]")
-    axes[2].plot(t, u[:, 0], label="F_alpha")
-    axes[2].plot(t, u[:, 1], label="F_l")
-    axes[2].set_ylabel("motor force [m_o g (l_o)]")
-    w = np.stack([x[:, nq + coords.index(m if m in coords else j)] for m, j in
-                  (("u_alpha", "alpha"), ("u_l", "l"))], axis=1)
-    axes[3].plot(t, u[:, 0] * w[:, 0], label="P_alpha")
-    axes[3].plot(t, u[:, 1] * w[:, 1], label="P_l")
-    axes[3].set_ylabel("motor power [m_o g sqrt(g l_o)]")
-    axes[3].set_xlabel("time [sqrt(l_o/g)] (stance shaded)")
-    for ax in axes:
-        shade(ax)
-        ax.legend(fontsize=7, loc="upper right")
-        ax.grid(alpha=0.3)
-    conf = doc["configuration"]
-    fig.suptitle(f"{conf['hip']}/{conf['leg']}, {doc['cost']}, v = {doc['velocity']}, "
-                 f"COT {doc['cot']:.4g}")
-    paths += _save(fig, folder, "trajectories")
-    plt.close(fig)
-
-    fig, ax = plt.subplots(figsize=(7, 3.5))
-    ax.set_aspect("equal")
-    ax.axhline(0.0, color="k", lw=1)
-    ax.set_xlim(x[:, 0].min() - 1.2, x[:, 0].max() + 1.2)
-    ax.set_ylim(-0.1, x[:, 1].max() + 0.4)
-    body, = ax.plot([], [], "k-", lw=4)
-    leg, = ax.plot([], [], "-", color="tab:blue", lw=2)
-    foot, = ax.plot([], [], "o", color="tab:blue")
-    frames = np.linspace(0, len(t) - 1, min(len(t), 80)).astype(int)
-
-    def draw(i: int) -> tuple:
-        q = x[i, :nq]
-        phi, gam, ll = q[2], q[2] + q[3], q[4]
-        bx = q[0] + 0.3 * np.array([-np.cos(phi), np.cos(phi)])
-        by = q[1] + 0.3 * np.array([-np.sin(phi), np.sin(phi)])
-        fx, fy = q[0] + ll * np.sin(gam), q[1] - ll * np.cos(gam)
-        body.set_data(bx, by)
-        leg.set_data([q[0], fx], [q[1], fy])
-        foot.set_data([fx], [fy])
-        return body, leg, foot
-
-    anim = FuncAnimation(fig, draw, frames=frames, blit=True)
-    gif = folder / "gait.gif"
-    anim.save(gif, writer=PillowWriter(fps=20))
-    plt.close(fig)
-    paths.append(gif)
-    return paths
+    return stride_figures(folder)
 
 
 __all__ = ["comparison", "run_figures", "study_figures"]

@@ -32,6 +32,7 @@ from monoped.model import Monoped
 from monoped.parameters import FREE_PARAMETER_NAMES
 from shooting.guess import Guess
 from shooting.hybrid import ControlGrid, simulate
+from shooting.result import Result
 
 # RK8 steps per control interval of the re-simulation: on results/paper's PEA/PEA optimum
 # at 1.025 the nodes agree with 64 steps' to 1e-14 and the stride closes its period to
@@ -81,7 +82,7 @@ def check_motion(doc: Mapping[str, Any], model: Monoped, name: str) -> None:
 
 
 def _grids(doc: Mapping[str, Any], model: Monoped, name: str
-           ) -> tuple[list[np.ndarray], list[np.ndarray], np.ndarray]:
+           ) -> tuple[list[np.ndarray], list[np.ndarray], list[float]]:
     """Per phase the control node times (from 0) and values, and the durations."""
     controls, durations = doc.get("controls"), doc.get("phase_durations")
     if not isinstance(controls, Mapping):
@@ -109,7 +110,7 @@ def _grids(doc: Mapping[str, Any], model: Monoped, name: str
         times.append(t)
         values.append(u)
         T.append(d)
-    return times, values, np.array(T)
+    return times, values, T
 
 
 def _parameters(doc: Mapping[str, Any], model: Monoped, name: str) -> np.ndarray:
@@ -143,11 +144,13 @@ def load_motion(folder: Path) -> dict[str, Any] | None:
     return doc
 
 
-def motion_solution(doc: Mapping[str, Any], model: Monoped, name: str = "<motion>") -> Guess:
-    """The motion ``doc`` (a motion.json document) as a solution on its own grid: node
-    states re-simulated with ``model`` (module docstring), no multipliers."""
+def resimulate(doc: Mapping[str, Any], model: Monoped, name: str = "<motion>"
+               ) -> tuple[Result, list[ControlGrid], np.ndarray]:
+    """The motion ``doc`` integrated with ``model`` (module docstring): the simulation
+    (every phase for its committed duration, ``RESIMULATION_STEPS`` RK8 steps per control
+    interval), the control grids per phase and the free parameter vector."""
     check_motion(doc, model, name)
-    times, values, durations = _grids(doc, model, name)
+    times, values, _ = _grids(doc, model, name)
     p = _parameters(doc, model, name)
     x0 = _numbers(name, "initial_state", doc.get("initial_state"), (model.nx,))
     from monoped.stride import stride_phases
@@ -158,19 +161,27 @@ def motion_solution(doc: Mapping[str, Any], model: Monoped, name: str = "<motion
     if not sim.success or len(sim.phases) != len(PHASES):
         raise ConfigError(name, "initial_state", "a motion that re-simulates through "
                           f"{', '.join(PHASES)}", f"<{sim.message}>")
-    states = []
-    for ph, t in zip(sim.phases, times, strict=True):
-        nodes = ph.x_steps[::RESIMULATION_STEPS]
-        if nodes.shape[0] != t.shape[0] or not np.all(np.isfinite(nodes)):
+    for ph, grid in zip(sim.phases, grids, strict=True):
+        if ph.x_steps.shape[0] != RESIMULATION_STEPS * (grid.times.shape[0] - 1) + 1 or \
+                not np.all(np.isfinite(ph.x_steps)):
             raise ConfigError(name, f"controls.{ph.name}", "a motion that re-simulates to "
                               "finite states", "<a diverging re-simulation>")
-        states.append(nodes)
+    return sim, grids, p
+
+
+def motion_solution(doc: Mapping[str, Any], model: Monoped, name: str = "<motion>") -> Guess:
+    """The motion ``doc`` (a motion.json document) as a solution on its own grid: node
+    states re-simulated with ``model`` (module docstring), no multipliers."""
+    sim, grids, p = resimulate(doc, model, name)
+    durations = [float(g.times[-1]) for g in grids]
     return Guess.from_dict({
-        "durations": dict(zip(PHASES, durations.tolist(), strict=True)),
+        "durations": dict(zip(PHASES, durations, strict=True)),
         "parameters": p.tolist(),
-        "phases": {n: {"times": t, "states": x, "controls": u}
-                   for n, t, x, u in zip(PHASES, times, states, values, strict=True)}},
+        "phases": {n: {"times": g.times, "states": ph.x_steps[::RESIMULATION_STEPS],
+                       "controls": g.values}
+                   for n, g, ph in zip(PHASES, grids, sim.phases, strict=True)}},
         PHASES)
 
 
-__all__ = ["RESIMULATION_STEPS", "check_motion", "is_motion", "load_motion", "motion_solution"]
+__all__ = ["RESIMULATION_STEPS", "check_motion", "is_motion", "load_motion", "motion_solution",
+           "resimulate"]

@@ -4,14 +4,13 @@ failed points sit in their own strip (never on the COT axis), and a local-optimu
 suspect (a COT over SPIKE times both certified neighbours') is found and ringed."""
 
 import itertools
-from unittest import mock
 
 import matplotlib
 import pytest
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
-from matplotlib.text import Text  # noqa: E402
+from figure_checks import overlapping_texts  # noqa: E402
 
 from monoped import figures  # noqa: E402
 from monoped.study import SPIKE, append_index, read_index  # noqa: E402
@@ -49,23 +48,6 @@ def study(tmp_path_factory):
                                            SPEEDS):
         append_index(out, fake_row(conf, cost, v))
     return out
-
-
-def overlapping_texts(fig):
-    """Pairs of non-empty texts whose boxes intersect, among those a draw of the figure
-    really renders (ticks outside the view are laid out but not drawn)."""
-    drawn = []
-    draw = Text.draw
-
-    def recording_draw(self, renderer):
-        draw(self, renderer)
-        if self.get_visible() and self.get_text().strip():
-            drawn.append((self.get_text(), self.get_window_extent(renderer)))
-
-    with mock.patch.object(Text, "draw", recording_draw):
-        fig.canvas.draw()
-    return [(a, b, ba.bounds, bb.bounds) for (a, ba), (b, bb)
-            in itertools.combinations(drawn, 2) if ba.overlaps(bb)]
 
 
 def test_every_study_figure_is_written_as_png_and_pdf(study):
