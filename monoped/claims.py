@@ -1,4 +1,5 @@
-"""The paper's claims (MODEL.md section 5, paper section III) against one or several studies.
+"""The paper's claims (docs/model.md section 5, the paper's section III) against one or
+several studies.
 
 ``monoped-opt compare DIR [DIR ...]``: the first folder is the base study, the others its
 variants (``study.variants``, sibling folders ``DIR-NAME``). For each claim C1-C7 the
@@ -20,10 +21,12 @@ Verdicts (stated in the rendered section too):
   than half the speeds where any configuration is certified (one alone counts: the
   paper's Fig. 2 shows PEA/SEA alone at the top speeds);
   C6's "nearly the same": the median absolute gap over the high speeds within 5 %;
-* the reach: PEA/SEA's highest certified speed is 1.825 and no other configuration's is
-  as high; C3's and C5's gaps are also read at the chain's own highest certified speed,
-  where the paper took them ("the last solution found"), since a longer reach moves
-  that point;
+* the reach (C4): **yes** when PEA/SEA's highest certified speed is 1.825, no other
+  configuration's is as high, and each other configuration the paper names reaches
+  within one grid step (0.1) of the paper's speed; **partly** when only the first two
+  hold; **no** otherwise; "-" for a study that did not run PEA/SEA with that cost. C3's
+  and C5's gaps are also read at the chain's own highest certified speed, where the
+  paper took them ("the last solution found"), since a longer reach moves that point;
 * the losses: damping is the largest of damping, negative motor work and collision at
   most positive-work points, and the collision's median share is below 20 %.
 
@@ -104,12 +107,16 @@ class Study:
     def speeds(self, cost: str) -> list[float]:
         return sorted({v for (_, k, v) in self.rows if k == cost})
 
+    def ran(self, conf: str, cost: str) -> bool:
+        """Does the study have this configuration and cost at all (certified or not)?"""
+        return any(c == conf and k == cost for (c, k, _) in self.rows)
+
     def reach(self, conf: str, cost: str) -> float:
         vs = [v for v in self.speeds(cost) if not math.isnan(self.cot(conf, cost, v))]
         return max(vs) if vs else math.nan
 
     def settings(self) -> dict[str, Any]:
-        """The model settings that differ from MODEL.md's (configuration keys aside)."""
+        """The model settings that differ from docs/model.md's (configuration keys aside)."""
         skip = ("model.hip", "model.leg")
         return {k: v for k, v in self.model.items()
                 if k not in skip and MODEL_DEFAULTS.get(k) != v and v != {}}
@@ -230,14 +237,28 @@ def _optimal(conf: str, cost: str, speeds: Callable[[float], bool] = lambda v: T
     return measure
 
 
+# C4: each configuration's highest certified speed in the paper, per cost
+PAPER_REACH = {PMW: {"PEA/SEA": 1.825, "PEA/PEA": 1.525, "SEA/SEA": 1.425},
+               EL: {"PEA/SEA": 1.825, "SEA/SEA": 1.425, "PEA/PEA": 0.825}}
+REACH_STEP = 0.1 + 1e-9     # a reach "as the paper's": within one step of the speed grid
+
+
 def _reach(cost: str) -> Callable[[Study], tuple[str, str]]:
+    """C4 (module docstring): the configurations the study ran, highest reach first."""
     def measure(s: Study) -> tuple[str, str]:
-        reach = {c: s.reach(c, cost) for c in CONFIG_ORDER}
+        ran = [c for c in CONFIG_ORDER if s.ran(c, cost)]
+        if "PEA/SEA" not in ran:
+            return "-", "-"
+        reach = {c: s.reach(c, cost) for c in ran}
         shown = ", ".join(f"{c} {'-' if math.isnan(r) else f'{r:g}'}"
                           for c, r in sorted(reach.items(), key=lambda i: -_nan_low(i[1])))
         top = reach["PEA/SEA"]
-        ok = top == 1.825 and all(not r >= top for c, r in reach.items() if c != "PEA/SEA")
-        return shown, "yes" if ok else "no"
+        if not (top == 1.825 and all(not r >= top for c, r in reach.items()
+                                     if c != "PEA/SEA")):
+            return shown, "no"
+        named = {c: r for c, r in PAPER_REACH[cost].items() if c in reach and c != "PEA/SEA"}
+        same = all(abs(_nan_low(reach[c]) - r) <= REACH_STEP for c, r in named.items())
+        return shown, "yes" if same else "partly"
     return measure
 
 
@@ -336,32 +357,72 @@ CLAIMS: tuple[Claim, ...] = (
 # -- the table --------------------------------------------------------------------------
 
 
-def _describe(settings: dict[str, Any]) -> str:
+def describe_settings(settings: dict[str, Any], code: bool = False) -> str:
+    """A study's model settings that differ from docs/model.md's, in words."""
     if not settings:
-        return "MODEL.md"
-    return ", ".join(f"`{k.removeprefix('model.')}: {v}`" for k, v in sorted(settings.items()))
+        return "the model of docs/model.md"
+    q = "`" if code else ""
+    return ", ".join(f"{q}{k.removeprefix('model.')}: {v}{q}"
+                     for k, v in sorted(settings.items()))
+
+
+def _describe(settings: dict[str, Any]) -> str:
+    return describe_settings(settings, code=True)
+
+
+BASE_LABEL = "ours (base)"
+# the base study's verdicts, grouped for the lead of the section: what is not reproduced
+# first, then what is in part, then what is
+LEAD = (("Not reproduced", ("no",)), ("In part", ("sign", "partly", "tie")),
+        ("Reproduced", ("yes",)))
+
+
+def _lead(base: Study) -> list[str]:
+    """The section's lead: the base study's claims grouped by verdict, what is not
+    reproduced first."""
+    rows = [(claim, *claim.measure(base)) for claim in CLAIMS]
+    lines = []
+    for title, verdicts in LEAD:
+        hits = [f"{c.key} ({c.statement}: {shown}, **{v}**)" for c, shown, v in rows
+                if v in verdicts]
+        if hits:
+            lines.append(f"* **{title}** in the base study: " + "; ".join(hits) + ".")
+    missing = [c.key for c, _, v in rows if v == "-"]
+    if missing:
+        lines.append("* Without data in the base study: " + ", ".join(dict.fromkeys(missing))
+                     + ".")
+    return lines
 
 
 def claims_table(folders: Sequence[Path]) -> str:
-    """The claims section (Markdown, starting with ``## Claims``) for these studies."""
+    """The claims section (Markdown, starting with ``## Claims``) for these studies: the
+    lead (:func:`_lead`), the studies' settings, then one row per claim."""
     base = Study.read(Path(folders[0]))
     variants = [Study.read(Path(f), base.folder) for f in folders[1:]]
     studies = [base, *variants]
     moved = {v.label: one_parameter(base, v) for v in variants}
     names = " ".join(f"{Path(f)}" for f in folders)
+
+    def label(s: Study) -> str:
+        return BASE_LABEL if s is base else s.label
+
     lines = [SECTION, "",
              f"Generated by `monoped-opt compare {names}` (monoped/claims.py): each claim "
-             "of the paper (MODEL.md section 5) in each study. A gap a vs b is COT_a / "
+             "of the paper (docs/model.md section 5) in each study. A gap a vs b is COT_a / "
              "COT_b - 1 at one speed, certified optima only; **yes**: the paper's sign and "
              "within half its figure (a figure of 0: within 5 %), **sign**: the sign only, "
              f"**tie**: within {TIE:g} % (no sign), **no**: neither. \"Most speeds\": lowest "
              "certified COT at more than half of the speeds where any configuration is "
-             "certified. For a variant of one fixed parameter, *lin.* is the first-order "
-             "prediction from the base study's sensitivities dCOT*/dtheta (n/a: none stored).", "",
+             "certified. The reach: **yes** when PEA/SEA alone reaches 1.825 and the "
+             "other configurations reach the paper's speeds within 0.1, **partly** when "
+             "only PEA/SEA's does. \"-\": no certified optimum, or a configuration or cost "
+             "the study did not run. For a variant of one fixed parameter, *lin.* is the "
+             "first-order prediction from the base study's sensitivities dCOT*/dtheta "
+             "(n/a: none stored).", "", *_lead(base), "",
              "| study | folder | model settings |", "|---|---|---|"]
     for s in studies:
-        lines.append(f"| {s.label} | `{s.folder}` | {_describe(s.settings())} |")
-    lines += ["", "| claim | quantity | the paper | " + " | ".join(s.label for s in studies)
+        lines.append(f"| {label(s)} | `{s.folder}` | {_describe(s.settings())} |")
+    lines += ["", "| claim | quantity | the paper | " + " | ".join(label(s) for s in studies)
               + " |",
               "|---|---|---|" + "---|" * len(studies)]
     for claim in CLAIMS:
@@ -425,13 +486,37 @@ def variant_groups(base: Study, variants: Sequence[Study]
     return groups
 
 
+SPEED_COLORS = ("#0072B2", "#E69F00", "#CC79A7", "#000000")   # Okabe and Ito's palette
+# the paper's gap figures, in %, per (cost, a, b, v): where a panel marks its target
+PAPER_TARGETS = {(PMW, "SEA/SEA", "PEA/SEA", 1.025): 0.0,       # C2, "roughly the same"
+                 (PMW, "SEA/SEA", "PEA/SEA", 1.425): 38.72,     # C3
+                 (EL, "PEA/PEA", "PEA/SEA", 0.825): 153.0}      # C5
+
+
+def _style_key() -> list[Any]:
+    """The figure's key to its line styles and marks."""
+    from matplotlib.lines import Line2D
+
+    grey = "0.3"
+    return [Line2D([], [], color=grey, marker="o", label="ours: re-solved (the base "
+                   "study, then its variants)"),
+            Line2D([], [], color=grey, ls="--", label="ours: first-order prediction from "
+                   "the base study's dCOT*/dtheta"),
+            Line2D([], [], color=grey, ls=":", marker="o", label="ours: studies of other "
+                   "model changes, in order"),
+            Line2D([], [], color=grey, ls="none", marker="*", ms=11, mfc="none",
+                   label="the paper's gap (its value, dotted across)")]
+
+
 def gap_figure(folders: Sequence[Path], out: Path) -> list[Path]:
     """``claims_gaps.{png,pdf}`` in ``out``: the gaps a vs b (%) of FIGURE_GAPS at their
     speeds, one row of panels per group of variants (:func:`variant_groups`): against the
     parameter for the variants of one fixed parameter, the base study's first-order
-    prediction dashed where sensitivities exist; the studies in order for the others. A
-    panel where no variant of its row has both configurations says so. No figure (empty
-    list) without variants."""
+    prediction dashed where sensitivities exist; the studies in order for the others
+    (the base labelled as ours). The paper's gap, where it gives one, is a star at the
+    panel's right edge with a dotted line across; a key to the styles on top, one to the
+    speeds' colours above each column. A panel where no variant of its row has both
+    configurations says so in its title. No figure (empty list) without variants."""
     if len(folders) < 2:
         return []
     import matplotlib
@@ -439,38 +524,7 @@ def gap_figure(folders: Sequence[Path], out: Path) -> list[Path]:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    base = Study.read(Path(folders[0]))
-    groups = variant_groups(base, [Study.read(Path(f), base.folder) for f in folders[1:]])
-    fig, axes = plt.subplots(len(groups), len(FIGURE_GAPS),
-                             figsize=(4.2 * len(FIGURE_GAPS), 3.6 * len(groups)),
-                             squeeze=False)
-    for row, (name, studies, xs) in zip(axes, groups, strict=True):
-        for ax, (cost, a, b, speeds) in zip(row, FIGURE_GAPS, strict=True):
-            shown = False
-            for v in speeds:
-                gap = Gap(cost, v, a, b)
-                ys = [gap.value(s) for s in studies]
-                shown |= any(not math.isnan(y) for s, y in zip(studies, ys, strict=True)
-                             if s is not base)
-                line = ax.plot(xs, ys, "o-" if name else "o:", label=f"v = {v:g}")[0]
-                if name is not None:
-                    span = [min(xs), max(xs)]
-                    pred = [gap.predicted(base, name, x - base.parameter(name)) for x in span]
-                    if not any(math.isnan(p) for p in pred):
-                        ax.plot(span, pred, "--", color=line.get_color(), lw=0.8)
-            if not shown:
-                ax.text(0.5, 0.5, "no variant of this row\nsolved both", ha="center",
-                        va="center", transform=ax.transAxes, fontsize=8, color="0.4")
-            ax.axhline(0.0, color="k", lw=0.6)
-            ax.set_title(f"{a} vs {b}\n{COST_LABEL[cost]}", fontsize=9)
-            ax.set_ylabel("COT gap [%]")
-            if name is not None:
-                ax.set_xlabel(f"{name} (base {base.parameter(name):g})")
-            else:
-                ax.set_xticks(xs, [s.label for s in studies], rotation=30, ha="right",
-                              fontsize=8)
-            ax.legend(fontsize=7)
-    fig.tight_layout()
+    fig = gap_plot(plt, folders)
     paths = []
     for ext in ("png", "pdf"):
         path = Path(out) / f"claims_gaps.{ext}"
@@ -478,6 +532,56 @@ def gap_figure(folders: Sequence[Path], out: Path) -> list[Path]:
         paths.append(path)
     plt.close(fig)
     return paths
+
+
+def gap_plot(plt: Any, folders: Sequence[Path]) -> Any:
+    """The figure of :func:`gap_figure` (base study first, then its variants)."""
+    from matplotlib.lines import Line2D
+
+    base = Study.read(Path(folders[0]))
+    groups = variant_groups(base, [Study.read(Path(f), base.folder) for f in folders[1:]])
+    fig, axes = plt.subplots(len(groups), len(FIGURE_GAPS),
+                             figsize=(4.6 * len(FIGURE_GAPS), 3.3 * len(groups) + 1.6),
+                             squeeze=False, layout="constrained")
+    for r, (row, (name, studies, xs)) in enumerate(zip(axes, groups, strict=True)):
+        for ax, (cost, a, b, speeds) in zip(row, FIGURE_GAPS, strict=True):
+            shown = False
+            right = max(xs) + 0.08 * (max(xs) - min(xs) or 1.0)
+            for v, color in zip(speeds, SPEED_COLORS, strict=False):
+                gap = Gap(cost, v, a, b)
+                ys = [gap.value(s) for s in studies]
+                shown |= any(not math.isnan(y) for s, y in zip(studies, ys, strict=True)
+                             if s is not base)
+                ax.plot(xs, ys, "o-" if name else "o:", color=color)
+                if name is not None:
+                    span = [min(xs), max(xs)]
+                    pred = [gap.predicted(base, name, x - base.parameter(name)) for x in span]
+                    if not any(math.isnan(p) for p in pred):
+                        ax.plot(span, pred, "--", color=color, lw=0.9)
+                target = PAPER_TARGETS.get((cost, a, b, v))
+                if target is not None:
+                    ax.axhline(target, ls=":", color=color, lw=0.9)
+                    ax.plot(right, target, "*", ms=12, mfc="none", mec=color, mew=1.3,
+                            clip_on=False)
+            ax.axhline(0.0, color="k", lw=0.6)
+            title = f"{a} vs {b}, {COST_LABEL[cost]}"
+            ax.set_title(title + ("" if shown else "\n(no variant of this row solved both)"),
+                         fontsize=9)
+            ax.set_ylabel("COT gap [%]")
+            if name is not None:
+                ax.set_xlabel(f"{name} (ours: base {base.parameter(name):g}, then variants)")
+            else:
+                labels = ["ours, base study" if s is base else s.label for s in studies]
+                ax.set_xticks(xs, labels, rotation=20, ha="right", fontsize=8)
+            ax.set_xlim(min(xs) - 0.05 * (right - min(xs)), right + 0.05 * (right - min(xs)))
+            ax.grid(alpha=0.3)
+            if r == 0:
+                ax.legend(handles=[Line2D([], [], color=c, marker="o", label=f"v = {v:g}")
+                                   for v, c in zip(speeds, SPEED_COLORS, strict=False)],
+                          loc="lower center", bbox_to_anchor=(0.5, 1.12), ncol=len(speeds),
+                          fontsize=8, frameon=False)
+    fig.legend(handles=_style_key(), loc="outside upper center", ncol=2, fontsize=8)
+    return fig
 
 
 def compare_claims(folders: Sequence[Path]) -> tuple[str, list[Path]]:
@@ -493,4 +597,5 @@ def compare_claims(folders: Sequence[Path]) -> tuple[str, list[Path]]:
 
 
 __all__ = ["CLAIMS", "Claim", "Gap", "Study", "claims_table", "compare_claims", "gap_figure",
+           "gap_plot", "describe_settings",
            "gap_verdict", "one_parameter", "update_section", "variant_groups"]

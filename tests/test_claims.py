@@ -26,11 +26,12 @@ from monoped.study import INDEX_FIELDS, point_dir
 
 PMW, EL, PEW = "positive_motor_work", "electrical_losses", "positive_electrical_work"
 SPEEDS = [0.625, 0.825, 0.925, 1.025, 1.425, 1.825]
-# the paper's figures (MODEL.md section 5) as COTs: PEA/SEA 0.197 at 1.025, the others by
-# the quoted gaps; PEA/SEA lowest everywhere
+# the paper's figures (docs/model.md section 5) as COTs: PEA/SEA 0.197 at 1.025, the
+# others by the quoted gaps; PEA/SEA lowest everywhere; PEA/PEA's reach the paper's 1.525
 PAPER_LIKE = {
     (PMW, 1.025): {"PEA/SEA": 0.197, "SEA/SEA": 0.197, "SEA/PEA": 0.197 * 1.1386,
                    "PEA/PEA": 0.197 * 1.3168},
+    (PMW, 1.525): {"PEA/PEA": 0.3},
     (PMW, 1.425): {"PEA/SEA": 0.25, "SEA/SEA": 0.25 * 1.3872},
     (EL, 0.825): {"PEA/SEA": 0.02, "PEA/PEA": 0.02 * 2.53},
 }
@@ -201,6 +202,42 @@ def test_gap_figure_only_with_variants(tmp_path):
     assert all(p.stat().st_size > 1000 for p in paths)
 
 
+def test_the_gap_figure_keys_its_styles_marks_the_paper_and_calls_the_base_ours(tmp_path):
+    """The gap figure: a key to its line styles (re-solved, prediction, other changes,
+    the paper's gap), the paper's gaps as stars at their values, the base study's tick
+    "ours, base study" (never the folder's name "paper"), and no two texts overlapping
+    (a panel's "no variant solved both" is in its title, not across its lines)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from figure_checks import overlapping_texts
+
+    from monoped.claims import PAPER_TARGETS, gap_plot
+
+    base = write_study(tmp_path / "paper", paper_like())
+    z0 = write_study(tmp_path / "paper-z0", paper_like(), {"model.parameters": {"zeta_alpha": 0.0}})
+    rotor = write_study(tmp_path / "paper-rotor", {("PEA/SEA", PMW, 1.025): 0.2},
+                        {"model.damping.hip": "rotor_inertia"})
+    fig = gap_plot(plt, [base, z0, rotor])
+    try:
+        key = [t.get_text() for t in fig.legends[0].get_texts()]
+        assert len(key) == 4 and key[0].startswith("ours: re-solved")
+        assert "prediction" in key[1] and key[3].startswith("the paper's gap")
+        stars = sorted(round(float(line.get_ydata()[0]), 6) for ax in fig.axes
+                       for line in ax.get_lines() if line.get_marker() == "*")
+        per_row = sorted(PAPER_TARGETS.values())
+        assert stars == sorted(per_row * 2)            # two rows of panels
+        ticks = [t.get_text() for ax in fig.axes for t in ax.get_xticklabels()]
+        assert "ours, base study" in ticks and "paper" not in ticks
+        titles = [ax.get_title() for ax in fig.axes]
+        assert any("no variant of this row solved both" in t for t in titles)
+        assert not any(t.get_text() for ax in fig.axes for t in ax.texts)
+        assert overlapping_texts(fig) == []
+    finally:
+        plt.close(fig)
+
+
 def test_variants_group_by_the_parameter_they_move(tmp_path):
     """The gap figure's rows: one per fixed parameter moved alone (the base among its
     variants, in the parameter's order), then the other variants with the base."""
@@ -254,5 +291,35 @@ def test_claims_without_data_read_dash(tmp_path, claim):
     """A study with nothing certified for a claim says '-', not a verdict."""
     folder = write_study(tmp_path / "s", {("PEA/PEA", "positive_electrical_work", 1.825): 0.5})
     shown, verdict = claim.measure(Study.read(folder))
-    # C4: nobody's reach is PEA/SEA's 1.825, a verdict (no) all the same
-    assert verdict == ("no" if claim.key == "C4" else "-")
+    assert verdict == "-"
+
+
+def test_the_reach_reads_partly_where_a_configuration_stops_early(tmp_path):
+    """C4: PEA/SEA alone at 1.825 but PEA/PEA stopping at 1.225 (the paper: 1.525) is
+    **partly**, not yes; a variant that never ran the cost reads '-' (not no), and one
+    that ran it without PEA/SEA at 1.825 reads no."""
+    cots = paper_like()
+    del cots[("PEA/PEA", PMW, 1.525)]
+    cots[("PEA/PEA", PMW, 1.225)] = 0.3
+    base = write_study(tmp_path / "paper", cots)
+    short = write_study(tmp_path / "paper-short", {("PEA/SEA", PMW, 1.425): 0.2,
+                                                   ("SEA/SEA", PMW, 1.425): 0.3})
+    table = claims_table([base, short])
+    row = cells(table, "highest certified speed, positive motor work")
+    assert row[3] == "PEA/SEA 1.825, SEA/SEA 1.425, PEA/PEA 1.225, SEA/PEA 1.025 **partly**"
+    assert row[4].endswith("**no**")
+    assert cells(table, "highest certified speed, electrical losses")[4] == "-"
+
+
+def test_the_section_leads_with_what_is_not_reproduced(tmp_path):
+    """The section's lead lists the base study's claims that are not reproduced first,
+    then those reproduced in part, then the rest; the base column is labelled ours."""
+    cots = {(c, PMW, v): (0.18 if c == "SEA/SEA" else 0.2) for c in ("PEA/SEA", "SEA/SEA")
+            for v in SPEEDS}
+    table = claims_table([write_study(tmp_path / "paper", cots)])
+    lead = [line for line in table.splitlines() if line.startswith("* **")]
+    assert lead[0].startswith("* **Not reproduced** in the base study: C1 (")
+    assert [line.split("**")[1] for line in lead] == sorted(
+        (line.split("**")[1] for line in lead),
+        key=["Not reproduced", "In part", "Reproduced"].index)
+    assert "| claim | quantity | the paper | ours (base) |" in table

@@ -129,3 +129,119 @@ def test_the_overlap_check_sees_overlapping_texts():
         assert [(a, b) for a, b, *_ in pairs] == [("first", "second")], pairs
     finally:
         plt.close(fig)
+
+
+def _fig2(study, label=None):
+    tab = figures._table(read_index(study))
+    return figures._fig2(plt, tab, list(figures.COST_ORDER), ["PEA/PEA", "SEA/SEA"], label)
+
+
+def test_points_above_the_axis_are_arrows_not_markers_on_its_edge(study):
+    """Fig. 2 clips at CLIP times the median: the slowest hops (COT 1.5) are arrows at
+    the top edge, one per point above it, and no line holds a value clamped to the edge
+    (the fake plateau a clipped marker row made)."""
+    fig = _fig2(study)
+    try:
+        for ax in fig.axes[:3]:
+            top = ax.get_ylim()[1]
+            ys = [y for line in ax.get_lines() for y in line.get_ydata()]
+            assert top not in ys
+            arrows = [a for a in ax.texts if getattr(a, "arrow_patch", None) is not None]
+            above = [y for line in ax.get_lines() if line.get_marker() in ("o", "D")
+                     and line.get_mfc() != "none" for y in line.get_ydata() if y > top]
+            assert len(arrows) == len(above) > 0
+            assert all(a.xy[1] == top for a in arrows)
+    finally:
+        plt.close(fig)
+
+
+def test_fig2_letters_its_panels_names_its_study_and_draws_the_papers_values(study):
+    """Panels (a), (b), (c); the study's label as the title; the paper's quoted COTs at
+    v = 1.025 as stars beside ours, for the configurations shown."""
+    fig = _fig2(study, "ours: paper-zeta0 (parameters.zeta_alpha: 0.0)")
+    try:
+        titles = [ax.get_title() for ax in fig.axes[:3]]
+        assert [t[:4] for t in titles] == ["(a) ", "(b) ", "(c) "]
+        assert "paper-zeta0" in fig.get_suptitle()
+        stars = sorted(float(line.get_ydata()[0]) for line in fig.axes[0].get_lines()
+                       if line.get_marker() == "*")
+        quoted = figures.PAPER[("positive_motor_work", 1.025)]
+        assert stars == sorted(quoted[c] for c in ("PEA/PEA", "SEA/SEA"))
+        assert all(float(line.get_xdata()[0]) == 1.025 + figures.PAPER_DX
+                   for line in fig.axes[0].get_lines() if line.get_marker() == "*")
+    finally:
+        plt.close(fig)
+
+
+def _simulated(color, matrix):
+    """An sRGB colour as a dichromat sees it (Machado, Oliveira and Fernandes 2009)."""
+    import numpy as np
+    from matplotlib.colors import to_rgb
+
+    c = np.array(to_rgb(color))
+    linear = np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+    out = np.clip(np.asarray(matrix) @ linear, 0.0, 1.0)
+    return np.where(out <= 0.0031308, 12.92 * out, 1.055 * out ** (1 / 2.4) - 0.055)
+
+
+DEUTAN = [[0.367322, 0.860646, -0.227968], [0.280085, 0.672501, 0.047413],
+          [-0.011820, 0.042940, 0.968881]]
+PROTAN = [[0.152286, 1.052583, -0.204868], [0.114503, 0.786281, 0.099216],
+          [-0.003882, -0.048116, 1.051998]]
+
+
+def closest_pair(colors, matrix):
+    import numpy as np
+
+    sims = [_simulated(c, matrix) for c in colors]
+    return min(float(np.linalg.norm(a - b)) for a, b in itertools.combinations(sims, 2))
+
+
+def test_the_configurations_colours_stay_apart_for_red_green_colour_blindness():
+    """The four configurations' colours differ by more than 0.15 (sRGB distance) as
+    deuteranopes and protanopes see them; matplotlib's default blue, orange, green and
+    red (green against red) do not, so the check can fail."""
+    ours = [figures.STYLE[c][0] for c in figures.CONFIG_ORDER]
+    default = ["tab:blue", "tab:orange", "tab:green", "tab:red"]
+    for matrix in (DEUTAN, PROTAN):
+        assert closest_pair(ours, matrix) > 0.15
+        assert closest_pair(default, matrix) < 0.15
+    assert len({figures.STYLE[c][1] for c in figures.CONFIG_ORDER}) == 4   # and markers
+
+
+def test_fig3_marks_uncertified_speeds_and_names_its_study(study):
+    """Fig. 3: the failed speed is an x on PEA/PEA's axis (not a blank that reads as no
+    loss), no x where every speed is certified; the study's label in the key."""
+    tab = figures._table(read_index(study))
+    fig = figures._fig3(plt, tab, ["PEA/PEA", "SEA/SEA"], "ours: paper-zeta0")
+    try:
+        marks = [[(float(x), float(y)) for line in ax.get_lines() if line.get_marker() == "x"
+                  for x, y in zip(line.get_xdata(), line.get_ydata(), strict=True)]
+                 for ax in fig.axes]
+        assert marks == [[(FAILED[2], 0.0)], []]
+        assert "paper-zeta0" in fig.legends[0].get_title().get_text()
+    finally:
+        plt.close(fig)
+
+
+def test_morphology_draws_reached_bounds_and_only_columns_with_data(tmp_path):
+    """A k_alpha at its lower bound (1e-4) has the bound dashed through it; u_off_alpha
+    is a column where a PEA hip has it, no column is left without data (no u_off_l
+    without a PEA leg); ubar_alpha is an angular speed."""
+    for v in SPEEDS[1:]:
+        row = fake_row("PEA/SEA", "positive_motor_work", v)
+        row.update(k_alpha=1e-4, u_off_alpha=0.1, u_off_l="")
+        append_index(tmp_path, row)
+    tab = figures._table(read_index(tmp_path))
+    fig = figures._morphology(plt, tab, ["positive_motor_work"], ["PEA/SEA"])
+    try:
+        titles = [ax.get_title().split("\n")[0] for ax in fig.axes]
+        assert titles == ["k_alpha [m_o g l_o / rad]", "k_l [m_o g / l_o]",
+                          "ubar_alpha [rad (g/l_o)^0.5]", "ubar_l [(g l_o)^0.5]",
+                          "u_off_alpha [rad] (PEA hip)", "apex height [l_o]"]
+        dashed = [float(line.get_ydata()[0]) for line in fig.axes[0].get_lines()
+                  if line.get_linestyle() == "--"]
+        assert dashed == [1e-4]
+        assert overlapping_texts(fig) == []
+    finally:
+        plt.close(fig)
