@@ -1,5 +1,5 @@
-"""How a COT gap between configurations depends on the model choices MODEL.md had to make
-where the paper is silent: each variant is a set of config overrides, solved for every
+"""How a COT gap between configurations depends on the model choices docs/model.md had to
+make where the paper is silent: each variant is a set of config overrides, solved for every
 configuration warm-started from a study's optimum at that cost and speed (a
 continuation in the model parameter), one `monoped-opt run` each.
 

@@ -33,7 +33,7 @@ study:
       model.parameters.zeta_l: 0.4
       study.configurations: [PEA/PEA, PEA/SEA]
       study.costs: [electrical_losses]
-    # between MODEL.md's 0.2 and 0: also started from the zeta_alpha0 optima
+    # between docs/model.md's 0.2 and 0: also started from the zeta_alpha0 optima
     zeta_alpha0.1:
       model.parameters.zeta_alpha: 0.1
       study.basin_from: [results/paper, results/paper-zeta_alpha0]

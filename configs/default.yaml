@@ -1,6 +1,6 @@
 # monoped-opt default run: PEA hip, SEA leg, positive motor work, v = 1.025 sqrt(g l_o).
 # Every key is shown with its default value; a key you leave out takes that default.
-# Units are normalized (m_o = l_o = g = 1), see MODEL.md.
+# Units are normalized (m_o = l_o = g = 1), see docs/model.md.
 
 model:
   hip: PEA            # PEA | SEA
@@ -8,8 +8,8 @@ model:
   parameters: {}      # overrides of fixed Table I parameters, e.g. {m3: 0.12, zeta_l: 0.1}
   free_parameters: {} # initial guesses / tighter bounds, e.g. {k_l: {initial: 25, lower: 5}}
   damping:            # what each damping ratio refers to, b = 2 zeta sqrt(k I) (the paper leaves it open)
-    hip: leg_inertia  # I = j_leg, the leg about the hip (MODEL.md) | rotor_inertia (j_unsc_alpha / ubar_alpha^2) | coefficient
-    leg: lower_leg    # I = m3 (MODEL.md) | total_mass (m1 + m2 + m3) | rotor_inertia (j_unsc_l / ubar_l^2) | coefficient
+    hip: leg_inertia  # I = j_leg, the leg about the hip (docs/model.md) | rotor_inertia (j_unsc_alpha / ubar_alpha^2) | coefficient
+    leg: lower_leg    # I = m3 (docs/model.md) | total_mass (m1 + m2 + m3) | rotor_inertia (j_unsc_l / ubar_l^2) | coefficient
     hip_coefficient: null  # b_alpha itself when hip is coefficient (independent of k_alpha and zeta_alpha)
     leg_coefficient: null  # b_l itself when leg is coefficient
 
@@ -26,7 +26,7 @@ problem:
     motor_force: true         # |F| <= c_lim P_max / ubar
     motor_velocity: true      # |w| <= ubar (1 - c_lim)
     swing_clearance: 0.01     # flight: y_f - r_foot >= c s(tau), cubic taper at contact, 0 disables
-    touchdown_speed: 0.05     # the foot descends at touchdown at least this fast (a transversal event; README: Departures)
+    touchdown_speed: 0.05     # the foot descends at touchdown at least this fast (a transversal event; docs/model.md section 4)
     friction_cone: false      # stance |lambda_x| <= mu lambda_y (off, as in the paper)
     friction_coefficient: 1.0
     samples_per_interval: 3   # bounds, clearance and lambda_y >= 0 between nodes: at least this many integrator steps per interval (null: every step)
@@ -40,7 +40,7 @@ problem:
     atol: 1.0e-10
   transcription: lifted       # lifted (node states are variables, block-sparse) | condensed (eliminated per phase)
 
-solver:                       # Ipopt, through a staged homotopy (README: Solving)
+solver:                       # Ipopt, through a staged homotopy (docs/design.md: Homotopy)
   tolerance: 1.0e-6
   constraint_tolerance: 1.0e-8  # Ipopt's constr_viol_tol (absolute)
   max_iterations: 500         # per stage
@@ -67,7 +67,7 @@ solver:                       # Ipopt, through a staged homotopy (README: Solvin
   - {name: cost, objective: cost, smoothing: null, parameters: free, durations: free, motor_limits: true, limit_scale: 1.0, limit_slack: 0.0, proximal_durations: 0.0, intervals: null, max_iterations: null, tolerance: null, integration_tolerance: 1.0e-7, restart: true}
   continue_on_iteration_limit: true  # a stage before the last that runs out of iterations hands its last iterate on (false: the start ends there)
 
-certificate:                  # re-simulation with events of every optimum (README: Certificate)
+certificate:                  # re-simulation with events of every optimum (docs/design.md: Certificates)
   state_tolerance: 1.0e-6     # node states vs the re-simulation (state-scale units)
   time_tolerance: 1.0e-6      # switching times
   constraint_tolerance: 1.0e-4  # path constraints and bounds between the NLP's samples
@@ -94,7 +94,5 @@ study:                        # used by `monoped-opt study`
   variants_only: false        # true: run the variants only (the base study in output is one made before, left alone)
   basin_from: []              # other study folders whose certified optimum at a point is one more basin start there (a variant: the base study's folder)
 
-output:                       # used by `monoped-opt run`
+output:                       # used by `monoped-opt run` (figures: `monoped-opt plot DIR`)
   directory: results/run
-  plots: true
-  save_trajectory: true

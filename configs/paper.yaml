@@ -1,4 +1,4 @@
-# The paper's study (MODEL.md section 5): 4 configurations x 3 costs x 19 speeds = 228
+# The paper's study (docs/model.md section 5): 4 configurations x 3 costs x 19 speeds = 228
 # problems, v = 0.025 ... 1.825 in steps of 0.1. Everything else is configs/default.yaml's.
 #   monoped-opt study configs/paper.yaml      (resumes where a killed run stopped)
 #   monoped-opt plot results/paper; monoped-opt compare results/paper

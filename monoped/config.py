@@ -339,8 +339,6 @@ class StudyConfig:
 @dataclass(frozen=True)
 class OutputConfig:
     directory: str = "results/run"
-    plots: bool = True
-    save_trajectory: bool = True
 
 
 @dataclass(frozen=True)

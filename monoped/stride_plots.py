@@ -89,9 +89,10 @@ def _study_model(folder: Path, hip: str, leg: str) -> Monoped:
     from monoped.solve import build_model
 
     resolved = folder.parent.parent / "config.resolved.json"
-    try:
-        config = config_from_dict(json.loads(resolved.read_text()), source=str(resolved))
-    except (OSError, ValueError, ConfigError):
+    try:     # its model only: what the re-simulation needs (other sections' keys change)
+        config = config_from_dict({"model": json.loads(resolved.read_text())["model"]},
+                                  source=str(resolved))
+    except (OSError, ValueError, KeyError, TypeError, ConfigError):
         config = config_from_dict({})
     return build_model(point_config(config, f"{hip}/{leg}", config.problem.cost, 1.0))
 
@@ -122,7 +123,8 @@ def _from_run(folder: Path) -> Stride:
     from monoped.solve import build_model
 
     doc = json.loads((folder / "result.json").read_text())
-    model = build_model(config_from_dict(doc["config"])) if isinstance(doc.get("config"), dict) \
+    model = build_model(config_from_dict({"model": doc["config"]["model"]})) \
+        if isinstance(doc.get("config"), dict) and "model" in doc["config"] \
         else Monoped(doc["configuration"]["hip"], doc["configuration"]["leg"])
     with np.load(folder / "trajectory.npz") as npz:
         t, x, u, phase = (np.asarray(npz[k]) for k in ("t", "x", "u", "phase"))

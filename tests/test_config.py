@@ -119,7 +119,9 @@ BAD = [
      "at least start", "0.5"),
     ("study: {velocities: {begin: 1}}", "study.velocities.begin", "start", "<unknown key>"),
     ("study: {workers: 0}", "study.workers", "[1, 256]", "0"),
-    ("output: {plots: yes please}", "output.plots", "true or false", "'yes please'"),
+    ("problem: {constraints: {friction_cone: yes please}}", "problem.constraints.friction_cone",
+     "true or false", "'yes please'"),
+    ("output: {plots: true}", "output.plots", "directory", "<unknown key>"),
     ("- a\n- b", "<top level>", "a mapping", "['a', 'b']"),
 ]
 

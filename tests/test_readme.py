@@ -24,7 +24,7 @@ README = ROOT / "README.md"
 TEXT = README.read_text()
 SECTIONS = ("model", "problem", "solver", "certificate", "study", "output")
 # what a run writes where the README names it (not in a clean clone): its default folder
-OUTPUTS = ("results/run", "results/v0825")
+OUTPUTS = ("results/run", "results/v0825", "results/warm")
 
 
 def fences():
