@@ -7,8 +7,11 @@ result.json's few hundred. What a warm start needs beyond it, the state at every
 the motion itself: :func:`motion_solution` integrates the stride from ``initial_state``
 with its controls and parameters, each phase for its committed duration (descent, the
 impact map, stance, ascent: `monoped.stride.stride_phases` with ``switching="time"``),
-and reads the state at each control node. The grid is the one the node times give
-(uniform or not); the multipliers are unknown, so the solution is primal only.
+and reads the state at each control node, or at the nodes of another grid (the same
+piecewise-linear controls with nodes added there: the state at a new node is the
+motion's own, not a straight line between the old nodes, which a stiff leg rings far
+from within one interval). The grid is the one the node times give (uniform or not);
+the multipliers are unknown, so the solution is primal only.
 
 The model is the caller's (the config's), not necessarily the one the motion was solved
 for: a variant's motion re-simulated with the base model is a start like any other, its
@@ -144,18 +147,35 @@ def load_motion(folder: Path) -> dict[str, Any] | None:
     return doc
 
 
-def resimulate(doc: Mapping[str, Any], model: Monoped, name: str = "<motion>"
+def _merged(t: np.ndarray, u: np.ndarray, taus: np.ndarray | None) -> ControlGrid:
+    """The control grid (times ``t``, values ``u``) with nodes added at the normalized
+    times ``taus``: the same piecewise-linear control, sampled at more nodes."""
+    if taus is None:
+        return ControlGrid(t, u)
+    at = np.asarray(taus, float) * t[-1]
+    merged = np.unique(np.concatenate([t, at]))
+    keep = np.concatenate([[True], np.diff(merged) > 1e-12 * t[-1]])
+    merged = merged[keep]
+    merged[-1] = t[-1]
+    return ControlGrid(merged, np.stack([np.interp(merged, t, u[:, j])
+                                         for j in range(u.shape[1])], axis=1))
+
+
+def resimulate(doc: Mapping[str, Any], model: Monoped, name: str = "<motion>",
+               taus: list[np.ndarray] | None = None
                ) -> tuple[Result, list[ControlGrid], np.ndarray]:
     """The motion ``doc`` integrated with ``model`` (module docstring): the simulation
     (every phase for its committed duration, ``RESIMULATION_STEPS`` RK8 steps per control
-    interval), the control grids per phase and the free parameter vector."""
+    interval), the control grids it ran on per phase (with nodes added at ``taus``, per
+    phase normalized times, where given) and the free parameter vector."""
     check_motion(doc, model, name)
     times, values, _ = _grids(doc, model, name)
     p = _parameters(doc, model, name)
     x0 = _numbers(name, "initial_state", doc.get("initial_state"), (model.nx,))
     from monoped.stride import stride_phases
 
-    grids = [ControlGrid(t, u) for t, u in zip(times, values, strict=True)]
+    grids = [_merged(t, u, None if taus is None else taus[i])
+             for i, (t, u) in enumerate(zip(times, values, strict=True))]
     sim = simulate(stride_phases(model), x0, p, controls=grids, switching="time",
                    method="rk8", n_steps=RESIMULATION_STEPS, sensitivities=False)
     if not sim.success or len(sim.phases) != len(PHASES):
@@ -169,18 +189,27 @@ def resimulate(doc: Mapping[str, Any], model: Monoped, name: str = "<motion>"
     return sim, grids, p
 
 
-def motion_solution(doc: Mapping[str, Any], model: Monoped, name: str = "<motion>") -> Guess:
-    """The motion ``doc`` (a motion.json document) as a solution on its own grid: node
-    states re-simulated with ``model`` (module docstring), no multipliers."""
-    sim, grids, p = resimulate(doc, model, name)
-    durations = [float(g.times[-1]) for g in grids]
+def motion_solution(doc: Mapping[str, Any], model: Monoped, name: str = "<motion>",
+                    taus: list[np.ndarray] | None = None) -> Guess:
+    """The motion ``doc`` (a motion.json document, or a result.json: it holds the same
+    keys) as a solution, no multipliers: on its own grid, or on the grid of per-phase
+    normalized node times ``taus``, the node states re-simulated with ``model`` (module
+    docstring; at new nodes too, not interpolated: the motion itself) and the controls
+    its piecewise-linear controls at the nodes."""
+    sim, grids, p = resimulate(doc, model, name, taus)
+    phases = {}
+    for i, (n, g, ph) in enumerate(zip(PHASES, grids, sim.phases, strict=True)):
+        nodes = ph.x_steps[::RESIMULATION_STEPS]
+        if taus is None:
+            times, states, controls = g.times, nodes, g.values
+        else:
+            times = np.asarray(taus[i], float) * g.times[-1]
+            pick = np.array([int(np.argmin(np.abs(g.times - t))) for t in times])
+            times, states, controls = g.times[pick], nodes[pick], g.values[pick]
+        phases[n] = {"times": times, "states": states, "controls": controls}
     return Guess.from_dict({
-        "durations": dict(zip(PHASES, durations, strict=True)),
-        "parameters": p.tolist(),
-        "phases": {n: {"times": g.times, "states": ph.x_steps[::RESIMULATION_STEPS],
-                       "controls": g.values}
-                   for n, g, ph in zip(PHASES, grids, sim.phases, strict=True)}},
-        PHASES)
+        "durations": dict(zip(PHASES, [float(g.times[-1]) for g in grids], strict=True)),
+        "parameters": p.tolist(), "phases": phases}, PHASES)
 
 
 __all__ = ["RESIMULATION_STEPS", "check_motion", "is_motion", "load_motion", "motion_solution",

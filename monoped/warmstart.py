@@ -6,16 +6,18 @@ folder of either (its result.json where there is one, else its motion.json: a cl
 clone's study folders hold only the motion.json files).
 
 A start fits a config when it is of the same monoped (hip and leg actuators: the state
-has other coordinates otherwise) and holds a finite solution: a result.json's
-``solution.phases`` (the node states and controls of each phase, ``durations``,
-``parameters``, the multipliers), or a motion.json's motion, whose node states are
-re-simulated with the config's model (`monoped.motion`; it has no multipliers, so the
-start is primal only, a clean start of Ipopt's barrier). A start on another grid (other
-interval counts, or node times not the config's uniform ones) is interpolated onto the
-config's grid in normalized time per phase (`shooting.guess.resample`; multipliers of
-another NLP are dropped) and that is said; a start of another cost, speed or model is a
-start like any other and is said too. Anything else is a `ConfigError` naming the file,
-the key, what was expected and what was found.
+has other coordinates otherwise) and holds a finite motion. A result.json on the
+config's grid is taken as it is (the node states and controls of each phase, durations,
+parameters and multipliers: primal and dual). A motion.json, or a result on another grid
+(other interval counts, or node times not the config's uniform ones), has its motion
+re-simulated with the config's model at the nodes of the config's grid (`monoped.motion`:
+the motion at the new nodes' normalized phase times, its controls interpolated there;
+an older result without its motion is interpolated instead, `shooting.guess.resample`).
+Such a start has no multipliers of this NLP: it is solved on the config's
+discretization refined once (:func:`refined_once`) with Ipopt's barrier started next to
+it (:func:`primal_start`). Each step is said; a start of another cost, speed or model is
+a start like any other and is said too. Anything else is a `ConfigError` naming the
+file, the key, what was expected and what was found.
 """
 
 from __future__ import annotations
@@ -168,27 +170,13 @@ def refined_once(config: Config) -> dict[str, Any] | None:
                                    "stride": stride}}
 
 
-def warm_start_for(doc: dict[str, Any], config: Config, log: Log) -> dict[str, Any]:
-    """``doc`` (a result.json or motion.json document) checked against ``config``, a
-    motion's nodes re-simulated, and a start on another grid interpolated onto the
-    config's (each said through ``log``); raises a `ConfigError` when it does not fit
-    (module docstring)."""
-    from monoped.model import Monoped
-    from monoped.solve import build_model
+MOTION_PARTS = ("initial_state", "controls", "parameters", "phase_durations")
 
-    name = str(doc.get("source", "<warm start>"))
-    m, p = config.model, config.problem
-    key, theirs = _layout(doc)
-    if theirs is not None and theirs != f"{m.hip}/{m.leg}":
-        raise ConfigError(name, key, f"a start of the config's {m.hip}/{m.leg} monoped "
-                          "(hip/leg)", f"<a {theirs} start>")
-    doc = dict(doc)
-    moved = is_motion(doc)
-    if moved:
-        doc["solution"] = motion_solution(doc, build_model(config), name).to_dict(PHASES)
-        log(f"warm start: {name} is a motion without its nodes: re-simulated with this "
-            "config's model, primal only (no multipliers)")
-    guess = _guess(doc, name)
+
+def _check_shapes(guess: Guess, config: Config, name: str) -> None:
+    from monoped.model import Monoped
+
+    m = config.model
     monoped = Monoped(m.hip, m.leg)
     for i, ph in enumerate(PHASES):
         shape, want = guess.states[i].shape[1], monoped.nx
@@ -202,19 +190,52 @@ def warm_start_for(doc: dict[str, Any], config: Config, log: Log) -> dict[str, A
     if guess.parameters.shape[0] != monoped.np:
         raise ConfigError(name, "solution.parameters", f"{monoped.np} free parameters",
                           f"<{guess.parameters.shape[0]}>")
+
+
+def _grid_text(guess: Guess) -> str:
+    return "/".join(map(str, guess.intervals)) + \
+        ("" if guess.grids is None else " (non-uniform)")
+
+
+def warm_start_for(doc: dict[str, Any], config: Config, log: Log) -> dict[str, Any]:
+    """``doc`` (a result.json or motion.json document) checked against ``config`` and
+    put on the config's grid (each step said through ``log``); raises a `ConfigError`
+    when it does not fit (module docstring). A result on the config's grid is taken as
+    it is (primal and dual); a motion, or a result on another grid, has its motion
+    re-simulated at the config's nodes with the config's model (a result without its
+    motion, an older file, is interpolated instead)."""
+    from monoped.solve import build_model
+
+    name = str(doc.get("source", "<warm start>"))
+    m, p = config.model, config.problem
+    key, theirs = _layout(doc)
+    if theirs is not None and theirs != f"{m.hip}/{m.leg}":
+        raise ConfigError(name, key, f"a start of the config's {m.hip}/{m.leg} monoped "
+                          "(hip/leg)", f"<a {theirs} start>")
+    doc = dict(doc)
     grid = (p.intervals.descent, p.intervals.stance, p.intervals.ascent)
-    if not on_grid(guess, grid):
-        shown = "/".join(map(str, guess.intervals)) + \
-            ("" if guess.grids is None else " (non-uniform)")
-        dropped = "" if guess.multipliers is None else " (its multipliers dropped)"
-        log(f"warm start: {name} is on the grid {shown}, the config's is "
-            f"{'/'.join(map(str, grid))}: resampled onto the config's grid in normalized "
-            f"time per phase{dropped}")
-        doc["solution"] = resample(guess, grid).to_dict(PHASES)
-        for key in OTHER_NLP:                       # those of the other grid's NLP
-            doc.pop(key, None)
-        moved = True
-    if moved:
+    shown = "/".join(map(str, grid))
+    motion = is_motion(doc)
+    model = build_model(config) if motion or all(k in doc for k in MOTION_PARTS) else None
+    old = motion_solution(doc, model, name) if motion else _guess(doc, name)
+    here = on_grid(old, grid)
+    if motion or not here:
+        if here:
+            mine = old
+        elif model is not None:
+            mine = motion_solution(doc, model, name, [np.linspace(0.0, 1.0, n + 1)
+                                                      for n in grid])
+        else:
+            mine = resample(old, grid)
+        dropped = "" if old.multipliers is None else "; its multipliers dropped"
+        how = "re-simulated with this config's model at the nodes of" if model is not None \
+            else "interpolated in normalized time per phase onto"
+        log(f"warm start: {name} (on the grid {_grid_text(old)}): its motion {how} the "
+            f"config's grid {shown}, primal only{dropped}")
+        if old.intervals != grid:
+            for key in OTHER_NLP:                       # those of the other grid's NLP
+                doc.pop(key, None)
+        doc["solution"] = mine.to_dict(PHASES)
         # an optimum re-simulated or interpolated: primal only, next to the optimum
         doc["ipopt"] = primal_start(config)
         if not doc.get("n_steps") and (finer := refined_once(config)) is not None:
@@ -223,6 +244,7 @@ def warm_start_for(doc: dict[str, Any], config: Config, log: Log) -> dict[str, A
                 f"{finer['n_steps'][0]}, constraint samples "
                 f"{finer['constraint_samples']['per_interval'][0]} per interval), as a "
                 "certified optimum most often was")
+    _check_shapes(_guess(doc, name), config, name)
     cost = doc.get("cost")
     if cost is not None and cost != p.cost:
         log(f"warm start: {name} minimized {cost}; this run minimizes {p.cost}")

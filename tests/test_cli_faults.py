@@ -239,7 +239,7 @@ def test_warm_start_on_another_grid_is_resampled_onto_the_configs_and_said(tmp_p
 
     assert doc["n_steps"] == refined_once(config)["n_steps"] != [4, 4, 4]
     assert guess.multipliers is None
-    assert any("4/6/4" in m and "6/8/6" in m and "resampled" in m for m in said), said
+    assert any("4/6/4" in m and "6/8/6" in m and "interpolated" in m for m in said), said
     assert any("electrical_losses" in m and "positive_motor_work" in m for m in said), said
     same = load_warm_start(warm, load_config(DEFAULT, ["problem.intervals="
                                                        "{descent: 4, stance: 6, ascent: 4}"]),
@@ -528,8 +528,8 @@ def test_a_resumed_study_never_shows_nan_for_the_time_left(tmp_path):
 
 @pytest.mark.slow
 def test_a_run_warm_started_on_another_grid_solves_the_configs_grid(tmp_path):
-    """Through the CLI: the result on 4/6/4 is resampled onto the config's 2/2/2, the log
-    says so, and result.json, its config and config.resolved.yaml all say 2/2/2."""
+    """Through the CLI: the result on 4/6/4 is interpolated onto the config's 2/2/2, the
+    log says so, and result.json, its config and config.resolved.yaml all say 2/2/2."""
     import yaml
 
     warm = tmp_path / "warm" / "result.json"
@@ -538,7 +538,7 @@ def test_a_run_warm_started_on_another_grid_solves_the_configs_grid(tmp_path):
     result = cli("run", DEFAULT, "--out", str(out), "--warm-start", str(warm), *TINY,
                  "--set", "solver.max_iterations=3")
     assert result.returncode in (0, 4), result.stderr[-2000:]
-    assert "resampled onto the config's grid" in result.stdout
+    assert "interpolated in normalized time per phase onto the config's grid" in result.stdout
     doc = json.loads((out / "result.json").read_text())
     grid = {"descent": 2, "stance": 2, "ascent": 2}
     assert doc["intervals"] == grid and doc["config"]["problem"]["intervals"] == grid

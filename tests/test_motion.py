@@ -65,11 +65,12 @@ def test_the_resimulated_nodes_are_the_committed_periodic_stride(folder):
     assert abs(model.foot_position(q)[1] - model.fixed.r_foot) < 1e-6
 
 
-def test_a_motion_on_another_grid_is_interpolated_in_normalized_time():
+def test_a_motion_on_another_grid_is_evaluated_at_the_new_nodes():
     """Onto 10/15/10 intervals: the node controls are the committed piecewise-linear
-    controls at the new nodes' normalized times, the durations and parameters kept, no
-    multipliers; the discretization is the config's refined once and Ipopt starts next
-    to the point; the log says both grids."""
+    controls at the new nodes' normalized times, the node states the motion's own there
+    (its re-simulation, which the motion on its own grid matches at shared times), the
+    durations and parameters kept, no multipliers; the discretization is the config's
+    refined once and Ipopt starts next to the point; the log says both grids."""
     doc = committed()
     config = load_config(CONFIG, ["problem.intervals={descent: 10, stance: 15, ascent: 10}"])
     said: list[str] = []
@@ -84,10 +85,12 @@ def test_a_motion_on_another_grid_is_interpolated_in_normalized_time():
         for j in range(old_u.shape[1]):
             assert np.allclose(guess.controls[i][:, j], np.interp(new_t, old_t, old_u[:, j]))
         assert guess.durations[i] == doc["phase_durations"][ph]
+    # tau = 0.5 is a node of both grids (8 and 10 descent intervals: 4/8 and 5/10)
+    own = motion_solution(doc, build_model(config))
+    assert np.allclose(guess.states[0][5], own.states[0][4], rtol=0.0, atol=1e-9)
     assert warm["n_steps"] == refined_once(config)["n_steps"]
     assert warm["ipopt"]["mu_init"] == config.solver.warm_start_mu
-    assert any("8/12/8" in m and "10/15/10" in m and "normalized time" in m for m in said)
-    assert any("re-simulated" in m for m in said)
+    assert any("8/12/8" in m and "10/15/10" in m and "re-simulated" in m for m in said)
 
 
 def test_a_motion_on_a_non_uniform_grid_is_read_on_its_own_node_times():
@@ -164,10 +167,10 @@ def test_a_broken_motion_names_its_key(tmp_path, break_it, key):
     assert err.value.path.startswith(key), str(err.value)
 
 
-@pytest.mark.parametrize("grid", [None, (4, 8, 4)])
+@pytest.mark.parametrize("grid", [None, (12, 16, 12)])
 def test_a_warm_start_from_a_committed_motion_certifies_in_under_150_iterations(grid):
     """From results/paper's PEA/PEA optimum at v = 1.025 (its motion.json only): certified
-    in under 150 iterations, on the config's grid and on 4/8/4 intervals, and on the
+    in under 150 iterations, on the config's grid and on 12/16/12 intervals, and on the
     config's grid at the committed COT to 1e-4 (the same optimum)."""
     sets = [] if grid is None else \
         [f"problem.intervals={{descent: {grid[0]}, stance: {grid[1]}, ascent: {grid[2]}}}"]
