@@ -13,6 +13,7 @@ import signal
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import yaml
 
@@ -114,7 +115,8 @@ def _run(args: argparse.Namespace) -> int:
         if signals.received() is not None:       # a solve stopped by it, nothing raised
             raise signals.Interrupted(signals.received())
         resolved = config_to_dict(config)
-        write_result(out, best, candidates, resolved,
+        extra = {"sensitivities": _sensitivities(config, best)} if best.certified else None
+        write_result(out, best, candidates, resolved, extra=extra,
                      files={"config.resolved.yaml": yaml.safe_dump(resolved, sort_keys=False)})
     print(summary(best.report))
     written = [p for p in (out / "result.json", out / "trajectory.npz") if p.exists()]
@@ -134,6 +136,21 @@ def _grid_line(report: dict) -> str:
     shown = "unknown" if err is None else f"{err:.2g}"
     return (f"{grid} intervals after {rounds} refinement round(s); COT within {shown} "
             f"(relative) of the continuous-time optimum, {verdict}")
+
+
+def _sensitivities(config: Config, best: Any) -> dict[str, Any]:
+    """The certified optimum's dCOT*/dv and dCOT*/dtheta (as a study's points have them),
+    with one line said about them."""
+    from monoped.point_sensitivities import optimum_sensitivities
+
+    sens, _ = optimum_sensitivities(config, best)
+    if "error" in sens:
+        print(f"sensitivities  not computed: {sens['error']}", flush=True)
+    else:
+        rates = sorted(sens["parameters"].items(), key=lambda kv: -abs(kv[1]))[:3]
+        print(f"sensitivities dCOT*/dv {sens['velocity']:.4g}; largest dCOT*/dtheta: "
+              + ", ".join(f"{k} {v:.3g}" for k, v in rates), flush=True)
+    return sens
 
 
 def summary(report: dict) -> str:
@@ -256,9 +273,12 @@ def _plot(args: argparse.Namespace) -> int:
     elif (folder / "result.json").exists() or (folder / "trajectory.npz").exists():
         check_run_folder(folder)
         paths = run_figures(folder)
+    elif (folder / "motion.json").exists():       # a committed study point
+        paths = run_figures(folder)
     else:
-        print(f"monoped-opt: error: {folder}: expected a study folder (index.csv) or a run "
-              "folder (result.json, trajectory.npz)", file=sys.stderr)
+        print(f"monoped-opt: error: {folder}: expected a study folder (index.csv), a run "
+              "folder (result.json, trajectory.npz) or a study point (motion.json)",
+              file=sys.stderr)
         return EXIT_USAGE
     for p in paths:
         print(f"written: {p}")
