@@ -35,8 +35,8 @@ sys.path.insert(0, str(ROOT))
 
 from monoped import kernels as kn  # noqa: E402
 from monoped.model import Monoped  # noqa: E402
+from shooting import complex_step  # noqa: E402
 from shooting._points import evaluate_points  # noqa: E402
-from shooting.complex_step import complex_step  # noqa: E402
 from shooting.contract import kernel_address  # noqa: E402
 from shooting.examples import pendulum_rhs  # noqa: E402
 

@@ -16,7 +16,7 @@ The OCP workflow (``docs/tutorial.md``), exported here and imported on first use
 (:mod:`shooting.condensing`); ``SolverOptions``, ``solve_nlp`` (:func:`shooting.solve.solve`);
 ``CertificateOptions``, ``certify`` (:mod:`shooting.certificate`); ``check_kernel``,
 ``check_ocp`` (:mod:`shooting.check`); ``solve_ocp``, ``EXACT`` (:mod:`shooting.workflow`);
-``complex_step`` (:mod:`shooting.complex_step`: a kernel from its value alone).
+``complex_step`` (:mod:`shooting.complexstep`: a kernel from its value alone).
 
 * :func:`integrate_interval` -- one interval ``t0 .. t0 + h`` with ``u`` linear from ``u0``
   to ``u1``: end state, quadratures, derivatives w.r.t. ``[x0 | u0 | u1 | p | h | t0]``,
@@ -68,7 +68,7 @@ _LAZY = {
     "solve_nlp": "shooting.solve", "CertificateOptions": "shooting.certificate",
     "certify": "shooting.certificate", "check_kernel": "shooting.check",
     "check_ocp": "shooting.check", "solve_ocp": "shooting.workflow",
-    "EXACT": "shooting.workflow", "complex_step": "shooting.complex_step",
+    "EXACT": "shooting.workflow", "complex_step": "shooting.complexstep",
 }
 
 

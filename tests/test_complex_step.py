@@ -1,4 +1,5 @@
-"""shooting.complex_step: a kernel from its value alone, the Jacobian by the complex step.
+"""shooting.complex_step (module shooting.complexstep): a kernel from its value alone, the
+Jacobian by the complex step.
 
 The value-only pendulum (the equations of shooting.examples.pendulum_rhs) must give the
 hand-written kernel's values and Jacobian to round-off, pass the derivative check, and
@@ -10,8 +11,8 @@ import pytest
 from numba import njit
 
 import shooting
+from shooting import complex_step
 from shooting.check import check_kernel
-from shooting.complex_step import complex_step
 from shooting.examples import pendulum_rhs
 
 
@@ -75,3 +76,17 @@ def test_a_plain_function_is_refused():
     """A value function that is not a numba @njit function is refused with a TypeError."""
     with pytest.raises(TypeError, match="numba @njit value function"):
         complex_step(lambda t, x, u, p, data, out: None)
+
+
+def test_the_package_name_is_the_function_after_the_module_is_imported():
+    """``from shooting import complex_step`` is the function, also once its module has been
+    imported (a submodule of that name used to shadow it: a TypeError when called)."""
+    import importlib
+
+    import shooting
+
+    importlib.import_module("shooting.complexstep")
+    from shooting import complex_step as again
+
+    assert callable(again) and again.__name__ == "complex_step"
+    assert shooting.complex_step is again
