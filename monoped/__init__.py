@@ -2,30 +2,12 @@
 
 # ruff: noqa: E402  (the cache is keyed before any module below defines a cached function)
 import importlib
-import importlib.util
-import sys
-from pathlib import Path
 
+# shooting's package imports nothing but its cache's keying (every name of it is lazy), so
+# ``from monoped import Monoped`` stays light
+from shooting import jitcache
 
-def _track_cache() -> None:
-    """Key monoped's numba cache on its sources and those it imports (shooting.jitcache).
-
-    ``from monoped import Monoped`` stays light (it must not import the shooting core), so
-    the self-contained ``shooting/jitcache.py`` is loaded by its path unless shooting has
-    loaded it already; ``import shooting`` later finds and uses this same module.
-    """
-    jitcache = sys.modules.get("shooting.jitcache")
-    if jitcache is None:
-        origin = importlib.util.find_spec("shooting").origin
-        spec = importlib.util.spec_from_file_location(
-            "shooting.jitcache", Path(origin).parent / "jitcache.py")
-        jitcache = importlib.util.module_from_spec(spec)
-        sys.modules[spec.name] = jitcache
-        spec.loader.exec_module(jitcache)
-    jitcache.track(__name__)
-
-
-_track_cache()
+jitcache.track(__name__)
 
 from monoped.model import Monoped
 

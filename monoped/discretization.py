@@ -25,7 +25,7 @@ import numpy as np
 
 from monoped import kernels as kn
 from monoped.config import Config
-from monoped.homotopy import HomotopyResult, Stage, StageRecord, _solve_stage, steps_text
+from monoped.homotopy import HomotopyResult, Stage, StageRecord, solve_stage, steps_text
 from monoped.model import Monoped
 from monoped.ocp import StrideSpec, stride_ocp
 from monoped.stride import PHASE_NAMES
@@ -153,7 +153,7 @@ class StrideGrids:
 
     def _stage(self, spec: StrideSpec, stage: Stage, guess: Guess, shoot: ShootingOptions,
                name: str, previous: Nlp | None) -> Any:
-        att = _solve_stage(self.model, spec, stage, guess, self.solver, shoot, 3, name,
+        att = solve_stage(self.model, spec, stage, guess, self.solver, shoot, 3, name,
                            previous=previous, continue_barrier=previous is None)
         n_steps = tuple(lay.n_steps or 0 for lay in att.nlp.layouts)
         rec = StageRecord(name, att.result.status_name, bool(att.result.success),

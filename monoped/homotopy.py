@@ -150,7 +150,7 @@ class _Attempt:
                 "seconds": self.seconds}
 
 
-def _solve_stage(model: Monoped, spec: StrideSpec, stage: Stage, guess: Guess,
+def solve_stage(model: Monoped, spec: StrideSpec, stage: Stage, guess: Guess,
                  solver: SolverOptions, shoot: ShootingOptions, max_resolves: int,
                  label: str, previous: Nlp | None = None,
                  continue_barrier: bool = False) -> _Attempt:
@@ -222,12 +222,12 @@ def run_homotopy(model: Monoped, base: StrideSpec, guess: Guess, stages: Sequenc
         if stage.intervals is not None and tuple(stage.intervals) != guess.intervals:
             guess = resample(guess, stage.intervals)
         spec = stage_spec(base, stage, guess)
-        attempts = [_solve_stage(model, spec, stage, guess, solver, shoot, max_resolves,
+        attempts = [solve_stage(model, spec, stage, guess, solver, shoot, max_resolves,
                                  "warm", previous=resolve_of if k == 0 else None)]
         if stage.restart:
             cold = guess.copy()
             cold.multipliers, cold.layout = None, ""
-            attempts.append(_solve_stage(model, spec, stage, cold, solver, shoot,
+            attempts.append(solve_stage(model, spec, stage, cold, solver, shoot,
                                          max_resolves, "restart"))
         best = min(attempts, key=_better)
         result, nlp, shoot = best.result, best.nlp, best.shoot

@@ -84,7 +84,7 @@ def check_motion(doc: Mapping[str, Any], model: Monoped, name: str) -> None:
                           f"<[{', '.join(map(str, coords))}]>")
 
 
-def _grids(doc: Mapping[str, Any], model: Monoped, name: str
+def nonuniform_grids(doc: Mapping[str, Any], model: Monoped, name: str
            ) -> tuple[list[np.ndarray], list[np.ndarray], list[float]]:
     """Per phase the control node times (from 0) and values, and the durations."""
     controls, durations = doc.get("controls"), doc.get("phase_durations")
@@ -169,7 +169,7 @@ def resimulate(doc: Mapping[str, Any], model: Monoped, name: str = "<motion>",
     interval), the control grids it ran on per phase (with nodes added at ``taus``, per
     phase normalized times, where given) and the free parameter vector."""
     check_motion(doc, model, name)
-    times, values, _ = _grids(doc, model, name)
+    times, values, _ = nonuniform_grids(doc, model, name)
     p = _parameters(doc, model, name)
     x0 = _numbers(name, "initial_state", doc.get("initial_state"), (model.nx,))
     from monoped.stride import stride_phases

@@ -16,7 +16,9 @@ The OCP workflow (``docs/tutorial.md``), exported here and imported on first use
 (:mod:`shooting.condensing`); ``SolverOptions``, ``solve_nlp`` (:func:`shooting.solve.solve`);
 ``CertificateOptions``, ``certify`` (:mod:`shooting.certificate`); ``check_kernel``,
 ``check_ocp`` (:mod:`shooting.check`); ``solve_ocp``, ``EXACT`` (:mod:`shooting.workflow`);
-``complex_step`` (:mod:`shooting.complexstep`: a kernel from its value alone).
+``complex_step`` (:mod:`shooting.complexstep`: a kernel from its value alone);
+``DiscretizationWarning`` (:mod:`shooting.refinement`). Every name is imported on first
+access.
 
 * :func:`integrate_interval` -- one interval ``t0 .. t0 + h`` with ``u`` linear from ``u0``
   to ``u1``: end state, quadratures, derivatives w.r.t. ``[x0 | u0 | u1 | p | h | t0]``,
@@ -50,16 +52,23 @@ from shooting import jitcache
 
 jitcache.track(__name__)
 
-from shooting.contract import KERNEL_SIGNATURE, KERNEL_TYPE, kernel_ref, null_kernel
-from shooting.events import Guard, Jump, jump_chain, saltation_matrix
-from shooting.hybrid import ControlGrid, Phase, simulate
-from shooting.integrate import OdeSystem, column_slices, integrate_interval, integrate_phase
-from shooting.result import Result
-from shooting.tableaus import DOPRI5, RK4, RK8, RKF45, Tableau, get_tableau
+import importlib
 
-# the OCP workflow, imported on first access (``import shooting`` stays the integration
-# layer's cost; the transcription brings scipy.sparse and the solver cyipopt)
+# every name, imported on first access: ``import shooting`` costs nothing but the cache's
+# keying, so that a model's package can key its own cache through ``shooting.jitcache``
+# without pulling in the core (the transcription brings scipy.sparse, the solver cyipopt)
 _LAZY = {
+    "KERNEL_SIGNATURE": "shooting.contract", "KERNEL_TYPE": "shooting.contract",
+    "kernel_ref": "shooting.contract", "null_kernel": "shooting.contract",
+    "Guard": "shooting.events", "Jump": "shooting.events", "jump_chain": "shooting.events",
+    "saltation_matrix": "shooting.events",
+    "ControlGrid": "shooting.hybrid", "Phase": "shooting.hybrid", "simulate": "shooting.hybrid",
+    "OdeSystem": "shooting.integrate", "column_slices": "shooting.integrate",
+    "integrate_interval": "shooting.integrate", "integrate_phase": "shooting.integrate",
+    "Result": "shooting.result",
+    "DOPRI5": "shooting.tableaus", "RK4": "shooting.tableaus", "RK8": "shooting.tableaus",
+    "RKF45": "shooting.tableaus", "Tableau": "shooting.tableaus",
+    "get_tableau": "shooting.tableaus",
     "Ocp": "shooting.ocp", "OcpPhase": "shooting.ocp", "PathConstraint": "shooting.ocp",
     "PointConstraint": "shooting.ocp", "TerminalCost": "shooting.ocp",
     "Guess": "shooting.guess", "MultipleShooting": "shooting.transcription",
@@ -69,6 +78,7 @@ _LAZY = {
     "certify": "shooting.certificate", "check_kernel": "shooting.check",
     "check_ocp": "shooting.check", "solve_ocp": "shooting.workflow",
     "EXACT": "shooting.workflow", "complex_step": "shooting.complexstep",
+    "DiscretizationWarning": "shooting.refinement",
 }
 
 
@@ -76,16 +86,10 @@ def __getattr__(name: str) -> object:
     module = _LAZY.get(name)
     if module is None:
         raise AttributeError(f"module 'shooting' has no attribute {name!r}")
-    import importlib
-
     # solve_nlp: shooting.solve.solve (the name ``solve`` is the submodule's)
-    return getattr(importlib.import_module(module), "solve" if name == "solve_nlp" else name)
+    value = getattr(importlib.import_module(module), "solve" if name == "solve_nlp" else name)
+    globals()[name] = value     # found directly from now on, never shadowed by a submodule
+    return value
 
 
-__all__ = [*_LAZY,
-    "DOPRI5", "KERNEL_SIGNATURE", "KERNEL_TYPE", "RK4", "RK8", "RKF45", "ControlGrid", "Guard",
-    "Jump",
-    "OdeSystem", "Phase", "Result", "Tableau", "column_slices", "get_tableau",
-    "integrate_interval", "integrate_phase", "jump_chain", "kernel_ref", "null_kernel",
-    "saltation_matrix", "simulate",
-]
+__all__ = list(_LAZY)

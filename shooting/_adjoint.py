@@ -25,18 +25,18 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, types
 
-from shooting._core import _iv, _m, _t3, _v
 from shooting._rk import control, stage_state, z_columns
+from shooting._types import IVEC, MAT, TEN3, VEC
 from shooting.contract import as_kernel
 
 _SIG = types.void(
-    _iv,                       # kernel addresses [rhs, quad]
-    _m, _v, _v,                # A, B, C
-    _v, _iv,                   # grid_flat, grid_ptr
-    _v, _v, _t3,               # t0s (M,), hs (M,), x_steps (M, cap + 1, nx)
-    _m, _m, _m, _v,            # U0, U1 (M, nu), P (M, np), data
-    _m, _v, _t3,               # lam_x (M, nx), w_q (nq,), inj (M, cap + 1, nx)
-    _m,                        # G (M, nz) out
+    IVEC,                       # kernel addresses [rhs, quad]
+    MAT, VEC, VEC,                # A, B, C
+    VEC, IVEC,                   # grid_flat, grid_ptr
+    VEC, VEC, TEN3,               # t0s (M,), hs (M,), x_steps (M, cap + 1, nx)
+    MAT, MAT, MAT, VEC,            # U0, U1 (M, nu), P (M, np), data
+    MAT, VEC, TEN3,               # lam_x (M, nx), w_q (nq,), inj (M, cap + 1, nx)
+    MAT,                        # G (M, nz) out
 )
 
 
@@ -58,7 +58,7 @@ def _pull(Jrow, w, si, nx, nu, npar, yb, g):
 
 
 @njit(cache=True, _nrt=False)
-def _sweep(rhs, quad, A, B, C, grid, t0, h, xs, u0, u1, p, data, lam_x, w_q, inj, g,
+def sweep(rhs, quad, A, B, C, grid, t0, h, xs, u0, u1, p, data, lam_x, w_q, inj, g,
            Y, Fs, Js, stored, Fb, xb, yb, u, fq, Jq):
     """One interval's backward sweep; the work arrays are written before they are read.
 
@@ -163,6 +163,6 @@ def interval_gradients_core(kernels, A, B, C, grid_flat, grid_ptr, t0s, hs, x_st
     Jq = np.zeros((max(nq, 1), ncolk))
     for i in range(x_steps.shape[0]):
         grid = grid_flat[grid_ptr[i]:grid_ptr[i + 1]]
-        _sweep(rhs, quad, A, B, C, grid, t0s[i], hs[i], x_steps[i], U0[i], U1[i], Pm[i], data,
+        sweep(rhs, quad, A, B, C, grid, t0s[i], hs[i], x_steps[i], U0[i], U1[i], Pm[i], data,
                lam_x[i], w_q, inj[i], G[i], Y, F, J, False, Fb, xb, yb, u, fq, Jq)
 

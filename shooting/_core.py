@@ -16,7 +16,8 @@ from numba import njit, types
 from shooting._locate import crossed, event_correction, locate_event
 from shooting._numba_compat import NumbaExperimentalFeatureWarning
 from shooting._rk import control, error_norm, rk_quadrature, rk_sensitivity, rk_step
-from shooting.contract import KERNEL_TYPE, as_kernel
+from shooting._types import BOOL, F64, I64, IMAT, IVEC, KERNEL, MAT, TEN3, TEN4, VEC
+from shooting.contract import as_kernel
 
 _EPS = float(np.finfo(float).eps)
 
@@ -36,19 +37,10 @@ def _core_jit(sig, **flags):
         return disp
     return wrap
 
-_f = types.float64
-_i = types.int64
-_b = types.boolean
-_v = types.float64[::1]
-_m = types.float64[:, ::1]
-_t3 = types.float64[:, :, ::1]
-_t4 = types.float64[:, :, :, ::1]
-_iv = types.int64[::1]
-_im = types.int64[:, ::1]
-_K = KERNEL_TYPE
 
 
-@_core_jit(_f(_K, _f, _f, _v, _v, _v, _v, _v, _v, _v, _v, _v, _m, _f, _f, _f), _nrt=False)
+@_core_jit(F64(KERNEL, F64, F64, VEC, VEC, VEC, VEC, VEC, VEC, VEC, VEC, VEC, MAT, F64, F64,
+               F64), _nrt=False)
 def _initial_step(rhs, t0, h, x, f0, u0, u1, p, data, xs, f1, u, jac, rtol, atol, err_exp):
     """First step in s by Hairer's rule (as scipy's ``select_initial_step``), at most 1."""
     nx = x.shape[0]
@@ -79,24 +71,24 @@ def _initial_step(rhs, t0, h, x, f0, u0, u1, p, data, xs, f1, u, jac, rtol, atol
 
 
 _CORE_SIG = types.void(
-    _iv,                                 # kernel addresses [rhs, quad, guard]
-    _m, _v, _v, _v, _m,                  # A, B, C, E, P
-    _b, _v, _f, _f, _f, _i, _f,          # adaptive, grid, rtol, atol, ds0, max_steps, err_exp
-    _i, _b,                              # guard direction, terminal
-    _f, _f, _v, _v, _v, _v, _v,          # t0, h, x0, u0, u1, p, data
-    _b,                                  # want_sens
-    _v, _v, _m, _m,                      # x_out, q_out, S_out, SQ_out
-    _v, _m, _t3,                         # s_steps, x_steps, S_steps
-    _m, _v, _iv,                         # ev (me, 2 + nx), dte (nz,), stats
+    IVEC,                                 # kernel addresses [rhs, quad, guard]
+    MAT, VEC, VEC, VEC, MAT,                  # A, B, C, E, P
+    BOOL, VEC, F64, F64, F64, I64, F64,  # adaptive, grid, rtol, atol, ds0, max_steps, err_exp
+    I64, BOOL,                              # guard direction, terminal
+    F64, F64, VEC, VEC, VEC, VEC, VEC,          # t0, h, x0, u0, u1, p, data
+    BOOL,                                  # want_sens
+    VEC, VEC, MAT, MAT,                      # x_out, q_out, S_out, SQ_out
+    VEC, MAT, TEN3,                         # s_steps, x_steps, S_steps
+    MAT, VEC, IVEC,                         # ev (me, 2 + nx), dte (nz,), stats
 )
 
 
 @njit(cache=True, _nrt=False)
-def _march(rhs, quad, guard, A, B, C, E, P, adaptive, grid, rtol, atol, first_step, err_exp,
+def march(rhs, quad, guard, A, B, C, E, P, adaptive, grid, rtol, atol, first_step, err_exp,
            direction, terminal, t0, h, x0, u0, u1, p, data, want_sens, x_out, q_out, S_out,
            SQ_out, s_steps, x_steps, S_steps, ev, dte, stats,
            F, J, F2, J2, x, xn, xs, u, f, S, SQ, Q, dK, dX, fq, Jq, dKq, gout, gjac, dte_w):
-    """The stepping loop of :func:`integrate_core` on its work arrays (:func:`_workspace`).
+    """The stepping loop of :func:`integrate_core` on its work arrays (:func:`workspace`).
 
     Sets S, SQ, Q and dte_w itself; everything else is written before it is read, so one
     workspace serves all intervals of a batch.
@@ -284,8 +276,8 @@ def _march(rhs, quad, guard, A, B, C, E, P, adaptive, grid, rtol, atol, first_st
 
 
 @njit(cache=True)
-def _workspace(ns, nx, nu, npar, nq, want_sens):
-    """Work arrays of :func:`_march`: F, J, F2, J2, x, xn, xs, u, f, S, SQ, Q, dK, dX, fq,
+def workspace(ns, nx, nu, npar, nq, want_sens):
+    """Work arrays of :func:`march`: F, J, F2, J2, x, xn, xs, u, f, S, SQ, Q, dK, dX, fq,
     Jq, dKq, gout, gjac, dte_w."""
     nz = nx + 2 * nu + npar + 2
     ncols = nz + 1
@@ -313,7 +305,7 @@ def integrate_core(kernels, A, B, C, E, P, adaptive, grid, rtol, atol, first_ste
     ``kernels`` holds the addresses (:func:`shooting.contract.kernel_address`) of the rhs,
     quadrature and guard kernels.
 
-    This part only allocates the work arrays; the stepping loop (:func:`_march`) runs
+    This part only allocates the work arrays; the stepping loop (:func:`march`) runs
     without reference counting.
     """
     ns = B.shape[0]
@@ -321,8 +313,8 @@ def integrate_core(kernels, A, B, C, E, P, adaptive, grid, rtol, atol, first_ste
     nu = u0.shape[0]
     npar = p.shape[0]
     nq = q_out.shape[0]
-    w = _workspace(ns, nx, nu, npar, nq, want_sens)
-    _march(as_kernel(kernels[0]), as_kernel(kernels[1]), as_kernel(kernels[2]), A, B, C, E, P,
+    w = workspace(ns, nx, nu, npar, nq, want_sens)
+    march(as_kernel(kernels[0]), as_kernel(kernels[1]), as_kernel(kernels[2]), A, B, C, E, P,
            adaptive, grid, rtol, atol, first_step, err_exp, direction, terminal, t0, h, x0,
            u0, u1, p, data, want_sens, x_out, q_out, S_out, SQ_out, s_steps, x_steps, S_steps,
            ev, dte, stats, w[0], w[1], w[2], w[3], w[4], w[5], w[6], w[7], w[8], w[9], w[10],
@@ -330,15 +322,15 @@ def integrate_core(kernels, A, B, C, E, P, adaptive, grid, rtol, atol, first_ste
 
 
 _BATCH_SIG = types.void(
-    _iv, _m, _v, _v, _v, _m,
-    _b, _v, _iv, _f, _f, _f, _i, _f,
-    _i, _b,
-    _v, _v, _m, _m, _v, _v,              # t0s (N,), hs (N,), X0 (N, nx), U (N + 1, nu), p, data
-    _b,
-    _m, _m, _t3, _t3,                    # X_out, Q_out, S_out, SQ_out
-    _m, _t3, _t4,                        # s_steps (N, cap+1), x_steps, S_steps
-    _t3, _m, _im,                        # ev (N, me, 2 + nx), dte (N, nz), stats (N, 6)
-    _b,                                  # chained
+    IVEC, MAT, VEC, VEC, VEC, MAT,
+    BOOL, VEC, IVEC, F64, F64, F64, I64, F64,
+    I64, BOOL,
+    VEC, VEC, MAT, MAT, VEC, VEC,  # t0s (N,), hs (N,), X0 (N, nx), U (N + 1, nu), p, data
+    BOOL,
+    MAT, MAT, TEN3, TEN3,                    # X_out, Q_out, S_out, SQ_out
+    MAT, TEN3, TEN4,                        # s_steps (N, cap+1), x_steps, S_steps
+    TEN3, MAT, IMAT,                        # ev (N, me, 2 + nx), dte (N, nz), stats (N, 6)
+    BOOL,                                  # chained
 )
 
 
@@ -355,11 +347,11 @@ def integrate_batch_core(kernels, A, B, C, E, P, adaptive, grid_flat, grid_ptr, 
     rhs = as_kernel(kernels[0])
     quad = as_kernel(kernels[1])
     guard = as_kernel(kernels[2])
-    w = _workspace(B.shape[0], X0.shape[1], U.shape[1], p.shape[0], Q_out.shape[1], want_sens)
+    w = workspace(B.shape[0], X0.shape[1], U.shape[1], p.shape[0], Q_out.shape[1], want_sens)
     for i in range(X0.shape[0]):
         grid = grid_flat[grid_ptr[i]:grid_ptr[i + 1]]
         x0 = X_out[i - 1] if chained and i > 0 else X0[i]
-        _march(rhs, quad, guard, A, B, C, E, P, adaptive, grid, rtol, atol, first_step, err_exp,
+        march(rhs, quad, guard, A, B, C, E, P, adaptive, grid, rtol, atol, first_step, err_exp,
                direction, terminal, t0s[i], hs[i], x0, U[i], U[i + 1], p, data, want_sens,
                X_out[i], Q_out[i], S_out[i], SQ_out[i], s_steps[i], x_steps[i], S_steps[i],
                ev[i], dte[i], stats[i], w[0], w[1], w[2], w[3], w[4], w[5], w[6], w[7], w[8],

@@ -10,7 +10,7 @@ part of the NLP's Lagrangian it carries is
 constraints). Its Hessian is the forward difference of its exact gradient along every
 active column of z: per copy (the base point and one per active column) a plain fixed-step
 integration, the step constraints' linearization at the copy's own step states, and one
-backward sweep of the integrator's discrete adjoint (:func:`shooting._adjoint._sweep`).
+backward sweep of the integrator's discrete adjoint (:func:`shooting._adjoint.sweep`).
 Everything a copy needs stays in registers and work arrays of this call: no Python between
 the copies, and an interval range per call, so that two threads can share a phase.
 
@@ -28,21 +28,21 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, types
 
-from shooting._adjoint import _sweep
-from shooting._core import _i, _iv, _m, _t3, _v
+from shooting._adjoint import sweep
 from shooting._rk import control, rk_step
+from shooting._types import I64, IVEC, MAT, TEN3, VEC
 from shooting.contract import as_kernel
 
 _SIG = types.void(
-    _iv, _iv, _iv,             # [rhs, quad] addresses, step-kernel addresses, their n_out
-    _m, _v, _v,                # A, B, C
-    _v, _iv,                   # grid_flat, grid_ptr (per interval)
-    _m, _v,                    # Z (N, nz), data
-    _m, _v,                    # lam_x (N, nx), w_q (nq,)
-    _iv, _iv, _iv, _m,         # samp_ptr (N + 1,), samp_step, samp_kern (S,), samp_w (S, mo)
-    _iv, _v,                   # active columns, delta (nz,)
-    _i, _i, _i,                # nu, first, last interval of this call
-    _t3,                       # Hz (N, nz, nz) out
+    IVEC, IVEC, IVEC,             # [rhs, quad] addresses, step-kernel addresses, their n_out
+    MAT, VEC, VEC,                # A, B, C
+    VEC, IVEC,                   # grid_flat, grid_ptr (per interval)
+    MAT, VEC,                    # Z (N, nz), data
+    MAT, VEC,                    # lam_x (N, nx), w_q (nq,)
+    IVEC, IVEC, IVEC, MAT,         # samp_ptr (N + 1,), samp_step, samp_kern (S,), samp_w (S, mo)
+    IVEC, VEC,                   # active columns, delta (nz,)
+    I64, I64, I64,                # nu, first, last interval of this call
+    TEN3,                       # Hz (N, nz, nz) out
 )
 
 
@@ -112,7 +112,7 @@ def _interval_copy(rhs, quad, ckern, cnout, A, B, C, grid, z, data, lam_x, w_q, 
             else:
                 direct[2 * nu + npar] += sk * acc
                 direct[2 * nu + npar + 1] += acc
-    _sweep(rhs, quad, A, B, C, grid, t0, h, xs, u0, u1, p, data, lam_x, w_q, inj, g, Y, F, J,
+    sweep(rhs, quad, A, B, C, grid, t0, h, xs, u0, u1, p, data, lam_x, w_q, inj, g, Y, F, J,
            True, Fb, xb, yb, u, fq, Jq)
     for c in range(nd):
         g[nx + c] += direct[c]
@@ -186,7 +186,7 @@ def interval_hessians_core(kernels, ckern, cnout, A, B, C, grid_flat, grid_ptr, 
                 Hz[i, b, a] = s
 
 
-_NODE_SIG = types.void(types.int64, _m, _v, _m, _v, _i, _i, _t3)
+_NODE_SIG = types.void(types.int64, MAT, VEC, MAT, VEC, I64, I64, TEN3)
 
 
 @njit(_NODE_SIG, cache=True, nogil=True)

@@ -2,7 +2,7 @@
 control end values and parameters (the directional perturbations of the block-wise
 Hessian, :mod:`shooting.hessian`).
 
-Built on the stepping loop of :mod:`shooting._core` (``_march``) and compiled eagerly
+Built on the stepping loop of :mod:`shooting._core` (``march``) and compiled eagerly
 against the contract's function type like the core.
 """
 
@@ -13,18 +13,19 @@ from __future__ import annotations
 
 from numba import njit, types
 
-from shooting._core import _b, _f, _i, _im, _iv, _m, _march, _t3, _t4, _v, _workspace
+from shooting._core import march, workspace
+from shooting._types import BOOL, F64, I64, IMAT, IVEC, MAT, TEN3, TEN4, VEC
 from shooting.contract import as_kernel
 
 _SIG = types.void(
-    _iv, _m, _v, _v, _v, _m,
-    _b, _v, _iv, _f, _f, _f, _i, _f,
-    _i, _b,
-    _v, _v, _m, _m, _m, _m, _v,          # t0s (M,), hs, X0 (M, nx), U0, U1 (M, nu), P (M, np), data
-    _b,
-    _m, _m, _t3, _t3,
-    _m, _t3, _t4,
-    _t3, _m, _im,
+    IVEC, MAT, VEC, VEC, VEC, MAT,
+    BOOL, VEC, IVEC, F64, F64, F64, I64, F64,
+    I64, BOOL,
+    VEC, VEC, MAT, MAT, MAT, MAT, VEC,  # t0s (M,), hs, X0 (M, nx), U0, U1 (M, nu), P (M, np), data
+    BOOL,
+    MAT, MAT, TEN3, TEN3,
+    MAT, TEN3, TEN4,
+    TEN3, MAT, IMAT,
 )
 
 
@@ -38,11 +39,11 @@ def integrate_independent_core(kernels, A, B, C, E, P, adaptive, grid_flat, grid
     rhs = as_kernel(kernels[0])
     quad = as_kernel(kernels[1])
     guard = as_kernel(kernels[2])
-    w = _workspace(B.shape[0], X0.shape[1], U0.shape[1], Pm.shape[1], Q_out.shape[1],
+    w = workspace(B.shape[0], X0.shape[1], U0.shape[1], Pm.shape[1], Q_out.shape[1],
                    want_sens)
     for i in range(X0.shape[0]):
         grid = grid_flat[grid_ptr[i]:grid_ptr[i + 1]]
-        _march(rhs, quad, guard, A, B, C, E, P, adaptive, grid, rtol, atol, first_step, err_exp,
+        march(rhs, quad, guard, A, B, C, E, P, adaptive, grid, rtol, atol, first_step, err_exp,
                direction, terminal, t0s[i], hs[i], X0[i], U0[i], U1[i], Pm[i], data, want_sens,
                X_out[i], Q_out[i], S_out[i], SQ_out[i], s_steps[i], x_steps[i], S_steps[i],
                ev[i], dte[i], stats[i], w[0], w[1], w[2], w[3], w[4], w[5], w[6], w[7], w[8],

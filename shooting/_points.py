@@ -13,13 +13,10 @@ from __future__ import annotations
 
 from numba import njit, types
 
+from shooting._types import MAT, TEN3, VEC
 from shooting.contract import as_kernel
 
-_v = types.float64[::1]
-_m = types.float64[:, ::1]
-_t3 = types.float64[:, :, ::1]
-
-_SIG = types.void(types.int64, _v, _m, _m, _m, _v, _m, _t3, types.boolean)
+_SIG = types.void(types.int64, VEC, MAT, MAT, MAT, VEC, MAT, TEN3, types.boolean)
 
 
 @njit(_SIG, cache=True)

@@ -17,7 +17,7 @@ import numpy as np
 from shooting.guess import Guess
 from shooting.integrate import integrate_phase
 from shooting.tableaus import get_tableau
-from shooting.transcription import MultipleShooting, _row_bound, phase_step_counts
+from shooting.transcription import MultipleShooting, phase_step_counts, row_bound
 
 
 def integration_error(nlp: MultipleShooting, solution: Guess) -> list[np.ndarray]:
@@ -39,7 +39,7 @@ def integration_error(nlp: MultipleShooting, solution: Guess) -> list[np.ndarray
             r = integrate_phase(lay.system, S[:-1], U, solution.parameters, H, T0,
                                 method=opt.method, n_steps=steps, sensitivities=False)
             ends.append(np.where(r.status[:, None] >= 0, r.x, np.inf))
-        scale = _row_bound(lay.phase.state_scale, lay.nx, "state_scale")
+        scale = row_bound(lay.phase.state_scale, lay.nx, "state_scale")
         rich = 2.0**q / (2.0**q - 1.0)
         err = np.max(np.abs(ends[0] - ends[1]) / scale, axis=1) * rich
         out.append(np.where(np.isfinite(err), err, np.inf))

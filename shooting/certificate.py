@@ -37,7 +37,7 @@ from shooting.hybrid import ControlGrid, HybridSolution, control_at, simulate
 from shooting.nlp import Nlp
 from shooting.ocp import bound_at
 from shooting.result import Result
-from shooting.transcription import MultipleShooting, _row_bound
+from shooting.transcription import MultipleShooting, row_bound
 
 
 @dataclass(frozen=True)
@@ -190,7 +190,7 @@ def _node_deviation(nlp: MultipleShooting, solution: Guess, sim: Result,
         dense = HybridSolution([ph])
         times = ph.t0 + solution.node_times(i)
         xs = dense(times)
-        scale = _row_bound(lay.phase.state_scale, lay.nx, "state_scale")
+        scale = row_bound(lay.phase.state_scale, lay.nx, "state_scale")
         dev = np.abs(xs - solution.states[i]) / scale
         k, j = np.unravel_index(int(np.argmax(dev)), dev.shape)
         if dev[k, j] > worst:
@@ -214,9 +214,9 @@ def _constraint_violations(nlp: MultipleShooting, solution: Guess, sim: Result,
         tau = np.clip((t - ph.t0) / dur, 0.0, 1.0)
         grid = ControlGrid(solution.node_times(i), solution.controls[i])
         U = control_at(grid, t - ph.t0, nlp.nu)
-        lo = _row_bound(oph.state_lower, lay.nx, "state_lower")
-        hi = _row_bound(oph.state_upper, lay.nx, "state_upper")
-        viol = np.maximum(np.maximum(lo - X, X - hi), 0.0) / _row_bound(oph.state_scale,
+        lo = row_bound(oph.state_lower, lay.nx, "state_lower")
+        hi = row_bound(oph.state_upper, lay.nx, "state_upper")
+        viol = np.maximum(np.maximum(lo - X, X - hi), 0.0) / row_bound(oph.state_scale,
                                                                         lay.nx, "state_scale")
         if viol.size and viol.max() > bound_worst:
             k, j = np.unravel_index(int(np.argmax(viol)), viol.shape)
@@ -228,7 +228,7 @@ def _constraint_violations(nlp: MultipleShooting, solution: Guess, sim: Result,
             g = out[:, c.rows]
             glo = np.array([bound_at(c.lower, tt, c.m, c.name) for tt in tau])
             ghi = np.array([bound_at(c.upper, tt, c.m, c.name) for tt in tau])
-            v = np.maximum(np.maximum(glo - g, g - ghi), 0.0) / _row_bound(c.scale, c.m, c.name)
+            v = np.maximum(np.maximum(glo - g, g - ghi), 0.0) / row_bound(c.scale, c.m, c.name)
             k, j = np.unravel_index(int(np.argmax(v)), v.shape)
             name = f"{oph.name}.{c.names()[j]}"
             prev = path.get(name, (0.0, ""))

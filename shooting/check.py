@@ -206,13 +206,13 @@ def _phase_kernels(ocp: Any, i: int) -> list[tuple[str, Any, int, int]]:
 
 
 def _guess_points(ocp: Any, guess: Any, i: int, rng: np.random.Generator) -> list[Point]:
-    from shooting.ocp import _row_bound
+    from shooting.ocp import row_bound
 
     ph = ocp.phases[i]
     X, U = guess.states[i], guess.controls[i]
     T = np.asarray(guess.durations, dtype=float)
     t0 = float(T[:i].sum())
-    scale = _row_bound(ph.state_scale, ph.nx, "state_scale")
+    scale = row_bound(ph.state_scale, ph.nx, "state_scale")
     pts: list[Point] = []
     for k in sorted({0, X.shape[0] // 2, X.shape[0] - 1}):
         t = t0 + T[i] * k / (X.shape[0] - 1)

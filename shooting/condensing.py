@@ -41,8 +41,8 @@ from shooting.ocp import Ocp
 from shooting.transcription import (
     Evaluation,
     MultipleShooting,
+    PhaseLayout,
     ShootingOptions,
-    _PhaseLayout,
 )
 
 
@@ -59,7 +59,7 @@ class CondensedShooting(Nlp):
         lifted = MultipleShooting(ocp, replace(self.options, transcription="lifted"))
         self._lifted = lifted
         self.ocp: Ocp = lifted.ocp
-        self.layouts: list[_PhaseLayout] = lifted.layouts
+        self.layouts: list[PhaseLayout] = lifted.layouts
         self.stats = lifted.stats
         n = lifted.n
         self.elim = np.concatenate([lay.xcols[1:].ravel() for lay in lifted.layouts])

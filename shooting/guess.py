@@ -108,7 +108,7 @@ class Guess:
             else:
                 controls.append(np.array([control(i, t) for t in taus], dtype=float))
         return cls(states, controls, np.asarray(parameters, float), np.asarray(durations, float),
-                   grids=_grids([ph.taus for ph in ocp.phases]))
+                   grids=nonuniform_grids([ph.taus for ph in ocp.phases]))
 
     def to_dict(self, phase_names: Sequence[str]) -> dict[str, Any]:
         out: dict[str, Any] = {
@@ -134,14 +134,14 @@ class Guess:
             phases[n]["states"])) for t, n in zip(times, phase_names, strict=True)]
         g = cls([np.asarray(phases[n]["states"], float) for n in phase_names],
                 [np.asarray(phases[n]["controls"], float) for n in phase_names],
-                np.asarray(d["parameters"], float), durations, grids=_grids(taus))
+                np.asarray(d["parameters"], float), durations, grids=nonuniform_grids(taus))
         if "multipliers" in d:
             g.multipliers = Multipliers.from_dict(d["multipliers"])
             g.layout = str(d.get("layout", ""))
         return g
 
 
-def _grids(taus: Sequence[np.ndarray]) -> list[np.ndarray] | None:
+def nonuniform_grids(taus: Sequence[np.ndarray]) -> list[np.ndarray] | None:
     """``taus`` as :attr:`Guess.grids`: None where every one is uniform (the common case
     stays the plain one)."""
     uniform = all(np.allclose(t, np.linspace(0.0, 1.0, t.shape[0]), rtol=0.0, atol=1e-12)
@@ -168,7 +168,7 @@ def resample(guess: Guess, intervals: Sequence[int],
                                  axis=1))
         taus.append(new)
     return Guess(states, controls, guess.parameters.copy(), guess.durations.copy(),
-                 grids=_grids(taus))
+                 grids=nonuniform_grids(taus))
 
 
 __all__ = ["Guess", "Multipliers", "resample"]

@@ -29,19 +29,18 @@ t0_k = start + T_i tau_k) are linear maps applied afterwards. Second derivatives
 from __future__ import annotations
 
 from concurrent.futures import ThreadPoolExecutor
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from shooting._hessian_core import interval_hessians_core, node_hessians_core
 from shooting.contract import kernel_address, null_kernel
-from shooting.integrate import _phase_grids, _scheme, integrate_intervals
-from shooting.transcription import (
-    EvaluationError,
-    MultipleShooting,
-    _PhaseLayout,
-    _row_bound,
-)
+from shooting.integrate import integrate_intervals, phase_grids, resolve_scheme
+from shooting.nlp import EvaluationError
+from shooting.ocp import row_bound
+
+if TYPE_CHECKING:
+    from shooting.transcription import MultipleShooting, PhaseLayout
 
 
 class BlockHessian:
@@ -161,18 +160,18 @@ class BlockHessian:
             raise EvaluationError("non-finite Hessian")
         return H
 
-    def _deltas(self, lay: _PhaseLayout) -> np.ndarray:
+    def _deltas(self, lay: PhaseLayout) -> np.ndarray:
         """Finite-difference step per z column, in units of the variables' scales."""
         nlp = self.nlp
         nx, nu = lay.nx, nlp.nu
         sc = np.concatenate([
-            _row_bound(lay.phase.state_scale, nx, "state_scale"),
-            np.tile(_row_bound(nlp.ocp.control_scale, nu, "control_scale"), 2),
-            _row_bound(nlp.ocp.parameter_scale, nlp.np, "parameter_scale"),
+            row_bound(lay.phase.state_scale, nx, "state_scale"),
+            np.tile(row_bound(nlp.ocp.control_scale, nu, "control_scale"), 2),
+            row_bound(nlp.ocp.parameter_scale, nlp.np, "parameter_scale"),
             [nlp.ocp.duration_scale / lay.N, nlp.ocp.duration_scale]])
         return self.step * sc
 
-    def _active_z(self, lay: _PhaseLayout) -> np.ndarray:
+    def _active_z(self, lay: PhaseLayout) -> np.ndarray:
         """The z columns worth differencing: not a fixed variable (Ipopt ignores their
         Hessian rows), not t0 of an autonomous system (its derivatives are zero)."""
         nlp = self.nlp
@@ -184,7 +183,7 @@ class BlockHessian:
         keep[-1] = not (lay.system.autonomous or bool(fixed[nlp.tcols[:lay.index + 1]].all()))
         return np.flatnonzero(keep)
 
-    def interval_inputs(self, lay: _PhaseLayout, w: np.ndarray) -> np.ndarray:
+    def interval_inputs(self, lay: PhaseLayout, w: np.ndarray) -> np.ndarray:
         """Every interval's z = [x0 | u0 | u1 | p | h | t0] at w (N, nz)."""
         nlp = self.nlp
         N, nu = lay.N, nlp.nu
@@ -195,7 +194,7 @@ class BlockHessian:
         return np.hstack([S[:-1], U[:-1], U[1:], np.tile(w[nlp.pcols], (N, 1)), H[:, None],
                           T0[:, None]])
 
-    def _interval_blocks(self, lay: _PhaseLayout, w: np.ndarray, lam: np.ndarray,
+    def _interval_blocks(self, lay: PhaseLayout, w: np.ndarray, lam: np.ndarray,
                          omega: float, route: str = "compiled") -> np.ndarray:
         """Hessian blocks (N, L, L) of the intervals' part of the Lagrangian on their NLP
         columns: matching rows, step constraints, the Lagrange integrand (weight omega).
@@ -221,7 +220,7 @@ class BlockHessian:
             self._threads = ThreadPoolExecutor(threads, thread_name_prefix="hessian")
         return self._threads
 
-    def _forward_blocks(self, lay: _PhaseLayout, Z: np.ndarray, lam: np.ndarray,
+    def _forward_blocks(self, lay: PhaseLayout, Z: np.ndarray, lam: np.ndarray,
                         omega: float, active: np.ndarray, delta: np.ndarray) -> np.ndarray:
         N, nz = Z.shape
         na = active.size
@@ -239,7 +238,7 @@ class BlockHessian:
                         0.5 * (Hz + np.transpose(Hz, (0, 2, 1))),
                         Hz + np.transpose(Hz, (0, 2, 1)))
 
-    def _integrate(self, lay: _PhaseLayout, Zc: np.ndarray, copies: int,
+    def _integrate(self, lay: PhaseLayout, Zc: np.ndarray, copies: int,
                    sensitivities: bool, step_sensitivities: bool) -> Any:
         nlp = self.nlp
         opt = nlp.options
@@ -256,7 +255,7 @@ class BlockHessian:
             raise EvaluationError(f"Hessian of phase {lay.phase.name}: {r.message}")
         return r
 
-    def _gradients_forward(self, lay: _PhaseLayout, Zc: np.ndarray, lam: np.ndarray,
+    def _gradients_forward(self, lay: PhaseLayout, Zc: np.ndarray, lam: np.ndarray,
                            omega: float, copies: int) -> np.ndarray:
         """The intervals' Lagrangian gradient (M, nz) at every copy, from the forward
         sensitivities (nz columns per copy; any scheme, adaptive ones included)."""
@@ -284,7 +283,7 @@ class BlockHessian:
         """Hessian blocks (n, L, L) of a node kernel's part of the Lagrangian (a terminal
         cost's, ``mult`` None, weighted by the objective factor ``sigma``)."""
         nlp = self.nlp
-        lay: _PhaseLayout = item["lay"]
+        lay: PhaseLayout = item["lay"]
         nodes = item["nodes"]
         nx, nu, npar = lay.nx, nlp.nu, nlp.np
         ncol = nx + nu + npar + 1
@@ -321,15 +320,15 @@ class _CompiledPhase:
     (:func:`shooting._hessian_core.interval_hessians_core`): kernel addresses, step grids,
     and the step-constraint items with, per constraint, where its multipliers go."""
 
-    def __init__(self, nlp: MultipleShooting, lay: _PhaseLayout) -> None:
+    def __init__(self, nlp: MultipleShooting, lay: PhaseLayout) -> None:
         opt = nlp.options
         self.lay = lay
         self.threads = max(1, int(opt.threads))
         sys_ = lay.system
         self.kernels = np.array([kernel_address(sys_.rhs),
                                  kernel_address(sys_.quad or null_kernel)], dtype=np.int64)
-        self.tab = _scheme(opt.method, 1, None).tab
-        self.grid_flat, self.grid_ptr, _ = _phase_grids(_scheme(opt.method, 1, None),
+        self.tab = resolve_scheme(opt.method, 1, None).tab
+        self.grid_flat, self.grid_ptr, _ = phase_grids(resolve_scheme(opt.method, 1, None),
                                                         lay.steps, None, lay.N, 0)
         steps = [(c, blk_s) for c, _, _, blk_s in lay.path_blocks if blk_s is not None]
         kernels: list = []
@@ -398,7 +397,7 @@ class _CompiledPhase:
 
 
 def _add_rows(out: np.ndarray, rows: np.ndarray, vals: np.ndarray) -> None:
-    """``out[rows[k]] += vals[k]`` for rows in ascending runs (as :meth:`_Samples.flat`
+    """``out[rows[k]] += vals[k]`` for rows in ascending runs (as :meth:`Samples.flat`
     gives them), faster than np.add.at's general path."""
     if rows.size == 0:
         return

@@ -138,7 +138,7 @@ def _remember(cache: dict, key: Any, value: Any) -> None:
     cache[key] = value
 
 
-def _scheme(method: str | Tableau, n_steps: int | None, grid: Any) -> _Scheme:
+def resolve_scheme(method: str | Tableau, n_steps: int | None, grid: Any) -> _Scheme:
     fixed = n_steps is not None or grid is not None
     key = (method.lower() if isinstance(method, str) else id(method), fixed)
     hit = _SCHEMES.get(key)
@@ -235,7 +235,7 @@ def integrate_interval(system: OdeSystem, x0: Any, u0: Any, u1: Any, p: Any, h: 
     p_ = _vec(p, None, "p")
     if not h >= 0.0:
         raise ValueError("duration h must be non-negative")
-    sch = _scheme(method, n_steps, grid)
+    sch = resolve_scheme(method, n_steps, grid)
     g = _grid(n_steps, grid)
     adaptive = sch.adaptive
     cap = int(max_steps) if adaptive else g.shape[0] - 1
@@ -369,11 +369,11 @@ def interval_gradients(system: OdeSystem, x_steps: np.ndarray, U0: Any, U1: Any,
     X = np.ascontiguousarray(x_steps, dtype=float)
     M = X.shape[0]
     U0_, U1_, P_ = _independent_inputs(system, X, "x_steps", (-1, nx), U0, U1, P)
-    sch = _scheme(method, n_steps, None)
+    sch = resolve_scheme(method, n_steps, None)
     if sch.adaptive:
         raise ValueError("interval_gradients needs fixed step counts (n_steps), not an "
                          "adaptive scheme")
-    flat, ptr, cap = _phase_grids(sch, n_steps, None, M, 0)
+    flat, ptr, cap = phase_grids(sch, n_steps, None, M, 0)
     if X.shape[1] < cap + 1:
         raise ValueError(f"x_steps holds {X.shape[1]} states per interval, the grid {cap + 1}")
     nq = system.nquad
@@ -419,8 +419,8 @@ def _batch(core: Any, system: OdeSystem, X0_: np.ndarray, nu: int, npar: int, H:
     N = X0_.shape[0]
     H_ = _vec(H, N, "H")
     T0_ = _vec(T0, N, "T0")
-    sch = _scheme(method, n_steps, grids)
-    flat, ptr, cap = _phase_grids(sch, n_steps, grids, N, max_steps)
+    sch = resolve_scheme(method, n_steps, grids)
+    flat, ptr, cap = phase_grids(sch, n_steps, grids, N, max_steps)
     nz = nx + 2 * nu + npar + 2
     nq = system.nquad
     gk, direction, terminal, me = _guard_args(event, 16)
@@ -461,7 +461,7 @@ def _batch(core: Any, system: OdeSystem, X0_: np.ndarray, nu: int, npar: int, H:
 _PHASE_GRIDS: dict[tuple, tuple[np.ndarray, np.ndarray, int]] = {}
 
 
-def _phase_grids(sch: _Scheme, n_steps: Any, grids: list | None, N: int,
+def phase_grids(sch: _Scheme, n_steps: Any, grids: list | None, N: int,
                  max_steps: int) -> tuple[np.ndarray, np.ndarray, int]:
     """Concatenated grids, their offsets and the step capacity (uniform ones memoized)."""
     per_interval = n_steps is not None and not isinstance(n_steps, int | np.integer)

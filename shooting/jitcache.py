@@ -9,8 +9,9 @@ at the top of its ``__init__.py``, before any of its modules defines a cached fu
     from shooting import jitcache
     jitcache.track(__name__)
 
-(``monoped``, whose import must not pull in the shooting core, loads this file by its path
-instead: it imports nothing from ``shooting``.)
+(``import shooting`` runs nothing else: every name of the package is imported on first
+access, so a model's package keys its cache through this module without pulling in the
+core.)
 
 From then on, in this process, every ``cache=True`` function defined in a project package,
 or in a file of the source tree holding it (tests, benchmarks, scripts), is stamped with
@@ -55,29 +56,8 @@ from functools import cache
 from pathlib import Path
 from typing import Any
 
+from shooting import _numba_compat as _compat  # noqa: E402
 
-def _load_compat() -> Any:
-    """``shooting._numba_compat`` (the numba internals, version-checked), by its path: this
-    file may be loaded where the shooting package must not be imported (monoped's
-    ``__init__``); ``import shooting`` later finds and uses this same module."""
-    import importlib.util
-
-    name = "shooting._numba_compat"
-    module = sys.modules.get(name)
-    if module is None:
-        spec = importlib.util.spec_from_file_location(
-            name, Path(__file__).resolve().with_name("_numba_compat.py"))
-        module = importlib.util.module_from_spec(spec)
-        sys.modules[name] = module
-        try:
-            spec.loader.exec_module(module)
-        except BaseException:
-            del sys.modules[name]
-            raise
-    return module
-
-
-_compat = _load_compat()
 config, AppDirs, CacheLocator = _compat.config, _compat.AppDirs, _compat.CacheLocator
 
 # Bumped when the meaning of the stamp changes.

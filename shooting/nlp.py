@@ -27,7 +27,11 @@ from shooting.guess import Guess, Multipliers
 
 if TYPE_CHECKING:
     from shooting.ocp import Ocp
-    from shooting.transcription import Evaluation, MultipleShooting, ShootingOptions, _PhaseLayout
+    from shooting.transcription import Evaluation, MultipleShooting, PhaseLayout, ShootingOptions
+
+
+class EvaluationError(ArithmeticError):
+    """The NLP functions cannot be evaluated at this point (an integration failed)."""
 
 
 @runtime_checkable
@@ -55,7 +59,7 @@ class Nlp(Protocol):
 
     ocp: Ocp
     options: ShootingOptions
-    layouts: list[_PhaseLayout]
+    layouts: list[PhaseLayout]
     n: int
     m: int
     nnz: int
@@ -165,4 +169,4 @@ class Nlp(Protocol):
         return out
 
 
-__all__ = ["Hessian", "Nlp"]
+__all__ = ["EvaluationError", "Hessian", "Nlp"]

@@ -44,7 +44,7 @@ phase time tau in [0, 1] returning one value per row."""
 INF = np.inf
 
 
-def _row_bound(value: Bound, m: int, what: str) -> np.ndarray:
+def row_bound(value: Bound, m: int, what: str) -> np.ndarray:
     arr = np.asarray(value, dtype=float)
     if arr.ndim == 0:
         return np.full(m, float(arr))
@@ -59,7 +59,7 @@ def _validate(owner: str, m: int, **bounds: Any) -> None:
     the message names the owner and the field (``phase 'slide': final_upper``)."""
     for name, value in bounds.items():
         if value is not None and not callable(value):
-            _row_bound(value, m, f"{owner}: {name}")
+            row_bound(value, m, f"{owner}: {name}")
 
 
 def node_taus(intervals: int, grid: Sequence[float] | None = None) -> np.ndarray:
@@ -72,8 +72,8 @@ def node_taus(intervals: int, grid: Sequence[float] | None = None) -> np.ndarray
 def bound_at(bound: BoundProfile, tau: float, m: int, what: str = "bound") -> np.ndarray:
     """The value of a bound (profile) at normalized phase time ``tau``: (m,)."""
     if callable(bound):
-        return _row_bound(bound(float(tau)), m, what)
-    return _row_bound(bound, m, what)
+        return row_bound(bound(float(tau)), m, what)
+    return row_bound(bound, m, what)
 
 
 @dataclass(frozen=True)

@@ -11,10 +11,10 @@ would still ramp across both halves after a bisection, as wide as before:
 
 * ``control``: the control changes across the interval by more than ``control_change``
   of its range (the span of its bounds where both are finite, else the span it takes in
-  the solution). Where it crosses the middle of that range inside the interval (a
-  switch), the interval is cut just around the crossing, at its fraction -+
-  ``switch_width`` / 2, so that the ramp is a tenth of the interval after one round
-  instead of a third (no crossing: ``pieces`` equal parts);
+  the solution). Where it jumps from near one end of that range to near the other (a
+  switch), the interval is cut just around the point where it crosses the middle, at its
+  fraction -+ ``switch_width`` / 2, so that the ramp is a tenth of the interval after one
+  round instead of a third (otherwise: ``pieces`` equal parts);
 * ``bound``: a control bound is active at one end of the interval and not at the other
   (the control leaves or reaches it inside);
 * ``extremum``: the control's slope changes sign at a node of the interval, with the
@@ -54,7 +54,7 @@ from shooting.guess import Guess, resample
 from shooting.hybrid import ControlGrid, HybridSolution, control_at
 from shooting.ocp import Ocp, bound_at
 from shooting.result import Result
-from shooting.transcription import MultipleShooting, _row_bound
+from shooting.transcription import MultipleShooting, row_bound
 
 
 @dataclass(frozen=True)
@@ -90,12 +90,12 @@ def regrid(nlp: MultipleShooting, solution: Guess, options: RegridOptions | None
     ``simulation`` is the certificate's re-simulation (``certify(...).simulation``)."""
     opt = options or RegridOptions()
     ocp = nlp.ocp
-    lo = _row_bound(ocp.control_lower, nlp.nu, "control_lower")
-    hi = _row_bound(ocp.control_upper, nlp.nu, "control_upper")
+    lo = row_bound(ocp.control_lower, nlp.nu, "control_lower")
+    hi = row_bound(ocp.control_upper, nlp.nu, "control_upper")
     U_all = np.vstack(solution.controls)
     span = np.where(np.isfinite(lo) & np.isfinite(hi), hi - lo,
                     U_all.max(axis=0) - U_all.min(axis=0))
-    span = np.where(span > 0.0, span, _row_bound(ocp.control_scale, nlp.nu, "control_scale"))
+    span = np.where(span > 0.0, span, row_bound(ocp.control_scale, nlp.nu, "control_scale"))
     bounded = np.isfinite(lo) & np.isfinite(hi)
     level = 0.5 * (U_all.max(axis=0) + U_all.min(axis=0))
     level[bounded] = 0.5 * (lo[bounded] + hi[bounded])
@@ -210,12 +210,12 @@ def coarsen(nlp: MultipleShooting, solution: Guess, finest: Sequence[float],
     spacing). Every other node stays, so a coarsened grid keeps its resolved switches."""
     opt = options or RegridOptions()
     marked = regrid(nlp, solution, replace(opt, curvature=0.0), simulation)
-    lo = _row_bound(nlp.ocp.control_lower, nlp.nu, "control_lower")
-    hi = _row_bound(nlp.ocp.control_upper, nlp.nu, "control_upper")
+    lo = row_bound(nlp.ocp.control_lower, nlp.nu, "control_lower")
+    hi = row_bound(nlp.ocp.control_upper, nlp.nu, "control_upper")
     U_all = np.vstack(solution.controls)
     span = np.where(np.isfinite(lo) & np.isfinite(hi), hi - lo,
                     U_all.max(axis=0) - U_all.min(axis=0))
-    span = np.where(span > 0.0, span, _row_bound(nlp.ocp.control_scale, nlp.nu,
+    span = np.where(span > 0.0, span, row_bound(nlp.ocp.control_scale, nlp.nu,
                                                  "control_scale"))
     out = []
     for i, taus in enumerate(solution.taus(j) for j in range(len(solution.states))):
@@ -286,14 +286,18 @@ def _control_marks(U: np.ndarray, lo: np.ndarray, hi: np.ndarray, span: np.ndarr
 
 def _crossings(U: np.ndarray, level: np.ndarray, span: np.ndarray) -> np.ndarray:
     """Per interval (N,) where the control that changes most across it (relative to its
-    span) crosses its mid-level, as a fraction of the interval; NaN where it does not."""
+    span) crosses its mid-level, as a fraction of the interval, where it jumps from near
+    one end of its range to near the other (a switch: both end values within a tenth of
+    the range of its extremes); NaN elsewhere (a steep but smooth control is no switch)."""
     dU = np.diff(U, axis=0) / span
     j = np.argmax(np.abs(dU), axis=1)
     k = np.arange(U.shape[0] - 1)
     a, b = U[k, j] - level[j], U[k + 1, j] - level[j]
+    far = 0.4 * span[j]
     with np.errstate(divide="ignore", invalid="ignore"):
         f = a / (a - b)
-    return np.where((a * b < 0.0) & np.isfinite(f), f, np.nan)
+    switch = (a * b < 0.0) & (np.abs(a) >= far) & (np.abs(b) >= far) & np.isfinite(f)
+    return np.where(switch, f, np.nan)
 
 
 def _path_marks(nlp: MultipleShooting, solution: Guess, i: int, opt: RegridOptions,
@@ -324,7 +328,7 @@ def _path_marks(nlp: MultipleShooting, solution: Guess, i: int, opt: RegridOptio
         g = out[:, c.rows]
         glo = np.array([bound_at(c.lower, s, c.m, c.name) for s in tau.ravel()])
         ghi = np.array([bound_at(c.upper, s, c.m, c.name) for s in tau.ravel()])
-        margin = np.minimum(g - glo, ghi - g) / _row_bound(c.scale, c.m, c.name)
+        margin = np.minimum(g - glo, ghi - g) / row_bound(c.scale, c.m, c.name)
         margin = margin.reshape(N, frac.size, c.m)
         active = margin <= opt.active_tolerance
         changes = active.any(axis=1) & ~active.all(axis=1)

@@ -41,14 +41,10 @@ import numpy as np
 from shooting import check
 from shooting._points import evaluate_points
 from shooting.contract import kernel_address
-from shooting.guess import Guess, _grids
+from shooting.guess import Guess, nonuniform_grids
 from shooting.integrate import OdeSystem, integrate_phase
-from shooting.nlp import Hessian, Nlp
-from shooting.ocp import INF, Ocp, OcpPhase, PathConstraint, _row_bound, bound_at
-
-
-class EvaluationError(ArithmeticError):
-    """The NLP functions cannot be evaluated at this point (an integration failed)."""
+from shooting.nlp import EvaluationError, Hessian, Nlp
+from shooting.ocp import INF, Ocp, OcpPhase, PathConstraint, bound_at, row_bound
 
 
 @dataclass(frozen=True)
@@ -102,7 +98,7 @@ class ShootingOptions:
 
 
 @dataclass
-class _Block:
+class Block:
     """A family of constraint rows whose Jacobian is a stack of dense blocks."""
 
     name: str
@@ -112,7 +108,7 @@ class _Block:
 
 
 @dataclass
-class _PhaseLayout:
+class PhaseLayout:
     index: int
     phase: OcpPhase
     system: OdeSystem               # with the Lagrange integrand as its quadrature
@@ -128,12 +124,12 @@ class _PhaseLayout:
     interval_tcoef: np.ndarray      # (N, 2, i + 1) d (h, t0_k) / d T_j
     path_nodes: list[np.ndarray] = field(default_factory=list)
     steps: np.ndarray | None = None  # (N,) fixed steps of each interval (None: error-controlled)
-    samples: _Samples | None = None   # where the constraints on the steps hold
+    samples: Samples | None = None   # where the constraints on the steps hold
     # filled by the constraint layout
-    matching: _Block | None = None
+    matching: Block | None = None
     matching_dense: int = 0
-    linkage: _Block | None = None
-    switching: _Block | None = None
+    linkage: Block | None = None
+    switching: Block | None = None
     path_blocks: list[tuple] = field(default_factory=list)
 
     @property
@@ -168,9 +164,9 @@ class _PhaseLayout:
         return self.taus[interval] + np.diff(self.taus)[interval] * fraction
 
 
-def _time_coefficients(ph: OcpPhase) -> tuple[np.ndarray, np.ndarray]:
+def time_coefficients(ph: OcpPhase) -> tuple[np.ndarray, np.ndarray]:
     """d h_k / d T_i (N,) and d t_k / d T_i (N + 1,) of a phase's own duration (a uniform
-    grid's as 1 / N and k / N: see :meth:`_PhaseLayout.interval_times`)."""
+    grid's as 1 / N and k / N: see :meth:`PhaseLayout.interval_times`)."""
     if ph.grid is None:
         return np.full(ph.intervals, 1.0 / ph.intervals), \
             np.arange(ph.intervals + 1) / ph.intervals
@@ -266,12 +262,12 @@ class MultipleShooting(Nlp):
         self.tcols = off + np.arange(self.nph)
         off += self.nph
         self.n = off
-        self.layouts: list[_PhaseLayout] = []
+        self.layouts: list[PhaseLayout] = []
         for i, ph in enumerate(ocp.phases):
             N = ph.intervals
             ucols = self.uoff + gidx[i][:, None] * nu + np.arange(nu)[None, :]
             taus = ph.taus
-            dh, dt = _time_coefficients(ph)
+            dh, dt = time_coefficients(ph)
             ones = np.ones((N + 1, i))
             node_tcoef = np.hstack([ones, dt[:, None]])
             node_cols = np.hstack([x_blocks[i], ucols, np.tile(self.pcols, (N + 1, 1)),
@@ -286,10 +282,10 @@ class MultipleShooting(Nlp):
             system = OdeSystem(ph.system.rhs, ph.nx, nu, data=ph.system.data,
                                quad=ph.lagrange, nquad=0 if ph.lagrange is None else 1,
                                name=ph.name, autonomous=ph.system.autonomous)
-            lay = _PhaseLayout(i, ph, system, N, ph.nx, x_blocks[i], gidx[i], ucols,
+            lay = PhaseLayout(i, ph, system, N, ph.nx, x_blocks[i], gidx[i], ucols,
                                taus, node_cols, interval_cols, node_tcoef, itc,
                                steps=_interval_steps(self.phase_steps(i), N, ph.name))
-            lay.samples = _Samples.of(lay.steps, self._per_phase(
+            lay.samples = Samples.of(lay.steps, self._per_phase(
                 self.options.path_samples, i, "path_samples"), self.options.path_stride)
             for c in ph.path:
                 nodes = range(N + 1) if c.nodes is None else c.nodes
@@ -323,20 +319,20 @@ class MultipleShooting(Nlp):
         hi = np.full(self.n, INF)
         for lay in self.layouts:
             ph = lay.phase
-            lo[lay.xcols] = _row_bound(ph.state_lower, lay.nx, f"{ph.name}.state_lower")
-            hi[lay.xcols] = _row_bound(ph.state_upper, lay.nx, f"{ph.name}.state_upper")
+            lo[lay.xcols] = row_bound(ph.state_lower, lay.nx, f"{ph.name}.state_lower")
+            hi[lay.xcols] = row_bound(ph.state_upper, lay.nx, f"{ph.name}.state_upper")
             for node, blo, bhi in ((0, ph.initial_lower, ph.initial_upper),
                                    (lay.N, ph.final_lower, ph.final_upper)):
                 cols = lay.xcols[node]
                 if blo is not None:
-                    lo[cols] = np.maximum(lo[cols], _row_bound(blo, lay.nx, ph.name))
+                    lo[cols] = np.maximum(lo[cols], row_bound(blo, lay.nx, ph.name))
                 if bhi is not None:
-                    hi[cols] = np.minimum(hi[cols], _row_bound(bhi, lay.nx, ph.name))
+                    hi[cols] = np.minimum(hi[cols], row_bound(bhi, lay.nx, ph.name))
         uc = self.uoff + np.arange(self.n_controls * self.nu).reshape(-1, self.nu)
-        lo[uc] = _row_bound(ocp.control_lower, self.nu, "control_lower")
-        hi[uc] = _row_bound(ocp.control_upper, self.nu, "control_upper")
-        lo[self.pcols] = _row_bound(ocp.parameter_lower, self.np, "parameter_lower")
-        hi[self.pcols] = _row_bound(ocp.parameter_upper, self.np, "parameter_upper")
+        lo[uc] = row_bound(ocp.control_lower, self.nu, "control_lower")
+        hi[uc] = row_bound(ocp.control_upper, self.nu, "control_upper")
+        lo[self.pcols] = row_bound(ocp.parameter_lower, self.np, "parameter_lower")
+        hi[self.pcols] = row_bound(ocp.parameter_upper, self.np, "parameter_upper")
         for lay in self.layouts:
             lo[self.tcols[lay.index]], hi[self.tcols[lay.index]] = lay.phase.duration
         bad = np.flatnonzero(lo > hi)
@@ -347,10 +343,10 @@ class MultipleShooting(Nlp):
     def _variable_scale(self) -> np.ndarray:
         sc = np.ones(self.n)
         for lay in self.layouts:
-            sc[lay.xcols] = _row_bound(lay.phase.state_scale, lay.nx, "state_scale")
+            sc[lay.xcols] = row_bound(lay.phase.state_scale, lay.nx, "state_scale")
         uc = self.uoff + np.arange(self.n_controls * self.nu).reshape(-1, self.nu)
-        sc[uc] = _row_bound(self.ocp.control_scale, self.nu, "control_scale")
-        sc[self.pcols] = _row_bound(self.ocp.parameter_scale, self.np, "parameter_scale")
+        sc[uc] = row_bound(self.ocp.control_scale, self.nu, "control_scale")
+        sc[self.pcols] = row_bound(self.ocp.parameter_scale, self.np, "parameter_scale")
         sc[self.tcols] = self.ocp.duration_scale
         if not np.all(sc > 0.0):
             raise ValueError("scales must be positive")
@@ -401,14 +397,14 @@ class MultipleShooting(Nlp):
         cl: list[np.ndarray] = []
         cu: list[np.ndarray] = []
         gscale: list[np.ndarray] = []
-        self.blocks: list[_Block] = []
+        self.blocks: list[Block] = []
         self.row_names: list[str] = []
         state = {"m": 0, "nnz": 0}
 
         def add(name: str, n_rows: int, r: np.ndarray, c: np.ndarray, lo: np.ndarray,
                 hi: np.ndarray, scale: np.ndarray, names: list[str],
-                shape: tuple[int, ...] = ()) -> _Block:
-            blk = _Block(name, slice(state["m"], state["m"] + n_rows),
+                shape: tuple[int, ...] = ()) -> Block:
+            blk = Block(name, slice(state["m"], state["m"] + n_rows),
                          slice(state["nnz"], state["nnz"] + r.size), shape)
             rows.append(state["m"] + r.ravel())
             cols.append(c.ravel())
@@ -431,7 +427,7 @@ class MultipleShooting(Nlp):
         self._const: list[tuple[slice, np.ndarray]] = []
         for lay in self.layouts:
             ph, N, nx = lay.phase, lay.N, lay.nx
-            sscale = _row_bound(ph.state_scale, nx, "state_scale")
+            sscale = row_bound(ph.state_scale, nx, "state_scale")
             # matching: x_end(node k) - node k+1 = 0
             r, c = dense(N, nx, lay.interval_cols)
             ri = np.arange(N * nx)
@@ -449,7 +445,7 @@ class MultipleShooting(Nlp):
         for lay in self.layouts[:-1]:
             nxt = self.layouts[lay.index + 1]
             nx1 = nxt.nx
-            sscale = _row_bound(nxt.phase.state_scale, nx1, "state_scale")
+            sscale = row_bound(nxt.phase.state_scale, nx1, "state_scale")
             names = [f"{lay.phase.name}->{nxt.phase.name}.linkage[{j}]" for j in range(nx1)]
             eye = np.arange(nx1)
             if lay.phase.jump is None:
@@ -481,7 +477,7 @@ class MultipleShooting(Nlp):
             for c, nodes in zip(ph.path, lay.path_nodes, strict=True):
                 m = c.m
                 rn = c.names()
-                scale = _row_bound(c.scale, m, f"{c.name}.scale")
+                scale = row_bound(c.scale, m, f"{c.name}.scale")
                 if nodes.size:
                     r, cc = dense(nodes.size, m, lay.node_cols[nodes])
                     lo = np.concatenate([bound_at(c.lower, lay.node_times(1.0, 0.0, k), m, c.name)
@@ -516,8 +512,8 @@ class MultipleShooting(Nlp):
             lay = self.layouts[self.ocp.phase_index(pc.phase)]
             node = pc.node % (lay.N + 1)
             r, c = dense(1, pc.m, lay.node_cols[node:node + 1])
-            blk = add(f"point.{pc.name}", pc.m, r, c, _row_bound(pc.lower, pc.m, pc.name),
-                      _row_bound(pc.upper, pc.m, pc.name), _row_bound(pc.scale, pc.m,
+            blk = add(f"point.{pc.name}", pc.m, r, c, row_bound(pc.lower, pc.m, pc.name),
+                      row_bound(pc.upper, pc.m, pc.name), row_bound(pc.scale, pc.m,
                                                                        pc.name),
                       [f"{pc.name}[{j}]" for j in pc.rows], (1, pc.m, lay.node_cols.shape[1]))
             self.point_blocks.append((pc, lay, node, blk))
@@ -526,14 +522,14 @@ class MultipleShooting(Nlp):
             first, last = self.layouts[0], self.layouts[-1]
             idx = np.arange(first.nx) if self.ocp.periodic_states is None else \
                 np.asarray(self.ocp.periodic_states, dtype=np.int64)
-            d = _row_bound(self.ocp.periodic_shift, first.nx, "periodic_shift")[idx]
+            d = row_bound(self.ocp.periodic_shift, first.nx, "periodic_shift")[idx]
             k = idx.size
             rr = np.arange(k)
             r_all = np.concatenate([rr, rr, np.repeat(rr, self.nph)])
             c_all = np.concatenate([last.xcols[-1][idx], first.xcols[0][idx],
                                     np.tile(self.tcols, k)])
             vals = np.concatenate([np.ones(k), -np.ones(k), np.repeat(-d, self.nph)])
-            sscale = _row_bound(first.phase.state_scale, first.nx, "state_scale")[idx]
+            sscale = row_bound(first.phase.state_scale, first.nx, "state_scale")[idx]
             blk = add("periodicity", k, r_all, c_all, np.zeros(k), np.zeros(k), sscale,
                       [f"periodicity[{j}]" for j in idx])
             self._const.append((blk.jac, vals))
@@ -578,7 +574,8 @@ class MultipleShooting(Nlp):
         """The guess (solution) a point stands for."""
         return Guess([w[lay.xcols].copy() for lay in self.layouts],
                      [w[lay.ucols].copy() for lay in self.layouts], w[self.pcols].copy(),
-                     w[self.tcols].copy(), grids=_grids([lay.taus for lay in self.layouts]))
+                     w[self.tcols].copy(),
+                     grids=nonuniform_grids([lay.taus for lay in self.layouts]))
 
     def set_proximal(self, reference: Guess | None, states: float = 0.0, controls: float = 0.0,
                      parameters: float = 0.0, durations: float = 0.0) -> None:
@@ -820,7 +817,7 @@ class MultipleShooting(Nlp):
         sign = self.ocp.sign
         return sign * f, (sign * grad if want else None)
 
-    def _interval_local(self, lay: _PhaseLayout, R: np.ndarray,
+    def _interval_local(self, lay: PhaseLayout, R: np.ndarray,
                         intervals: np.ndarray | None = None) -> np.ndarray:
         """d/dz blocks (n, m, nz), z = [x0 | u0 | u1 | p | h | t0], of the intervals
         ``intervals`` (default: each of the phase's, in order) on their NLP columns (n, m,
@@ -830,12 +827,12 @@ class MultipleShooting(Nlp):
         return np.concatenate([R[:, :, :k], np.einsum("nmc,ncj->nmj", R[:, :, k:], tc)],
                               axis=2)
 
-    def _node_local(self, lay: _PhaseLayout, J: np.ndarray, nodes: np.ndarray) -> np.ndarray:
+    def _node_local(self, lay: PhaseLayout, J: np.ndarray, nodes: np.ndarray) -> np.ndarray:
         """Kernel Jacobians (n, m, nx + nu + np + 1) at nodes on the NLP columns of a node."""
         return np.concatenate([J[:, :, :-1], J[:, :, -1:] * lay.node_tcoef[nodes][:, None, :]],
                               axis=2)
 
-    def _step_constraint(self, lay: _PhaseLayout, c: PathConstraint, r: Any, U: np.ndarray,
+    def _step_constraint(self, lay: PhaseLayout, c: PathConstraint, r: Any, U: np.ndarray,
                          p: np.ndarray, want: bool, g: np.ndarray, jac: np.ndarray | None,
                          blk: Any, memo: dict | None = None) -> None:
         """A path constraint at the sampled interior steps of every interval."""
@@ -844,7 +841,7 @@ class MultipleShooting(Nlp):
         if want:
             jac[blk.jac] = self._interval_local(lay, R, lay.samples.interval).ravel()
 
-    def step_values(self, lay: _PhaseLayout, c: PathConstraint, r: Any, U0: np.ndarray,
+    def step_values(self, lay: PhaseLayout, c: PathConstraint, r: Any, U0: np.ndarray,
                     U1: np.ndarray, p: np.ndarray, want: bool,
                     intervals: np.ndarray | None = None,
                     memo: dict | None = None) -> tuple[np.ndarray, np.ndarray | None]:
@@ -853,7 +850,7 @@ class MultipleShooting(Nlp):
         the phase's interval ``intervals[i]``, by default row i), each with its control
         going U0 -> U1 and parameters p (np,) or (n, np): values (K, m) and their
         derivatives w.r.t. the rows' z = [x0 | u0 | u1 | p | h | t0], one per sample of
-        every row, in the order of :meth:`_Samples.flat`. ``memo`` (a dict, one per
+        every row, in the order of :meth:`Samples.flat`. ``memo`` (a dict, one per
         result r) shares the kernel's evaluation between constraints on the same kernel."""
         out, J, rows, idx, _, s = self.step_kernel(lay, c, r, U0, U1, p, want, intervals,
                                                    memo)
@@ -861,7 +858,7 @@ class MultipleShooting(Nlp):
             return out, None
         return out, step_z(J, s, lay.nx, self.nu, r.jac_steps[rows, idx])
 
-    def step_kernel(self, lay: _PhaseLayout, c: PathConstraint, r: Any, U0: np.ndarray,
+    def step_kernel(self, lay: PhaseLayout, c: PathConstraint, r: Any, U0: np.ndarray,
                     U1: np.ndarray, p: np.ndarray, want: bool,
                     intervals: np.ndarray | None = None,
                     memo: dict | None = None) -> tuple[np.ndarray, ...]:
@@ -953,7 +950,7 @@ def _interval_steps(n_steps: int | tuple[int, ...] | None, N: int,
 
 
 @dataclass(frozen=True)
-class _Samples:
+class Samples:
     """The interior integrator steps of a phase where its step constraints hold, as flat
     arrays over the samples (interval by interval): ``interval``, ``step`` (its index in
     the interval, 1 .. n_k - 1), ``ordinal`` (1, 2, ... within the interval); ``counts``
@@ -971,7 +968,7 @@ class _Samples:
 
     @classmethod
     def of(cls, steps: np.ndarray | None, samples: int | None,
-           stride: int | None) -> _Samples | None:
+           stride: int | None) -> Samples | None:
         """Per interval of ``steps`` (N,) counts: every interior step (``samples`` None),
         or at least ``samples`` of them and at least one every ``stride`` steps, spread
         evenly (the nearest steps)."""

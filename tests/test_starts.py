@@ -108,7 +108,7 @@ def test_first_certified_stops_the_multi_start_at_its_first_certified_start(scri
 
 
 def _stand_in_attempts(monkeypatch, outcomes):
-    """`_solve_stage` replaced: the warm / restart solve of a stage ends with the given
+    """`solve_stage` replaced: the warm / restart solve of a stage ends with the given
     (success, objective); records which guesses it was handed."""
     import monoped.homotopy as mh
 
@@ -125,7 +125,7 @@ def _stand_in_attempts(monkeypatch, outcomes):
         return mh._Attempt(label, result, nlp, shoot, 10, 0, 0.0,
                            {"first_evaluation": 0.0, "evaluation": 0.0, "ipopt": 0.0}, 0.1)
 
-    monkeypatch.setattr(mh, "_solve_stage", solve_stage)
+    monkeypatch.setattr(mh, "solve_stage", solve_stage)
     monkeypatch.setattr(mh, "stage_spec", lambda base, stage, guess: base)
     return seen
 
@@ -158,7 +158,7 @@ def test_a_restart_stage_goes_on_from_the_better_of_warm_and_afresh(monkeypatch,
 
 @pytest.fixture
 def per_stage(monkeypatch):
-    """`_solve_stage` replaced: stage NAME ends with status STATUS[NAME] and constraint
+    """`solve_stage` replaced: stage NAME ends with status STATUS[NAME] and constraint
     violation VIOLATION.get(NAME, 1e-7) (an objective of 1); records the stages solved."""
     import monoped.homotopy as mh
 
@@ -176,7 +176,7 @@ def per_stage(monkeypatch):
         return mh._Attempt(label, result, nlp, shoot, 500, 0, 0.0,
                            {"first_evaluation": 0.0, "evaluation": 0.0, "ipopt": 0.0}, 0.1)
 
-    monkeypatch.setattr(mh, "_solve_stage", solve_stage)
+    monkeypatch.setattr(mh, "solve_stage", solve_stage)
     monkeypatch.setattr(mh, "stage_spec", lambda base, stage, guess: base)
     cfg = config_from_dict({})
     model = ms.build_model(cfg)
@@ -253,7 +253,7 @@ def test_a_warm_start_rebuilds_its_nlp_only_for_its_own_scheme():
 
 def test_a_re_solve_on_a_finer_discretization_starts_warm_on_the_solutions_barrier(
         monkeypatch):
-    """`_solve_stage`'s re-solve on more steps (and `run_homotopy(resolve_of=...)`, the
+    """`solve_stage`'s re-solve on more steps (and `run_homotopy(resolve_of=...)`, the
     certificate's re-solve) hands Ipopt the solution's multipliers carried over to the
     new NLP, with mu_init the barrier parameter the solution ended on; the stage's first
     solve from another stage's solution starts at `warm_start_mu`. Ipopt is a stand-in."""
