@@ -40,9 +40,9 @@ from shooting.transcription import MultipleShooting, ShootingOptions, phase_step
 
 Physics = Callable[[Guess, Result], dict[str, Any]]
 
-
+# the certificate's checks a finer discretization (more steps, samples or nodes) can pass
 REFINABLE = ("node_states", "sections", "path_constraints", "state_bounds",
-              "switching_times")
+             "switching_times")
 
 
 def finer_discretization(nlp: Nlp, cert: Result | None) -> ShootingOptions | None:

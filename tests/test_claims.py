@@ -37,7 +37,7 @@ PAPER_LIKE = {
 }
 
 
-def write_study(folder, cots, settings=None, sensitivities=None):
+def write_study(folder, cots, settings=None, sensitivities=None, errors=None):
     """A study folder: one certified index row per (configuration, cost, v) of ``cots``
     (losses: damping 70 %, negative work 20 %, collision 10 % of the COT), the resolved
     config with ``settings`` (dotted keys) and, per point, result.json sensitivities."""
@@ -50,7 +50,8 @@ def write_study(folder, cots, settings=None, sensitivities=None):
                              "status": "Solve_Succeeded", "certified": 1, "cot": cot,
                              "damping_hip": 0.3 * cot, "damping_leg": 0.4 * cot,
                              "negative_work_hip": 0.1 * cot, "negative_work_leg": 0.1 * cot,
-                             "collision": 0.1 * cot})
+                             "collision": 0.1 * cot,
+                             "discretization_error": (errors or {}).get((conf, cost, v))})
     raw = config_to_dict(Config())
     for key, value in (settings or {}).items():
         node = raw
@@ -323,3 +324,26 @@ def test_the_section_leads_with_what_is_not_reproduced(tmp_path):
         (line.split("**")[1] for line in lead),
         key=["Not reproduced", "In part", "Reproduced"].index)
     assert "| claim | quantity | the paper | ours (base) |" in table
+
+
+def test_a_gap_within_the_points_error_bars_is_a_tie(tmp_path):
+    """Gaps carry error bars (the two COTs' discretization_error, to first order
+    (1 + gap) (e_a + e_b)): SEA/PEA 0.4 % above PEA/SEA at 1.025 is a tie when each COT
+    is uncertain by 0.3 %, a sign without error bars; the ranking "optimal over most
+    speeds" counts a speed whose runner-up is within the bars as a tie, not a win."""
+    cots = {("PEA/SEA", PMW, 1.025): 0.2, ("SEA/PEA", PMW, 1.025): 0.2008,
+            ("PEA/SEA", PMW, 0.925): 0.19, ("SEA/PEA", PMW, 0.925): 0.25}
+    errors = {k: 3e-3 for k in cots}
+    write_study(tmp_path / "bars", cots, errors=errors)
+    write_study(tmp_path / "none", cots)
+    bars, none = Study.read(tmp_path / "bars"), Study.read(tmp_path / "none")
+    from monoped.claims import Gap
+
+    gap = Gap(PMW, 1.025, "SEA/PEA", "PEA/SEA")
+    assert gap.value(bars) == pytest.approx(0.4)
+    assert gap.error(bars) == pytest.approx(100 * 1.004 * 6e-3)
+    assert gap_verdict(gap.value(bars), 13.86, error=gap.error(bars)) == "tie"
+    assert gap_verdict(gap.value(none), 13.86, error=gap.error(none)) == "sign"
+    most = CLAIMS[0].measure
+    assert most(bars) == ("1/2 speeds (tie 1)", "no")
+    assert most(none) == ("2/2 speeds", "yes")
