@@ -40,6 +40,7 @@ BENCHMARKS: dict[str, list[str]] = {
     "compile_time": [],
     "solve": ["--skip-hessian"],
     "convergence": [],
+    "iteration": [],
     "scaling": [],
     "study": [],
     "configurations": ["--velocities", "1.025", "--jobs", "2"],
