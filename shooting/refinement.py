@@ -303,17 +303,15 @@ def solve_refined(ocp: Ocp, guess: Guess, options: ShootingOptions | None = None
                              max_rounds=max(rounds, 1),
                              regrid=regrid_options or RegridOptions(), floor=1.0,
                              require_certificate=bool(rounds))
-    first = (nlp, res, cert)
-    nlp, res2, cert2, record = refine(nlp.lifted, res, build, resolve, measure, ropt,
-                                      float(res.objective), cert)
+    _, refined, refined_cert, record = refine(nlp.lifted, res, build, resolve, measure, ropt,
+                                              float(res.objective), cert)
     if rounds:
-        res, cert, error = res2, cert2, record.error
+        res, cert, error = refined, refined_cert, record.error
     else:
         # the coarse optimum's own distance: its change to the bisected grid's, over 1 - r
         values = [rd["value"] for rd in record.rounds if rd["accepted"]]
         error = math.inf if len(values) < 2 else \
             2.0 * abs(values[0] - values[1]) / max(abs(values[0]), 1.0)
-        res, cert = first[1], first[2]
     res["rounds"] = record.rounds
     res["refinement"] = record.reason
     res["discretization_error"] = _finite(error)
