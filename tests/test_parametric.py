@@ -125,6 +125,95 @@ def test_periodic_shift_and_drag_derivatives_are_analytic(transcription):
         np.testing.assert_allclose(s.dw[:, k], dw, atol=1e-5 * max(1.0, np.abs(dw).max()))
 
 
+# -- the full primal-dual tangent against re-solves ------------------------------------------
+#
+# Two problems with the velocity and a model parameter (the drag c, in the dynamics' data),
+# theta = (V, c), whose optima have bounds strongly active that move with both:
+# * the periodic cruise with a free duration T in [1.5, 3]: J* = c^2 V^2 T is least at the
+#   lower bound T = 1.5, whose multiplier c^2 V^2 (up to the discretization) moves with
+#   V and c; V enters the periodicity rows as the shift V T, so their Jacobian's T
+#   column is -V (the monoped's velocity enters so: x(T) = x(0) + v T, T free);
+# * the sprint: rest to rest over V T in T = 1 with drag, the control held in
+#   [-7, 7]: it saturates at the start (upper bound) and at the end (lower bound), by
+#   amounts that move with V (the final-state bound) and c (the dynamics, so the matching
+#   rows' Jacobian).
+# Each tangent (dw, dlambda, dz_L, dz_U) is compared with central differences of the
+# optimum re-solved at theta +- h (fixed variables aside: Ipopt treats them as parameters
+# and reports no multiplier of theirs). A wrong sign of the lower-bound multipliers'
+# tangent, or the theta-derivative of J^T lambda left out of the right-hand side, each
+# puts errors of the size of the tangent itself into these comparisons.
+
+def cruise_free_duration(theta, transcription="lifted"):
+    V, c = theta
+    phase = OcpPhase("cruise", double_integrator(drag=c), 6, (1.5, 3.0),
+                     initial_lower=[0, -np.inf], initial_upper=[0, np.inf],
+                     lagrange=effort_quad)
+    ocp = Ocp([phase], nu=1, np=0, periodic=True, periodic_shift=[V, 0.0],
+              periodic_controls=True)
+    return transcribe(ocp, ShootingOptions("rk4", 8, transcription=transcription))
+
+
+def sprint(theta, transcription="lifted", u_max=7.0):
+    V, c = theta
+    phase = OcpPhase("sprint", double_integrator(drag=c), N, (1.0, 1.0),
+                     initial_lower=[0, 0], initial_upper=[0, 0], final_lower=[V, 0],
+                     final_upper=[V, 0], lagrange=effort_quad)
+    ocp = Ocp([phase], nu=1, np=0, control_lower=-u_max, control_upper=u_max)
+    return transcribe(ocp, ShootingOptions("rk4", 3, transcription=transcription))
+
+
+def resolved_tangent(make, theta, k, T, h=1e-4):
+    """Central differences of the re-solved optimum in theta_k: (dw, dlambda, dz_L, dz_U)."""
+    sides = []
+    for s in (1.0, -1.0):
+        t = np.array(theta, float)
+        t[k] += s * h * max(1.0, abs(theta[k]))
+        r = solved(make(t), T)
+        m = r.solution.multipliers
+        sides.append((r.w, m.constraints, m.lower, m.upper))
+    step = 2 * h * max(1.0, abs(theta[k]))
+    return [(a - b) / step for a, b in zip(*sides, strict=True)]
+
+
+@pytest.mark.parametrize(("make", "theta", "T", "lower", "upper"), [
+    (cruise_free_duration, (1.3, 0.7), 2.0, ["lower:T.cruise"], []),
+    (sprint, (1.5, 0.7), 1.0, ["lower:u[7][0]", "lower:u[8][0]"],
+     ["upper:u[0][0]", "upper:u[1][0]", "upper:u[2][0]"]),
+])
+@TRANSCRIPTIONS
+def test_the_full_tangent_matches_resolves_for_a_velocity_and_a_model_parameter(
+        make, theta, T, lower, upper, transcription):
+    """dw*/dtheta and the tangents of the constraint, lower- and upper-bound multipliers,
+    for the velocity V and the drag c, equal central differences of re-solves (to 1e-5
+    of each tangent's size; they agree to about 1e-8)."""
+    theta = np.array(theta)
+
+    def build(t):
+        return make(t, transcription)
+
+    nlp = build(theta)
+    r = solved(nlp, T)
+    s = parametric_sensitivity(nlp, r.w, r.solution.multipliers, build, theta, ("V", "c"))
+    assert s.second_order and s.weakly_active_names() == []
+    held = s.active_names()
+    if transcription == "lifted":          # the condensed NLP names its variables as it has
+        assert held == [*lower, *upper]
+    free = nlp.lower != nlp.upper
+    for k in range(2):
+        dw, dlam, dzl, dzu = resolved_tangent(build, theta, k, T)
+        for name, ours, theirs in (
+                ("dw", s.dw[:, k], dw),
+                ("dlambda", s.dmultipliers.constraints[:, k], dlam),
+                ("dz_L", s.dmultipliers.lower[free, k], dzl[free]),
+                ("dz_U", s.dmultipliers.upper[free, k], dzu[free])):
+            size = max(np.abs(theirs).max(), 1e-3)
+            assert np.abs(ours - theirs).max() <= 1e-5 * size, (name, k, ours, theirs)
+        # the held bounds' multipliers do move: the comparison is not of zeros
+        for held_here, dz in ((lower, dzl), (upper, dzu)):
+            if held_here:
+                assert np.abs(dz[free]).max() > 0.1
+
+
 def test_multipliers_follow_ipopts_sign_convention():
     """grad f + J^T lambda - z_L + z_U = 0 with cyipopt's mult_g; the other sign of lambda
     leaves a residual of the size of the gradient."""
