@@ -1,20 +1,22 @@
 """monoped-opt: the monoped model (MODEL.md) and its optimal-control study."""
 
-# ruff: noqa: E402  (the cache is keyed before any module below defines a cached function)
 import importlib
 
-# shooting's package imports nothing but its cache's keying (every name of it is lazy), so
-# ``from monoped import Monoped`` stays light
-from shooting import jitcache
 
-jitcache.track(__name__)
+def _track_cache() -> None:
+    """Key monoped's numba cache on its sources and those it imports (shooting.jitcache);
+    called by the modules that define cached functions, before they define them (not
+    here: ``import monoped`` stays light, as ``monoped-opt`` needs it to be: its signal
+    handlers come before any heavy import, and the cache's keying loads numba)."""
+    from shooting import jitcache
 
-from monoped.model import Monoped
+    jitcache.track(__name__)
 
-# the application's workflow, imported on first access (``from monoped import Monoped``
-# must not import the shooting core)
-_LAZY = {"solve_stride": "monoped.solve", "load_config": "monoped.config",
-         "stride_ocp": "monoped.ocp"}
+
+# imported on first access: ``from monoped import Monoped`` must not import the shooting
+# core, and ``monoped-opt`` installs its signal handlers before any heavy import (numba)
+_LAZY = {"Monoped": "monoped.model", "solve_stride": "monoped.solve",
+         "load_config": "monoped.config", "stride_ocp": "monoped.ocp"}
 
 
 def __getattr__(name: str) -> object:
@@ -23,4 +25,4 @@ def __getattr__(name: str) -> object:
     return getattr(importlib.import_module(_LAZY[name]), name)
 
 
-__all__ = ["Monoped", *_LAZY]
+__all__ = list(_LAZY)

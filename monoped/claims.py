@@ -39,7 +39,6 @@ moves the same parameter), with the base study's tangents where sensitivities ex
 
 from __future__ import annotations
 
-import json
 import math
 import statistics
 from collections.abc import Callable, Sequence
@@ -47,9 +46,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from monoped.config import Config, config_to_dict
-from monoped.figures import CONFIG_ORDER, COST_LABEL
+from monoped.commit import Unsettled, check_settled, replace_file
+from monoped.config import Config, ConfigError, config_to_dict
+from monoped.figures import CONFIG_ORDER, COST_LABEL, save_figure
 from monoped.parameters import FixedParameters
+from monoped.readers import read_motion, read_resolved, read_result, read_text, sensitivity
 from monoped.study import point_dir, read_index
 
 PMW, EL, PEW = "positive_motor_work", "electrical_losses", "positive_electrical_work"
@@ -88,9 +89,13 @@ class Study:
     label: str
     rows: dict[tuple[str, str, float], dict[str, str]] = field(default_factory=dict)
     model: dict[str, Any] = field(default_factory=dict)    # flattened resolved model.*
+    # the point files that could not be read (their error), left out of what is shown
+    unsound: dict[Path, str] = field(default_factory=dict)
 
     @classmethod
     def read(cls, folder: Path, base: Path | None = None) -> Study:
+        """The study of ``folder`` (its index and resolved config checked: a damaged one
+        is a `ConfigError`)."""
         folder = Path(folder)
         label = folder.name
         if base is not None and folder.name.startswith(base.name + "-"):
@@ -100,7 +105,7 @@ class Study:
         model: dict[str, Any] = {}
         resolved = folder / "config.resolved.json"
         if resolved.exists():
-            model = _flatten({"model": json.loads(resolved.read_text()).get("model", {})})
+            model = _flatten({"model": read_resolved(resolved)["model"]})
         return cls(folder, label, rows, model)
 
     def cot(self, conf: str, cost: str, v: float) -> float:
@@ -136,19 +141,21 @@ class Study:
                                     getattr(FixedParameters(), name)))
 
     def sensitivity(self, conf: str, cost: str, v: float, name: str) -> float:
-        """dCOT*/d(name) at a point (the exact COT's if given), nan when not stored."""
-        for file in ("result.json", "motion.json"):
-            path = point_dir(self.folder, conf, cost, v) / file
-            if not path.exists():
+        """dCOT*/d(name) at a point (the exact COT's if given), nan when not stored or
+        when the point's files cannot be read (named in ``unsound``)."""
+        folder = point_dir(self.folder, conf, cost, v)
+        for file, read in (("result.json", read_result), ("motion.json", read_motion)):
+            path = folder / file
+            if not path.exists() or path in self.unsound:
                 continue
             try:
-                sens = json.loads(path.read_text()).get("sensitivities") or {}
-            except ValueError:
+                check_settled(folder)
+                value = sensitivity(read(path, (conf, cost, v)), name)
+            except (ConfigError, Unsettled) as err:
+                self.unsound[path] = str(err)
                 continue
-            for source in (sens.get("exact") or {}, sens):
-                value = (source.get("parameters") or {}).get(name)
-                if isinstance(value, int | float):
-                    return float(value)
+            if not math.isnan(value):
+                return value
         return math.nan
 
 
@@ -428,12 +435,12 @@ def _lead(base: Study) -> list[str]:
     return lines
 
 
-def claims_table(folders: Sequence[Path]) -> str:
+def claims_table(folders: Sequence[Path], studies: Sequence[Study] | None = None) -> str:
     """The claims section (Markdown, starting with ``## Claims``) for these studies: the
-    lead (:func:`_lead`), the studies' settings, then one row per claim."""
-    base = Study.read(Path(folders[0]))
-    variants = [Study.read(Path(f), base.folder) for f in folders[1:]]
-    studies = [base, *variants]
+    lead (:func:`_lead`), the studies' settings, then one row per claim (``studies``:
+    them read already, :func:`read_studies`)."""
+    studies = list(studies) if studies is not None else read_studies(folders)
+    base, variants = studies[0], studies[1:]
     moved = {v.label: one_parameter(base, v) for v in variants}
     names = " ".join(f"{Path(f)}" for f in folders)
 
@@ -477,7 +484,8 @@ def claims_table(folders: Sequence[Path]) -> str:
 def update_section(readme: Path, section: str) -> None:
     """Replace the ``## Claims`` section of ``readme`` (up to the next heading of level
     1 or 2) by ``section``, or append it; the rest of the file is kept as it is."""
-    text = readme.read_text() if readme.exists() else ""
+    text = read_text(readme, "a README (its claims section is replaced)") \
+        if readme.exists() else ""
     lines = text.splitlines()
     start = next((i for i, line in enumerate(lines) if line.strip() == SECTION), None)
     if start is None:
@@ -488,7 +496,7 @@ def update_section(readme: Path, section: str) -> None:
         tail = lines[end:]
         new = "\n".join(lines[:start] + section.splitlines() + ([""] + tail if tail else []))
         new += "\n"
-    readme.write_text(new)
+    replace_file(readme, new)
 
 
 # -- the figure -------------------------------------------------------------------------
@@ -542,7 +550,8 @@ def _style_key() -> list[Any]:
                    label="the paper's gap (its value, dotted across)")]
 
 
-def gap_figure(folders: Sequence[Path], out: Path) -> list[Path]:
+def gap_figure(folders: Sequence[Path], out: Path,
+               studies: Sequence[Study] | None = None) -> list[Path]:
     """``claims_gaps.{png,pdf}`` in ``out``: the gaps a vs b (%) of FIGURE_GAPS at their
     speeds, one row of panels per group of variants (:func:`variant_groups`): against the
     parameter for the variants of one fixed parameter, the base study's first-order
@@ -558,22 +567,20 @@ def gap_figure(folders: Sequence[Path], out: Path) -> list[Path]:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig = gap_plot(plt, folders)
-    paths = []
-    for ext in ("png", "pdf"):
-        path = Path(out) / f"claims_gaps.{ext}"
-        fig.savefig(path, dpi=150, bbox_inches="tight")
-        paths.append(path)
+    fig = gap_plot(plt, folders, studies)
+    paths = save_figure(fig, Path(out), "claims_gaps")
     plt.close(fig)
     return paths
 
 
-def gap_plot(plt: Any, folders: Sequence[Path]) -> Any:
+def gap_plot(plt: Any, folders: Sequence[Path], studies: Sequence[Study] | None = None
+             ) -> Any:
     """The figure of :func:`gap_figure` (base study first, then its variants)."""
     from matplotlib.lines import Line2D
 
-    base = Study.read(Path(folders[0]))
-    groups = variant_groups(base, [Study.read(Path(f), base.folder) for f in folders[1:]])
+    studies = list(studies) if studies is not None else read_studies(folders)
+    base = studies[0]
+    groups = variant_groups(base, studies[1:])
     fig, axes = plt.subplots(len(groups), len(FIGURE_GAPS),
                              figsize=(4.6 * len(FIGURE_GAPS), 3.3 * len(groups) + 1.6),
                              squeeze=False, layout="constrained")
@@ -618,18 +625,27 @@ def gap_plot(plt: Any, folders: Sequence[Path]) -> Any:
     return fig
 
 
-def compare_claims(folders: Sequence[Path]) -> tuple[str, list[Path]]:
+def compare_claims(folders: Sequence[Path]) -> tuple[str, list[Path], list[str]]:
     """The claims section, written into ``<first folder>/README.md`` (only that section
-    replaced), and the gap figure beside it; returns (section, written paths)."""
+    replaced), and the gap figure beside it; returns (section, written paths, the point
+    files left out because they cannot be read, each with its error)."""
     first = Path(folders[0])
-    paths = gap_figure(folders, first)
-    section = claims_table(folders)
+    studies = read_studies(folders)
+    paths = gap_figure(folders, first, studies)
+    section = claims_table(folders, studies)
     if paths:
         section += f"\n\n![COT gaps per study]({paths[0].name})"
     update_section(first / "README.md", section)
-    return section, [first / "README.md", *paths]
+    unsound = [err for s in studies for err in s.unsound.values()]
+    return section, [first / "README.md", *paths], unsound
+
+
+def read_studies(folders: Sequence[Path]) -> list[Study]:
+    """The base study, then its variants (labelled by their folders' suffixes)."""
+    base = Study.read(Path(folders[0]))
+    return [base, *(Study.read(Path(f), base.folder) for f in folders[1:])]
 
 
 __all__ = ["CLAIMS", "Claim", "Gap", "Study", "claims_table", "compare_claims", "gap_figure",
-           "gap_plot", "describe_settings",
+           "gap_plot", "describe_settings", "read_studies",
            "gap_verdict", "one_parameter", "update_section", "variant_groups"]

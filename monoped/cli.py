@@ -1,28 +1,38 @@
 """The `monoped-opt` command line: wires a YAML configuration to the model and the solver.
 
-Exit status: 0 success (for `run`: a certified optimum), 2 user error (bad configuration
-or arguments, reported in one line without a traceback), 4 `run` ended without a
-certified optimum, or `study` with some problem without one (results are written all the
-same, with the reasons).
+Exit status (README, "Exit status"): 0 success (for `run`: a certified optimum), 1 a
+worker process of a study died (the points written are kept, the same command
+resumes), 2 user error (bad configuration, arguments or input files, reported in one line
+without a traceback, nothing written), 4 `run` ended without a certified optimum, or
+`study` with some problem without one (results are written all the same, with the
+reasons), 130 / 143 interrupted by SIGINT / SIGTERM at any moment (one line saying what
+the output folders hold).
+
+The signal handlers are installed by :func:`main`'s first instruction: this module
+imports only the standard library and :mod:`monoped.signals` at load; everything else
+is imported by the command that needs it.
 """
 
 from __future__ import annotations
 
 import argparse
-import signal
+import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
-
-import yaml
+from typing import TYPE_CHECKING, Any
 
 from monoped import signals
-from monoped.config import Config, ConfigError, config_to_dict, load_config
-from monoped.parameters import active_free_parameters
 
+if TYPE_CHECKING:
+    from monoped.config import Config
+
+EXIT_FAILURE = 1
 EXIT_USAGE = 2
 EXIT_NOT_CERTIFIED = 4
+RUN_FILES = ("config.resolved.yaml", "trajectory.npz", "result.json")
+# the figures `plot` draws from a run's files: a new result removes the old one's
+RUN_FIGURES = ("trajectories.png", "trajectories.pdf", "gait.gif")
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -33,30 +43,40 @@ def _parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     run = sub.add_parser("run", help="solve the one-stride optimal-control problem of a config")
-    run.add_argument("config", type=Path, help="YAML configuration file")
-    run.add_argument("--out", type=Path, default=None,
+    run.add_argument("config", help="YAML configuration file")
+    run.add_argument("--out", default=None,
                      help="output folder (default: output.directory of the config)")
-    run.add_argument("--warm-start", type=Path, default=None, metavar="RESULT",
+    run.add_argument("--warm-start", default=None, metavar="RESULT",
                      help="start from a result.json (or its folder): primal and dual")
     run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                      help="override one config key, e.g. problem.velocity=0.825 "
                      "(validated like the file; repeatable)")
     study = sub.add_parser("study", help="solve the study (configurations x costs x velocities)")
-    study.add_argument("config", type=Path, help="YAML configuration file")
+    study.add_argument("config", help="YAML configuration file")
     study.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                        help="override one config key (as for run)")
     plot = sub.add_parser("plot", help="plot the results of a run or a study")
-    plot.add_argument("results", type=Path, help="results folder (a run's or a study's)")
+    plot.add_argument("results", help="results folder (a run's or a study's)")
     compare = sub.add_parser("compare", help="the paper's comparison table and claims for a "
                              "study and its variants")
-    compare.add_argument("results", type=Path, nargs="+",
+    compare.add_argument("results", nargs="+",
                          help="study folder, then its variants' folders (monoped.claims)")
     return parser
+
+
+def _path(option: str, text: str) -> Path:
+    """A path given on the command line: not empty, printable."""
+    from monoped.config import ConfigError
+
+    if not text.strip() or not text.isprintable():
+        raise ConfigError(option, None, "a path (printable, not empty)", text)
+    return Path(text)
 
 
 def describe_problem(config: Config) -> str:
     """A human-readable summary of the optimal-control problem a config defines."""
     from monoped import Monoped
+    from monoped.parameters import active_free_parameters
 
     m, p = config.model, config.problem
     model = Monoped(hip=m.hip, leg=m.leg, damping=m.damping, **m.parameters)
@@ -92,32 +112,40 @@ def describe_problem(config: Config) -> str:
     return "\n".join(lines)
 
 
-RUN_FILES = ("config.resolved.yaml", "trajectory.npz", "result.json")
-
-
 def _run(args: argparse.Namespace) -> int:
+    import yaml
+
     from monoped import outdir
-    from monoped.solve import solve_stride, write_result
+    from monoped.config import config_to_dict, load_config
+    from monoped.ipoptcheck import check_options
     from monoped.warmstart import load_warm_start
 
-    config = load_config(args.config, overrides=args.set)
+    config = load_config(_path("config", args.config), overrides=args.set)
     key = "--out" if args.out is not None else f"output.directory of {config.source}"
-    out = args.out if args.out is not None else Path(config.output.directory)
+    out = _path("--out", args.out) if args.out is not None else Path(config.output.directory)
+    args.folders = [out]
     outdir.check_folder(out, key, RUN_FILES)
+    outdir.check_run_place(out, key)
+    check_options(config.solver.options, config.source)
     notes: list[str] = []
     warm = None if args.warm_start is None else \
-        load_warm_start(args.warm_start, config, notes.append)
-    with outdir.claim(out, key):
+        load_warm_start(_path("--warm-start", args.warm_start), config, notes.append)
+    from monoped.solve import solve_stride, write_result
+
+    signals.attach_solver()
+    with outdir.claim(out, key) as lock:
+        if lock.settled:
+            print(f"{out}: {lock.settled}")
         print(describe_problem(config))
         for note in notes:
             print(note)
         best, candidates = solve_stride(config, warm, log=lambda m: print(m, flush=True))
-        if signals.received() is not None:       # a solve stopped by it, nothing raised
-            raise signals.Interrupted(signals.received())
+        signals.raise_if_received()         # a solve stopped by it, nothing raised
         resolved = config_to_dict(config)
         extra = {"sensitivities": _sensitivities(config, best)} if best.certified else None
         write_result(out, best, candidates, resolved, extra=extra,
-                     files={"config.resolved.yaml": yaml.safe_dump(resolved, sort_keys=False)})
+                     files={"config.resolved.yaml": yaml.safe_dump(resolved, sort_keys=False),
+                            **dict.fromkeys(RUN_FIGURES)})
     print(summary(best.report))
     written = [p for p in (out / "result.json", out / "trajectory.npz") if p.exists()]
     print("written: " + ", ".join(map(str, written)))
@@ -157,11 +185,15 @@ def summary(report: dict) -> str:
     """The few lines a run ends with: status, COT, morphology, iterations, times."""
     t = report["timing"]
     cert = report["certificate"]
+
+    def num(x: Any, fmt: str) -> str:
+        return "-" if x is None else format(x, fmt)
+
     lines = [
         f"status        {report['status']}, "
         + ("certified" if report["certified"] else "NOT certified"),
-        f"COT           {report['cot']:.6g} ({report['cost']}, exact on the re-simulation;"
-        f" solver's smoothed {report['cot_smoothed']})",
+        f"COT           {num(report['cot'], '.6g')} ({report['cost']}, exact on the "
+        f"re-simulation; solver's smoothed {report['cot_smoothed']})",
         "parameters    " + ", ".join(f"{k} {v:.5g}" for k, v in report["parameters"].items()),
         "grid          " + _grid_line(report),
         f"apex height   {report['apex_height']:.5g}, durations "
@@ -169,10 +201,10 @@ def summary(report: dict) -> str:
         f"iterations    {report['iterations']} over {len(report['stages'])} stages",
         f"time          {t['total']:.1f} s (compile/load {t['compile']:.1f}, evaluation "
         f"{t['evaluation']:.1f}, Ipopt {t['ipopt']:.1f})",
-        f"checks        energy balance {report['energy_balance_residual']:.2g}, "
-        f"re-simulation {report['resimulation_max_error']:.2g}, contact drift "
-        f"{report['contact_drift']:.2g}, peak |lambda_x|/lambda_y "
-        f"{report['peak_friction_ratio']:.3g}",
+        f"checks        energy balance {num(report['energy_balance_residual'], '.2g')}, "
+        f"re-simulation {num(report['resimulation_max_error'], '.2g')}, contact drift "
+        f"{num(report['contact_drift'], '.2g')}, peak |lambda_x|/lambda_y "
+        f"{num(report['peak_friction_ratio'], '.3g')}",
     ]
     for reason in cert["reasons"]:
         lines.append(f"  failed: {reason}")
@@ -180,11 +212,14 @@ def summary(report: dict) -> str:
 
 
 def _study(args: argparse.Namespace) -> int:
+    from monoped.config import ConfigError, load_config
+    from monoped.ipoptcheck import check_options
     from monoped.study import check_basin_from, run_study
     from monoped.variants import study_configs
 
-    config = load_config(args.config, overrides=args.set)
+    config = load_config(_path("config", args.config), overrides=args.set)
     runs = study_configs(config)
+    args.folders = [Path(c.study.output) for _, c in runs]
     if config.study.variants_only and not Path(config.study.output).is_dir():
         raise ConfigError(config.source, "study.variants_only", "study.output to be the "
                           "folder of a study made before (its variants start from it)",
@@ -193,6 +228,9 @@ def _study(args: argparse.Namespace) -> int:
         check_basin_from(cfg, made=[c.study.output for _, c in runs[:i]],
                          key="study.basin_from" if name is None
                          else f"study.variants.{name}.study.basin_from")
+    for options in {repr(c.solver.options): c.solver.options for _, c in runs}.values():
+        check_options(options, config.source)
+    signals.attach_solver()
     status = 0
     for name, cfg in runs:                     # the base study, then each study.variants
         if name is not None:
@@ -203,132 +241,156 @@ def _study(args: argparse.Namespace) -> int:
     return status
 
 
-def check_index(folder: Path) -> None:
-    """A `ConfigError` unless ``folder/index.csv`` is a study's index: UTF-8, its header,
-    at least one row, no row cut short, each velocity a number."""
-    import csv
+def _writable(folder: Path, command: str) -> None:
+    from monoped.config import ConfigError
 
-    from monoped.study import INDEX_FIELDS
-
-    path = folder / "index.csv"
-    try:
-        text = path.read_bytes().decode("utf-8")
-    except (OSError, UnicodeDecodeError) as err:
-        raise ConfigError(str(path), None, "a readable study index (UTF-8 CSV)",
-                          f"<{getattr(err, 'strerror', None) or err}>") from None
-    reader = csv.DictReader(text.splitlines())
-    missing = [f for f in ("configuration", "cost", "velocity", "certified")
-               if f not in (reader.fieldnames or [])]
-    if missing:
-        raise ConfigError(str(path), "header", "the columns " + ", ".join(INDEX_FIELDS[:5]) +
-                          ", ...", "<an empty file>" if not text else f"<no {missing[0]}>")
-    rows = 0
-    for row in reader:
-        rows += 1
-        short = [k for k, v in row.items() if v is None]
-        try:
-            float(row["velocity"] or "")
-        except ValueError:
-            short = short or ["velocity"]
-        if short:
-            raise ConfigError(str(path), f"line {reader.line_num}", "a full row of "
-                              f"{len(reader.fieldnames)} columns (a truncated file?)",
-                              f"<no {short[0]}>")
-    if rows == 0:
-        raise ConfigError(str(path), None, "at least one row under the header", "<none>")
-
-
-def check_run_folder(folder: Path) -> None:
-    """A `ConfigError` unless ``folder`` holds a readable result.json and trajectory.npz."""
-    import json
-    import zipfile
-
-    import numpy as np
-
-    path = folder / "result.json"
-    try:
-        doc = json.loads(path.read_bytes().decode("utf-8"))
-    except (OSError, ValueError) as err:
-        raise ConfigError(str(path), None, "a result.json of monoped-opt run",
-                          f"<{getattr(err, 'strerror', None) or err}>") from None
-    if not isinstance(doc, dict):
-        raise ConfigError(str(path), None, "a result.json (a JSON object)", doc)
-    path = folder / "trajectory.npz"
-    try:
-        with np.load(path) as npz:
-            for name in ("t", "x", "u", "phase"):
-                npz[name]
-    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as err:
-        raise ConfigError(str(path), None, "a trajectory.npz of monoped-opt run (t, x, u, "
-                          "phase)", f"<{type(err).__name__}: {err}>") from None
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise ConfigError(str(folder), None, f"a folder this user can write to ({command} "
+                          "writes into it)", "<read-only>")
 
 
 def _plot(args: argparse.Namespace) -> int:
-    from monoped.figures import run_figures, study_figures
+    from monoped import outdir, readers
+    from monoped.config import ConfigError
 
-    folder = args.results
-    if (folder / "index.csv").exists():
-        check_index(folder)
-        paths = study_figures(folder)
-    elif (folder / "result.json").exists() or (folder / "trajectory.npz").exists():
-        check_run_folder(folder)
-        paths = run_figures(folder)
-    elif (folder / "motion.json").exists():       # a committed study point
-        paths = run_figures(folder)
+    folder = _path("RESULTS", args.results)
+    args.folders = [folder]
+    kind = outdir.folder_kind(folder)
+    if kind == "study" and (folder / "index.csv").is_file():
+        rows = readers.read_index(folder / "index.csv")
+        _writable(folder, "plot")
+        from monoped.figures import study_figures
+
+        paths = study_figures(folder, rows)
+    elif kind == "run" or (folder / "trajectory.npz").is_file() or \
+            (folder / "motion.json").is_file():     # a run, or a committed study point
+        with outdir.claim(folder, "RESULTS"):
+            from monoped.figures import run_figures
+
+            paths = run_figures(folder)             # its files read by monoped.readers
     else:
-        print(f"monoped-opt: error: {folder}: expected a study folder (index.csv), a run "
-              "folder (result.json, trajectory.npz) or a study point (motion.json)",
-              file=sys.stderr)
-        return EXIT_USAGE
+        raise ConfigError(str(folder), None, "a study folder (index.csv), a run folder "
+                          "(result.json, trajectory.npz) or a study point (motion.json)",
+                          "<neither>" if folder.is_dir() else "<no such folder>")
     for p in paths:
         print(f"written: {p}")
     return 0
 
 
 def _compare(args: argparse.Namespace) -> int:
+    from monoped.claims import Study, compare_claims
+    from monoped.commit import replace_file
+    from monoped.config import ConfigError
     from monoped.figures import comparison
-    from monoped.solve import write_text_atomic
+    from monoped.readers import read_index, read_text
 
-    missing = [f for f in args.results if not (f / "index.csv").exists()]
-    folder = missing[0] if missing else args.results[0]   # the first without an index
-    if not (folder / "index.csv").exists():
-        print(f"monoped-opt: error: {folder}: expected a study folder (index.csv)",
-              file=sys.stderr)
-        return EXIT_USAGE
-    for study in args.results:          # every folder whole before anything is written
-        check_index(study)
-    text = comparison(folder)
-    write_text_atomic(folder / "comparison.md", text + "\n")
+    folders = [_path("STUDY", f) for f in args.results]
+    args.folders = folders[:1]
+    for folder in folders:          # every folder whole before anything is written
+        if not (folder / "index.csv").is_file():
+            raise ConfigError(str(folder), None, "a study folder (index.csv)",
+                              "<no index.csv>" if folder.is_dir() else "<no such folder>")
+        read_index(folder / "index.csv")
+        Study.read(folder)
+    first = folders[0]
+    if (first / "README.md").exists():
+        read_text(first / "README.md", "a README (its claims section is replaced)")
+    _writable(first, "compare")
+    text = comparison(first)
+    replace_file(first / "comparison.md", text + "\n")
     print(text)
-    print(f"written: {folder / 'comparison.md'}")
-    from monoped.claims import compare_claims
-
-    section, written = compare_claims(args.results)
+    print(f"written: {first / 'comparison.md'}")
+    section, written, unsound = compare_claims(folders)
     print(section)
     for path in written:
         print(f"written: {path}")
+    for note in unsound:
+        print(f"monoped-opt: compare: left out: {note}", file=sys.stderr)
     return 0
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    args = _parser().parse_args(argv)
-    handler = {"run": _run, "study": _study, "plot": _plot, "compare": _compare}[args.command]
-    signals.install()
-    try:
-        return handler(args)
-    except ConfigError as err:
+HANDLERS = {"run": _run, "study": _study, "plot": _plot, "compare": _compare}
+
+
+def _holds(args: argparse.Namespace | None) -> str:
+    """What the command's output folders hold after an interrupt (truthfully: from the
+    files this process put in place)."""
+    # what this process put in place (monoped.commit, if a signal let its import finish:
+    # nothing is written without it); nothing imported after a signal, which may have
+    # cut an import short
+    written = getattr(sys.modules.get("monoped.commit"), "written", lambda under: [])
+    command = getattr(args, "command", None)
+    folders = getattr(args, "folders", [])
+    if command == "run" and folders:
+        new = [p.name for p in written(folders[0])]
+        return (f"{folders[0]} holds this run's result (written before the signal was "
+                "handled)") if "result.json" in new else \
+            f"{folders[0]} is as it was before the run"
+    if command == "study":
+        points = {p.parent for f in folders for p in written(f) if p.name == "result.json"
+                  and p.parent != f}
+        return (f"the {len(points)} point(s) written in this launch are kept, each whole; "
+                "the same command resumes")
+    new = [str(p) for f in folders for p in written(f)]
+    return "written before it, whole: " + ", ".join(new) if new else "nothing written"
+
+
+def _failed(err: BaseException, args: argparse.Namespace | None) -> int:
+    """The exit status of a command that raised ``err`` (a signal decides over any error;
+    a user error is one line; anything else is a bug, its traceback shown)."""
+    if signals.received() is not None:      # before any import (see _holds)
+        return signals.exit_status(signals.received())
+    from concurrent.futures import BrokenExecutor
+
+    from monoped.commit import Unsettled
+    from monoped.config import ConfigError
+
+    if isinstance(err, ConfigError | Unsettled):
         print(f"monoped-opt: error: {err}", file=sys.stderr)
         return EXIT_USAGE
-    except Exception:
-        signum = signals.received()
-        if signum is None:
-            raise
-        # an interrupt, possibly re-raised as another exception by the code it hit
-        kept = {"run": "the output folder is as it was before the run",
-                "study": "the points finished so far are kept"}.get(args.command, "")
-        print(f"monoped-opt: {args.command} interrupted by {signal.Signals(signum).name}; "
-              f"{kept or 'nothing written'}", file=sys.stderr)
-        return signals.exit_status(signum)
+    if isinstance(err, BrokenExecutor):
+        print(f"monoped-opt: {args.command}: a worker process died ({err}); {_holds(args)}",
+              file=sys.stderr)
+        return EXIT_FAILURE
+    raise err
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """The command line (module docstring). Called with ``argv`` (as a function, not as
+    the ``monoped-opt`` program), it leaves the caller's signal handlers as they were."""
+    previous: dict = {}
+    args: argparse.Namespace | None = None
+    try:
+        try:
+            previous = signals.install()
+            args = _parser().parse_args(argv)
+            status = HANDLERS[args.command](args)
+        finally:
+            signals.quiet()     # from here a signal is recorded, not raised
+    except SystemExit as done:  # argparse: --help (0) or its usage error (2)
+        status = done.code if isinstance(done.code, int) else EXIT_USAGE
+    except KeyboardInterrupt:   # a Ctrl-C before the handlers were in place
+        signals.note(signals.HANDLED[0])
+        status = signals.exit_status(signals.HANDLED[0])
+    except BaseException as err:  # noqa: BLE001 - every outcome has its exit status
+        status = _failed(err, args)
+    command = getattr(args, "command", "monoped-opt")
+    if argv is None:        # from now on a signal ends the program at once, saying so
+        signals.decided(lambda signum: f"monoped-opt: {command} interrupted by "
+                        f"{signals.name(signum)} as it exited; {_holds(args)}")
+    if signals.received() is not None:
+        print(f"monoped-opt: {command} interrupted by {signals.describe()}; {_holds(args)}",
+              file=sys.stderr)
+        status = signals.exit_status(signals.received())
+    if argv is not None:
+        signals.restore(previous)
+        return status
+    # the program ends here: every file is closed and every lock released, and the
+    # interpreter's own shutdown, during which a signal would end it without a word (its
+    # handlers reset), is not needed
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(status)
 
 
 if __name__ == "__main__":

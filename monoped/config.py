@@ -9,9 +9,11 @@ path, what was expected and what was given, and returns a typed `Config`.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import difflib
 import math
+import re
 import types
 import typing
 from dataclasses import dataclass, field
@@ -52,8 +54,15 @@ class ConfigError(ValueError):
         (not a mapping: a result, an index)."""
         self.file, self.path, self.expected, self.got = file, path or "", expected, got
         shown = got if isinstance(got, str) and got.startswith("<") else repr(got)
-        where = "" if path is None else f" {path or '<top level>'}:"
-        super().__init__(f"{file}:{where} expected {expected}, got {shown}")
+        where = "" if path is None else f" {printable(path) or '<top level>'}:"
+        super().__init__(f"{printable(file)}:{where} expected {expected}, got "
+                         f"{printable(shown)}")
+
+
+def printable(text: str) -> str:
+    """``text`` with control characters escaped (an error line stays one line, and a
+    terminal shows what was typed)."""
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in str(text))
 
 
 def _bounds(lo: float = -math.inf, hi: float = math.inf, *, open_lo: bool = False,
@@ -385,52 +394,116 @@ def load_config(path: str | Path, overrides: list[str] | None = None) -> Config:
                           f"<byte 0x{err.object[err.start]:02x} at offset {err.start}>") from None
     raw = parse_yaml(text, name)
     raw = {} if raw is None else raw
-    keys = []
-    for item in overrides or ():
+    if not overrides:
+        return config_from_dict(raw, source=name)
+    alone = copy.deepcopy(raw)
+    for item in overrides:
         raw = apply_override(raw, item)
-        keys.append((item.partition("=")[0], item))
     try:
         return config_from_dict(raw, source=name)
     except ConfigError as err:
-        for key, item in reversed(keys):
-            if err.path == key or err.path.startswith((key + ".", key + "[")):
-                raise ConfigError(f"--set {item}", err.path, err.expected, err.got) from None
-        raise
+        culprit = _culprit(overrides, err.path)
+        if not _sets(culprit, err.path):
+            try:
+                config_from_dict(alone, source=name)
+            except ConfigError as own:
+                if (own.path, own.expected) == (err.path, err.expected):
+                    raise err from None          # the file's own error
+        raise ConfigError(f"--set {culprit}", err.path, err.expected, err.got) from None
+
+
+def _sets(item: str, path: str) -> bool:
+    """Does ``--set item`` set the key ``path`` or one around it?"""
+    key = item.partition("=")[0]
+    return path == key or path.startswith((key + ".", key + "[")) or \
+        key.startswith((path + ".", path + "[")) and bool(path)
+
+
+def _culprit(overrides: list[str], path: str) -> str:
+    """The ``--set`` behind an error at ``path`` the file alone does not have: the one
+    setting that key or one around it, else the one sharing most of its dotted path
+    (a cross-field check: ``study.velocities.start`` set above the file's ``stop``)."""
+    def shared(item: str) -> int:
+        key = item.partition("=")[0]
+        if _sets(item, path):
+            return 10_000 + len(key)
+        a, b = key.split("."), path.replace("[", ".[").split(".")
+        return next((i for i, (x, y) in enumerate(zip(a, b, strict=False)) if x != y),
+                    min(len(a), len(b)))
+    return max(reversed(overrides), key=shared)
+
+
+class _Loader(yaml.SafeLoader):
+    """PyYAML's safe loader, reading numbers as YAML 1.2 does: ``1e3`` and ``1.5e-3`` are
+    floats (YAML 1.1 wants a dot and a signed exponent: ``1.0e+3``; a user means a
+    number)."""
+
+
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$"),
+    list("-+.0123456789"))
+
+MAX_VALUES = 100_000   # values of a config, YAML aliases expanded (an alias bomb: far more)
 
 
 def parse_yaml(text: str, name: str) -> Any:
-    """The YAML document of ``text``; a syntax error or a key given twice in one mapping
-    (YAML would keep the last one silently) is a `ConfigError` naming line and column."""
-    loader = yaml.SafeLoader(text)
+    """The YAML document of ``text``; a syntax error, a character YAML does not allow, a
+    key given twice in one mapping (YAML would keep the last one silently), an alias
+    inside its own anchor or aliases expanding past ``MAX_VALUES`` values is a
+    `ConfigError` naming where."""
+    loader = None
     try:
+        loader = _Loader(text)
         node = loader.get_single_node()
         if node is not None:
-            _reject_duplicate_keys(node, name, "")
+            _check_nodes(node, name, "", [MAX_VALUES], set())
         return None if node is None else loader.construct_document(node)
+    except yaml.reader.ReaderError as err:
+        raise ConfigError(name, "", "valid YAML (printable characters)",
+                          f"<character {chr(err.character)!r} at offset {err.position}>"
+                          ) from None
     except yaml.YAMLError as err:
         mark = getattr(err, "problem_mark", None)
-        where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else "?"
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
         problem = getattr(err, "problem", None) or str(err)
-        raise ConfigError(name, "", "valid YAML", f"<{problem} at {where}>") from None
+        raise ConfigError(name, "", "valid YAML", f"<{problem}{where}>") from None
     finally:
-        loader.dispose()
+        if loader is not None:
+            loader.dispose()
 
 
-def _reject_duplicate_keys(node: yaml.Node, name: str, path: str) -> None:
+def _check_nodes(node: yaml.Node, name: str, path: str, budget: list[int],
+                 open_nodes: set[int]) -> None:
+    """Reject duplicate keys, recursive aliases and alias bombs (``parse_yaml``)."""
+    budget[0] -= 1
+    if budget[0] < 0:
+        raise ConfigError(name, path, f"a config of at most {MAX_VALUES} values (YAML "
+                          "aliases expanded)", "<more: aliases of aliases?>")
+    if id(node) in open_nodes:
+        raise ConfigError(name, path, "a YAML alias outside the value it names",
+                          "<an alias inside its own anchor (a recursive value)>")
     if isinstance(node, yaml.MappingNode):
+        open_nodes.add(id(node))
         seen: dict[str, int] = {}
         for key_node, value_node in node.value:
+            line = key_node.start_mark.line + 1
+            if not isinstance(key_node, yaml.ScalarNode):
+                raise ConfigError(name, path, "plain keys", f"<a {key_node.id} as a key "
+                                  f"on line {line}>")
             key = str(key_node.value)
             here = _join(path, key)
-            line = key_node.start_mark.line + 1
             if key in seen:
                 raise ConfigError(name, here, f"each key once in a mapping (first on line "
                                   f"{seen[key]})", f"<a second {key!r} on line {line}>")
             seen[key] = line
-            _reject_duplicate_keys(value_node, name, here)
+            _check_nodes(value_node, name, here, budget, open_nodes)
+        open_nodes.discard(id(node))
     elif isinstance(node, yaml.SequenceNode):
+        open_nodes.add(id(node))
         for i, item in enumerate(node.value):
-            _reject_duplicate_keys(item, name, _join(path, i))
+            _check_nodes(item, name, _join(path, i), budget, open_nodes)
+        open_nodes.discard(id(node))
 
 
 def apply_override(raw: Any, item: str, file: str | None = None) -> Any:
@@ -660,6 +733,7 @@ def _check_cross_fields(config: Config, file: str) -> None:
         items = getattr(config.study, key)
         if not items:
             raise ConfigError(file, f"study.{key}", "a non-empty list", items)
+    _check_usable(config, file)
     if config.study.variants_only and not config.study.variants:
         raise ConfigError(file, "study.variants_only", "study.variants to name at least one "
                           "variant (there is nothing else to run)", True)
@@ -667,3 +741,43 @@ def _check_cross_fields(config: Config, file: str) -> None:
         from monoped.variants import study_configs
 
         study_configs(dataclasses.replace(config, source=file))
+
+
+# a Dask scheduler's address: [protocol://]host[:port] (inproc:// takes anything after it)
+SCHEDULER = re.compile(r"^(?:(?:tcp|tls|ucx|ws|wss)://)?(?:\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9._-]+)"
+                       r"(?::[0-9]{1,5})?/?$|^inproc://\S+$")
+
+
+def _check_usable(config: Config, file: str) -> None:
+    """Values the types and bounds let through but the code cannot use: an empty
+    homotopy or multi-start, a folder path that is empty or holds control characters, a
+    Dask scheduler that is no address, a speed, configuration or cost given twice."""
+    s = config.solver
+    for key, items in (("solver.homotopy", s.homotopy), ("solver.starts", s.starts)):
+        if not items:
+            raise ConfigError(file, key, "at least one entry", items)
+    for key, path in (("study.output", config.study.output),
+                      ("output.directory", config.output.directory),
+                      *((f"study.basin_from[{i}]", p)
+                        for i, p in enumerate(config.study.basin_from))):
+        if not path.strip() or not path.isprintable():
+            raise ConfigError(file, key, "a folder path (printable, not empty)", path)
+    scheduler = config.study.scheduler
+    if scheduler is not None and not SCHEDULER.match(scheduler):
+        raise ConfigError(file, "study.scheduler", "a Dask scheduler address, e.g. "
+                          "tcp://HOST:8786 (or null: the local pool)", scheduler)
+    study = config.study
+    lists = [("study.configurations", study.configurations), ("study.costs", study.costs),
+             ("study.seed_velocities", study.seed_velocities)]
+    if isinstance(study.velocities, list):
+        lists.append(("study.velocities", study.velocities))
+    for key, items in lists:
+        seen = [round(x, 9) if isinstance(x, float) else x for x in items]
+        twice = next((i for i, x in enumerate(seen) if x in seen[:i]), None)
+        if twice is not None:
+            raise ConfigError(file, f"{key}[{twice}]", "each value once", items[twice])
+    for key, value in s.options.items():
+        if not key or not key.isprintable() or (isinstance(value, str) and
+                                                not value.isprintable()):
+            raise ConfigError(file, f"solver.options.{key}", "an Ipopt option name and "
+                              "value (printable)", value)

@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from monoped.commit import replace_file
 from monoped.study import SPIKE, read_index
 
 CONFIG_ORDER = ("PEA/PEA", "PEA/SEA", "SEA/PEA", "SEA/SEA")
@@ -63,11 +64,13 @@ def _table(rows: list[dict[str, str]]) -> dict[tuple[str, str], list[dict[str, A
     return out
 
 
-def _save(fig: Any, folder: Path, name: str) -> list[Path]:
+def save_figure(fig: Any, folder: Path, name: str) -> list[Path]:
+    """``name``.png and .pdf, each replacing an older one in one step (never torn)."""
     paths = []
     for ext in ("png", "pdf"):
         p = folder / f"{name}.{ext}"
-        fig.savefig(p, dpi=150, bbox_inches="tight")
+        replace_file(p, lambda fh, ext=ext: fig.savefig(fh, format=ext, dpi=150,
+                                                        bbox_inches="tight"))
         paths.append(p)
     return paths
 
@@ -267,17 +270,14 @@ MORPHOLOGY = [("k_alpha", "k_alpha [m_o g l_o / rad]", True),
 def parameter_bounds(folder: Path | None = None) -> dict[str, tuple[float, float]]:
     """The free parameters' bounds of a study (docs/model.md section 4, with the
     ``model.free_parameters`` of its config.resolved.json where it sets them)."""
-    import json
-
     from monoped.parameters import FREE_PARAMETERS
+    from monoped.readers import read_resolved
 
     bounds = {fp.name: (fp.lower, fp.upper) for fp in FREE_PARAMETERS}
-    try:
-        free = json.loads((Path(folder) / "config.resolved.json").read_text())["model"][
-            "free_parameters"] if folder is not None else {}
-    except (OSError, ValueError, KeyError, TypeError):
-        free = {}
-    for name, fp in (free or {}).items():
+    resolved = None if folder is None else Path(folder) / "config.resolved.json"
+    free = read_resolved(resolved)["model"].get("free_parameters", {}) \
+        if resolved is not None and resolved.exists() else {}
+    for name, fp in free.items():
         lo, hi = bounds.get(name, (-math.inf, math.inf))
         bounds[name] = (fp.get("lower", lo) if fp.get("lower") is not None else lo,
                         fp.get("upper", hi) if fp.get("upper") is not None else hi)
@@ -384,16 +384,15 @@ def study_label(folder: Path) -> str:
     return f"ours: {Path(folder).name} ({describe_settings(Study.read(folder).settings())})"
 
 
-def study_figures(folder: Path) -> list[Path]:
-    """``fig2_cot``, ``fig3_losses`` and ``morphology`` (PNG and PDF) of a study folder."""
+def study_figures(folder: Path, rows: list[dict[str, str]] | None = None) -> list[Path]:
+    """``fig2_cot``, ``fig3_losses`` and ``morphology`` (PNG and PDF) of a study folder,
+    from its index's ``rows`` (default: read, checked, from its index.csv)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    rows = read_index(folder)
-    if not rows:
-        raise FileNotFoundError(f"{folder}: no index.csv of a study")
+    rows = read_index(folder) if rows is None else rows
     tab = _table(rows)
     costs = [c for c in COST_ORDER if any(k[1] == c for k in tab)]
     configs = [c for c in CONFIG_ORDER if any(k[0] == c for k in tab)]
@@ -406,7 +405,7 @@ def study_figures(folder: Path) -> list[Path]:
                                                    parameter_bounds(folder), label)))
     for name, draw in figs:
         fig = draw()
-        paths += _save(fig, folder, name)
+        paths += save_figure(fig, folder, name)
         plt.close(fig)
     return paths
 
@@ -461,4 +460,4 @@ def run_figures(folder: Path) -> list[Path]:
     return stride_figures(folder)
 
 
-__all__ = ["comparison", "run_figures", "study_figures"]
+__all__ = ["comparison", "run_figures", "save_figure", "study_figures"]

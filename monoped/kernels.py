@@ -62,6 +62,10 @@ import math
 import numpy as np
 from numba import njit
 
+from monoped import _track_cache
+
+_track_cache()      # before the first cached function below
+
 # ---------------------------------------------------------------------------------------
 # data layout (MODEL.md names in brackets)
 D_SEA = 0  # 2: 1.0 if the joint is series elastic (own motor coordinate), 0.0 if parallel

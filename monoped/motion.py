@@ -23,7 +23,6 @@ Errors are `ConfigError` (file, key, expected, got), so ``monoped-opt`` exits 2.
 
 from __future__ import annotations
 
-import json
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -134,17 +133,20 @@ def _parameters(doc: Mapping[str, Any], model: Monoped, name: str) -> np.ndarray
 
 
 def load_motion(folder: Path) -> dict[str, Any] | None:
-    """The motion.json of a study's point folder, with ``source``; None where there is
-    none or it cannot be read (a start that is not there)."""
+    """The motion.json of a study's point folder, checked (`monoped.readers.read_motion`),
+    with ``source``; None where there is none or it cannot be read (a start that is not
+    there: a study's own point names and sets aside a damaged one when it opens the
+    point, `monoped.pointfiles`)."""
+    from monoped.readers import read_motion
+
     path = Path(folder) / "motion.json"
+    if not path.exists():
+        return None
     try:
-        doc = json.loads(path.read_text())
-    except (OSError, ValueError, UnicodeDecodeError):
+        doc = read_motion(path)
+    except ConfigError:
         return None
-    if not isinstance(doc, dict) or not is_motion(doc):
-        return None
-    doc["source"] = str(path)
-    return doc
+    return doc if is_motion(doc) else None
 
 
 def _merged(t: np.ndarray, u: np.ndarray, taus: np.ndarray | None) -> ControlGrid:

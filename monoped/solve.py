@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, fields, replace
@@ -504,9 +503,7 @@ def _plain(obj: Any) -> Any:
         return obj.tolist()
     if isinstance(obj, np.generic):
         return obj.item()
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None if math.isnan(obj) else obj
-    return obj
+    return obj              # a NaN or Infinity: monoped.jsonio writes it as null, saying so
 
 
 # -- files ----------------------------------------------------------------------------------
@@ -514,20 +511,22 @@ def _plain(obj: Any) -> Any:
 
 def write_text_atomic(path: Path, text: str) -> None:
     """Replace ``path`` in one step: readers (and a resume after kill -9) see the old file
-    or the new one, never a torn one."""
-    tmp = path.with_name(f"{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(text)
-    tmp.replace(path)
+    or the new one, never a torn one (`monoped.commit.replace_file`)."""
+    from monoped.commit import replace_file
+
+    replace_file(path, text)
 
 
 def write_result(out: Path, best: Candidate, candidates: list[Candidate],
                  config_dict: dict[str, Any],
                  extra: dict[str, Any] | None = None,
-                 files: dict[str, str] | None = None) -> dict[str, Any]:
-    """``out/trajectory.npz``, the text ``files`` (name: text, e.g. the resolved config)
-    and ``out/result.json``, written as one set (`monoped.outdir.write_files`: all renamed
-    into place at the end, the json last, marking a finished result); ``extra`` fields
-    join the json. Returns the json's document."""
+                 files: dict[str, str | None] | None = None) -> dict[str, Any]:
+    """``out/trajectory.npz``, the text ``files`` (name: text, e.g. the resolved config;
+    None removes an older file of the name) and ``out/result.json``, written as one set
+    (`monoped.outdir.write_files`: together or not at all, the json last, marking a
+    finished result; no NaN or Infinity in it, `monoped.jsonio`); ``extra`` fields join
+    the json. Returns the json's document."""
+    from monoped.jsonio import finite
     from monoped.outdir import write_files
 
     out.mkdir(parents=True, exist_ok=True)
@@ -556,10 +555,11 @@ def write_result(out: Path, best: Candidate, candidates: list[Candidate],
     doc["config"] = config_dict
     doc["written"] = time.strftime("%Y-%m-%dT%H:%M:%S%z")
     doc.update(extra or {})
-    doc = _plain(doc)
+    doc = finite(_plain(doc))
     write_files(out, {"trajectory.npz": trajectory,
-                      **{name: text.encode() for name, text in (files or {}).items()},
-                      "result.json": json.dumps(doc, indent=1, allow_nan=True).encode()})
+                      **{name: None if text is None else text.encode()
+                         for name, text in (files or {}).items()},
+                      "result.json": json.dumps(doc, indent=1, allow_nan=False).encode()})
     return doc
 
 

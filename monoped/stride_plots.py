@@ -19,8 +19,8 @@ included; without one, the default model of the motion's hip/leg layout).
 
 from __future__ import annotations
 
-import json
 import math
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from monoped import kernels as kn
+from monoped.commit import replace_file
 from monoped.model import Monoped
 from monoped.stride import PHASE_NAMES
 
@@ -84,28 +85,30 @@ def _title(doc: dict[str, Any]) -> str:
 def _study_model(folder: Path, hip: str, leg: str) -> Monoped:
     """The model of the study a point folder belongs to (its config.resolved.json two
     folders up), with the point's hip/leg; the default model without one."""
-    from monoped.config import ConfigError, config_from_dict
+    from monoped.config import config_from_dict
     from monoped.continuation import point_config
+    from monoped.readers import read_resolved
     from monoped.solve import build_model
 
     resolved = folder.parent.parent / "config.resolved.json"
-    try:     # its model only: what the re-simulation needs (other sections' keys change)
-        config = config_from_dict({"model": json.loads(resolved.read_text())["model"]},
-                                  source=str(resolved))
-    except (OSError, ValueError, KeyError, TypeError, ConfigError):
-        config = config_from_dict({})
+    # its model only: what the re-simulation needs (other sections' keys change); a
+    # damaged one is refused (the motion re-simulated with another model would be drawn)
+    config = config_from_dict({"model": read_resolved(resolved)["model"]},
+                              source=str(resolved)) if resolved.exists() else \
+        config_from_dict({})
     return build_model(point_config(config, f"{hip}/{leg}", config.problem.cost, 1.0))
 
 
 def _from_motion(folder: Path) -> Stride:
     from monoped.config import ConfigError
-    from monoped.motion import load_motion, resimulate
+    from monoped.motion import is_motion, resimulate
+    from monoped.readers import read_motion
     from shooting.hybrid import control_at
 
-    doc = load_motion(folder)
-    if doc is None:
-        raise ConfigError(str(folder / "motion.json"), None, "a study point's motion.json",
-                          "<unreadable>")
+    doc = read_motion(folder / "motion.json")       # its error names what is wrong
+    if not is_motion(doc):
+        raise ConfigError(doc["source"], None, "a study point's motion.json",
+                          "<a result, not a motion>")
     conf = doc.get("configuration") or {}
     if conf.get("hip") not in ("PEA", "SEA") or conf.get("leg") not in ("PEA", "SEA"):
         raise ConfigError(doc["source"], "configuration", "hip and leg, PEA or SEA",
@@ -119,15 +122,21 @@ def _from_motion(folder: Path) -> Stride:
 
 
 def _from_run(folder: Path) -> Stride:
-    from monoped.config import config_from_dict
+    from monoped.config import ConfigError, config_from_dict
+    from monoped.readers import read_result, read_trajectory
     from monoped.solve import build_model
 
-    doc = json.loads((folder / "result.json").read_text())
-    model = build_model(config_from_dict({"model": doc["config"]["model"]})) \
+    doc = read_result(folder / "result.json")
+    model = build_model(config_from_dict({"model": doc["config"]["model"]},
+                                         source=str(folder / "result.json"))) \
         if isinstance(doc.get("config"), dict) and "model" in doc["config"] \
         else Monoped(doc["configuration"]["hip"], doc["configuration"]["leg"])
-    with np.load(folder / "trajectory.npz") as npz:
-        t, x, u, phase = (np.asarray(npz[k]) for k in ("t", "x", "u", "phase"))
+    arrays = read_trajectory(folder / "trajectory.npz")
+    t, x, u, phase = (arrays[k] for k in ("t", "x", "u", "phase"))
+    if x.shape[1] != model.nx or u.shape[1] != model.nu:
+        raise ConfigError(str(folder / "trajectory.npz"), "x", f"{model.nx} states and "
+                          f"{model.nu} motor forces per sample ({model.hip}/{model.leg})",
+                          f"<{x.shape[1]} and {u.shape[1]}>")
     sol = doc.get("solution") or {}
     p = np.asarray(sol["parameters"], float) if "parameters" in sol else \
         model.parameter_vector(doc.get("parameters") or {})
@@ -337,7 +346,9 @@ def gait_gif(plt: Any, stride: Stride, path: Path) -> Path:
         return body, upper, spring, lower, coil, foot, hip_motor, leg_motor, label
 
     anim = FuncAnimation(fig, draw, frames=len(times), blit=False)
-    anim.save(path, writer=PillowWriter(fps=FPS))
+    with tempfile.TemporaryDirectory(prefix="monoped-gif-") as tmp:   # Pillow wants a name
+        anim.save(Path(tmp) / path.name, writer=PillowWriter(fps=FPS))
+        replace_file(path, (Path(tmp) / path.name).read_bytes())    # never torn
     plt.close(fig)
     return path
 
@@ -349,13 +360,11 @@ def stride_figures(folder: Path) -> list[Path]:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from monoped.figures import save_figure
+
     stride = load_stride(folder)
     fig = trajectory_figure(plt, stride)
-    paths = []
-    for ext in ("png", "pdf"):
-        path = Path(folder) / f"trajectories.{ext}"
-        fig.savefig(path, dpi=150, bbox_inches="tight")
-        paths.append(path)
+    paths = save_figure(fig, Path(folder), "trajectories")
     plt.close(fig)
     paths.append(gait_gif(plt, stride, Path(folder) / "gait.gif"))
     return paths

@@ -53,16 +53,23 @@ from __future__ import annotations
 import csv
 import dataclasses
 import io
-import json
 import os
 import statistics
 import sys
 import time
 from collections.abc import Callable, Iterable
-from concurrent.futures import Executor, Future, ProcessPoolExecutor
+from concurrent.futures import (
+    BrokenExecutor,
+    CancelledError,
+    Executor,
+    Future,
+    ProcessPoolExecutor,
+)
 from pathlib import Path
 from typing import Any
 
+from monoped import signals
+from monoped.commit import commit, replace_file
 from monoped.config import COSTS, Config, ConfigError, config_to_dict
 from monoped.continuation import (
     cross_cost_label,
@@ -70,8 +77,13 @@ from monoped.continuation import (
     solve_task,
     warm_label,
 )
+from monoped.jsonio import dumps
 from monoped.motion import is_motion, load_motion
-from monoped.solve import lower_basin, report_rank, solve_stride, write_text_atomic
+from monoped.pointfiles import motion_document, open_point, set_aside
+from monoped.readers import MOTION_KEYS, read_attempts, read_result, read_timing
+from monoped.readers import read_index as _read_index
+from monoped.remote import stoppable
+from monoped.solve import lower_basin, report_rank, solve_stride
 
 Progress = Callable[[str], None]
 Point = tuple[str, str, float]
@@ -88,13 +100,6 @@ INDEX_FIELDS = (
     "contact_drift", "peak_friction_ratio", "iterations", "seconds", "binding",
     "dcot_dv", "intervals", "discretization_error",
 )
-# a committed point: the motion (to re-simulate it with another model), its COT and
-# sensitivities, and the discretization its NLP had (a warm start from it rebuilds that
-# NLP: results/paper's PEA/PEA optimum at 1.025 took 8 iterations on it, 115 with a
-# certificate's re-solve on the config's own; monoped.warmstart)
-MOTION_KEYS = ("configuration", "cost", "velocity", "coordinates", "initial_state",
-               "controls", "parameters", "phase_durations", "cot", "sensitivities",
-               "intervals", "discretization_error", "n_steps", "constraint_samples")
 SPIKE = 1.25   # a COT this many times both neighbours' is worth another start
 COLD_LABELS = ("built-in guess", "retry: built-in guess")   # a seed's, a sweep's
 
@@ -110,34 +115,29 @@ def chains(config: Config) -> list[tuple[str, str, list[float]]]:
     return [(c, k, vs) for c in s.configurations for k in s.costs]
 
 
-def load_result(folder: Path) -> dict[str, Any] | None:
+def load_result(folder: Path, point: Point | None = None) -> dict[str, Any] | None:
+    """A point's result.json, checked (monoped.readers; a damaged one is a
+    `ConfigError`), None where the point has none."""
     path = folder / "result.json"
-    if not path.exists():
-        return None
-    try:
-        return json.loads(path.read_text())
-    except (ValueError, UnicodeDecodeError):
-        return None          # a torn file from a kill: solve the point again
+    return read_result(path, point) if path.exists() else None
 
 
 def _attempts(folder: Path) -> list[dict[str, Any]]:
     path = folder / "attempts.json"
     try:
-        return json.loads(path.read_text()) if path.exists() else []
-    except (ValueError, UnicodeDecodeError):
-        return []
+        return read_attempts(path) if path.exists() else []
+    except ConfigError:
+        return []            # set aside when the point was opened (monoped.pointfiles)
+
+
+def _attempts_file(folder: Path, records: list[dict[str, Any]]) -> bytes:
+    """attempts.json with ``records`` after those the point has."""
+    return dumps(_attempts(folder) + records).encode()
 
 
 def _record_attempts(folder: Path, records: list[dict[str, Any]]) -> None:
     folder.mkdir(parents=True, exist_ok=True)
-    write_text_atomic(folder / "attempts.json",
-                      json.dumps(_attempts(folder) + records, indent=1, allow_nan=True))
-
-
-def motion_document(doc: dict[str, Any]) -> dict[str, Any]:
-    """The small per-point file of a certified optimum: enough to re-simulate it with
-    another model (``MOTION_KEYS`` of its result.json)."""
-    return {k: doc.get(k) for k in MOTION_KEYS}
+    replace_file(folder / "attempts.json", _attempts_file(folder, records))
 
 
 def segments(vs: list[float], seeds: list[float]) -> list[tuple[int, list[int], list[int]]]:
@@ -285,6 +285,8 @@ class StudyRun:
         self.foreign: dict[tuple[str, Point], dict[str, Any] | None] = {}
         self.everywhere = True
         self.t0 = time.perf_counter()
+        for p in self.points:        # sound, or set aside (and solved again), before all
+            self.docs[p] = open_point(point_dir(out, *p), p, say)
         # points solved, with a result or having failed every start (no result.json)
         self.settled = {p for p in self.points if self._doc(p) is not None or any(
             at.get("label") != "not attempted" for at in _attempts(point_dir(out, *p)))}
@@ -292,16 +294,18 @@ class StudyRun:
         self._dask = hasattr(pool, "scheduler_info")
         self.compile_s = 0.0
         self.workers: int | None = None        # local pool's size (None: another executor)
-        try:
-            before = json.loads((out / "timing.json").read_text())
-            self.launches = int(before.get("launches", 0)) + 1
-        except (OSError, ValueError, TypeError, AttributeError):
-            self.launches = 1
+        self.launches = 1
+        if (out / "timing.json").exists():
+            try:
+                self.launches = read_timing(out / "timing.json").get("launches", 0) + 1
+            except ConfigError as err:
+                say(f"{err}; set aside in {set_aside(out, ('timing.json',))} (the count "
+                    "of launches starts again)")
 
     # -- state ------------------------------------------------------------------------
     def _doc(self, p: Point) -> dict[str, Any] | None:
         if p not in self.docs:
-            self.docs[p] = load_result(point_dir(self.out, *p))
+            self.docs[p] = open_point(point_dir(self.out, *p), p, self.say)
         return self.docs[p]
 
     def _certified(self, p: Point) -> dict[str, Any] | None:
@@ -314,7 +318,11 @@ class StudyRun:
         has neither."""
         if (src, p) not in self.foreign:
             folder = point_dir(Path(src), *p)
-            doc = load_result(folder)
+            try:
+                doc = load_result(folder, p)
+            except ConfigError as err:
+                self.say(f"basin start from {src}: left out: {err}")
+                doc = None
             self.foreign[src, p] = doc if doc is not None and doc.get("certified") and \
                 doc.get("solution") else load_motion(folder)
         return self.foreign[src, p]
@@ -345,13 +353,15 @@ class StudyRun:
                 "velocity": v, "incumbent": None if old is None else list(report_rank(old)),
                 **fields}
         fn = sys.modules[__name__].solve_task      # looked up late: a test's stand-in
-        fut = self.pool.submit(fn, task, pure=False) if self._dask else \
+        # a Dask worker's solve stops when this client is gone (monoped.remote)
+        fut = self.pool.submit(stoppable, fn, task, pure=False) if self._dask else \
             self.pool.submit(fn, task)
         self.pending[fut] = _Task(self.submitted, kind, p, after, then, time.perf_counter())
         self.submitted += 1
 
     def _drain(self) -> None:
         while self.pending:
+            signals.raise_if_received()         # one an `except Exception` took for another
             done = [f for f in self.pending if f.done()]
             if not done:
                 time.sleep(0.05)
@@ -362,6 +372,8 @@ class StudyRun:
     def _handle(self, fut: Any, task: _Task) -> None:
         try:
             res = fut.result()
+        except (signals.Interrupted, BrokenExecutor, CancelledError):
+            raise                # not the point's failure: it stays to be solved
         except Exception as err:  # noqa: BLE001 - one task's failure must not stop a study
             res = {"attempts": [{"label": task.kind, "status": "error", "certified": False,
                                  "cot": None, "seconds": 0.0, "iterations": 0,
@@ -369,12 +381,12 @@ class StudyRun:
         p = task.point
         folder = point_dir(self.out, *p)
         records = res["attempts"]
-        _record_attempts(folder, records)
+        best = res.get("best")
+        with signals.deferred():   # the point's record whole, then the signal
+            if best is None or not self._keep(p, folder, best, task, records):
+                _record_attempts(folder, records)
         self.settled.add(p)
         self.records += records
-        best = res.get("best")
-        if best is not None:
-            self._keep(p, folder, best, task)
         for record in records:
             self.say(attempt_line(p, record))
         self.tasks.append({"id": task.id, "kind": task.kind, "point": list(p),
@@ -388,24 +400,24 @@ class StudyRun:
         if task.then is not None:
             task.then()
 
-    def _keep(self, p: Point, folder: Path, best: dict[str, Any], task: _Task) -> None:
+    def _keep(self, p: Point, folder: Path, best: dict[str, Any], task: _Task,
+              records: list[dict[str, Any]]) -> bool:
         """Write the task's optimum if it beats the point's (certified first, then a COT
         lower by more than ``monoped.solve.SAME_OPTIMUM``: the same optimum again changes
-        no file)."""
-        from monoped.outdir import write_files
-
+        no file), with the task's attempts after it, as one set; False if it does not
+        beat it (nothing written)."""
         doc = best["result"]
         old = self._doc(p)
         if old is not None and not lower_basin(report_rank(doc), report_rank(old)) and \
                 not (task.kind == "refine" and _refined(doc) and not _refined(old)):
-            return
-        doc["attempts"] = len(_attempts(folder))
+            return False
+        doc["attempts"] = len(_attempts(folder)) + len(records)
         certified = bool(doc.get("certified"))
-        write_files(folder, {
+        commit(folder, {
             "trajectory.npz": best.get("trajectory"),
-            "motion.json": json.dumps(motion_document(doc), indent=1).encode()
-            if certified else None,
-            "result.json": json.dumps(doc, indent=1, allow_nan=True).encode()})
+            "motion.json": dumps(motion_document(doc)).encode() if certified else None,
+            "result.json": dumps(doc).encode(),
+            "attempts.json": _attempts_file(folder, records)})
         self.docs[p] = doc
         self.produced[p] = task.id
         append_index(self.out, index_row(doc))
@@ -413,6 +425,7 @@ class StudyRun:
             self.gains.append({"point": list(p), "before": old["cot"], "after": doc["cot"],
                                "percent": 100.0 * (old["cot"] - doc["cot"]) / old["cot"],
                                "start": doc.get("start")})
+        return True
 
     def _count(self) -> None:
         done = len(self.settled)
@@ -690,11 +703,15 @@ class StudyRun:
 
     # -- the record -------------------------------------------------------------------
     def write_timing(self, finished: bool) -> None:
-        """``timing.json``: how this folder's results were made (``launches``: every launch
-        into it counted), this launch's wall time, workers and cores, and every task so
-        far (kind, the task it started from, seconds) for ``benchmarks/study.py``'s
-        projection to more workers; rewritten after every task, so a killed launch
+        """``timing.json`` (:meth:`timing`), rewritten after every task, so a killed launch
         keeps its record (``finished`` false)."""
+        replace_file(self.out / "timing.json", dumps(self.timing(finished)).encode())
+
+    def timing(self, finished: bool) -> dict[str, Any]:
+        """How this folder's results were made (``launches``: every launch into it
+        counted), this launch's wall time, workers and cores, and every task so far
+        (kind, the task it started from, seconds) for ``benchmarks/study.py``'s
+        projection to more workers."""
         kinds: dict[str, list[float]] = {}
         for t in self.tasks:
             kinds.setdefault(t["kind"], []).append(t["seconds"])
@@ -710,7 +727,7 @@ class StudyRun:
                if steps else None,
                "failed_warm_step_median_s": statistics.median(failed) if failed else None,
                "tasks": self.tasks}
-        write_text_atomic(self.out / "timing.json", json.dumps(doc, indent=1))
+        return doc
 
     def basin_summary(self) -> dict[str, Any]:
         pct = [g["percent"] for g in self.gains]
@@ -726,14 +743,20 @@ class StudyRun:
 
 
 def make_executor(config: Config) -> Executor:
+    """The study's executor: its local pool, or a client of ``study.scheduler`` (one
+    that cannot be reached, or without Dask installed, is a `ConfigError`)."""
     scheduler = config.study.scheduler
     if scheduler:
         try:
             from distributed import Client
         except ImportError:
-            raise RuntimeError("study.scheduler needs Dask distributed: pip install "
-                               "'monoped-opt[cluster]'") from None
-        return Client(scheduler)
+            raise ConfigError(config.source, "study.scheduler", "Dask distributed installed "
+                              "(pip install 'monoped-opt[cluster]')", scheduler) from None
+        try:
+            return Client(scheduler)
+        except (OSError, TimeoutError) as err:
+            raise ConfigError(config.source, "study.scheduler", "the address of a Dask "
+                              "scheduler that answers", f"<{scheduler}: {err}>") from None
     return OwnedPool(workers(config), initializer=_worker_init, initargs=(os.getpid(),))
 
 
@@ -747,6 +770,9 @@ def _worker_init(parent: int) -> None:
     import threading
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    # a SIGTERM of its own ends a worker (its parent, not it, writes the points: a solve
+    # cut short is not recorded as a failure of its point)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
     try:
         ctypes.CDLL(None).prctl(1, signal.SIGKILL)        # PR_SET_PDEATHSIG = 1
     except (OSError, AttributeError):
@@ -812,37 +838,52 @@ def check_basin_from(config: Config, made: Iterable[str] = (),
 
 def run_study(config: Config, progress: Progress | None = None,
               executor: Executor | None = None) -> dict[str, Any]:
-    """Run (or resume) the study of ``config``; returns a summary."""
+    """Run (or resume) the study of ``config``; returns a summary. Its folder is held
+    (monoped.outdir) from the checks to the last file written."""
     from monoped import outdir
 
     out = Path(config.study.output)
-    outdir.check_folder(out, f"study.output of {config.source}", ("config.resolved.json",
-                                                                 "index.csv", "summary.json"))
+    key = f"study.output of {config.source}"
+    outdir.check_folder(out, key, ("config.resolved.json", "index.csv", "summary.json",
+                                   outdir.STUDY_FILE))
+    outdir.check_study_place(out, key)
     check_basin_from(config)
-    outdir.claim(out, f"study.output of {config.source}")   # held until the process ends
-    write_text_atomic(out / "config.resolved.json",
-                      json.dumps(config_to_dict(config), indent=1))
     say = progress or (lambda m: None)
+    with outdir.claim(out, key) as lock:
+        if lock.settled:
+            say(f"{out}: {lock.settled}")
+        outdir.check_study_identity(out, key, config)
+        pool = make_executor(config) if executor is None else executor   # before any file
+        try:
+            outdir.record_study(out, config)
+            return _launch(config, out, say, pool, own=executor is None)
+        finally:
+            if executor is None:
+                pool.shutdown() if hasattr(pool, "shutdown") else pool.close()
+
+
+def _launch(config: Config, out: Path, say: Progress, pool: Executor, own: bool
+            ) -> dict[str, Any]:
     todo = chains(config)
+    if (out / "index.csv").exists():
+        try:
+            _read_index(out / "index.csv")
+        except ConfigError as err:
+            say(f"{err}; rebuilt from the point folders")
+            write_index(out, todo)
     total = sum(len(vs) for _, _, vs in todo)
     t0 = time.perf_counter()
     say(f"study: {len(todo)} chains, {total} problems, output {out}")
     compile_s = warm_up(config)
     say(f"kernels ready in {compile_s:.1f} s")
-    own = executor is None
-    pool = make_executor(config) if own else executor
     run = StudyRun(config, out, pool, say)
     run.compile_s, run.workers = compile_s, workers(config) if own else None
-    try:
-        run.sweeps()
-        t_sweeps = time.perf_counter() - t0
-        run.basins()
-        t_basins = time.perf_counter() - t0
-        run.refine()
-    finally:
-        if own:
-            pool.shutdown() if hasattr(pool, "shutdown") else pool.close()
-    rows = write_index(out, todo)
+    run.sweeps()
+    t_sweeps = time.perf_counter() - t0
+    run.basins()
+    t_basins = time.perf_counter() - t0
+    run.refine()
+    index, rows = index_text(out, todo, say)
     launched = rows[:total]        # the index also keeps rows of chains not launched here
     wall = time.perf_counter() - t0
     summary = {"problems": total,
@@ -853,8 +894,9 @@ def run_study(config: Config, progress: Progress | None = None,
                "retries": sum(1 for r in run.records if r["label"].startswith(
                    ("retry", "from the"))),
                "basins": run.basin_summary()}
-    write_text_atomic(out / "summary.json", json.dumps(summary, indent=1))
-    run.write_timing(finished=True)
+    # the launch's record as one set: index, summary and timing agree
+    commit(out, {"index.csv": index.encode(), "summary.json": dumps(summary).encode(),
+                 "timing.json": dumps(run.timing(finished=True)).encode()})
     b = summary["basins"]
     say(f"basins: {b['starts']} starts from neighbour optima improved {b['improved']} "
         f"points (largest gain {b['largest_gain_percent']:.2f} %)")
@@ -938,17 +980,51 @@ def append_index(out: Path, row: dict[str, Any]) -> None:
         os.close(fd)
 
 
-def write_index(out: Path, todo: Iterable[tuple[str, str, list[float]]]) -> list[dict]:
-    """index.csv with exactly one row per problem (never-solved points say so). A launch
-    on a subset of the chains (``--set study.configurations=...``) keeps the rows of the
-    other problems already in the index, re-read from their folders."""
+def write_index(out: Path, todo: Iterable[tuple[str, str, list[float]]],
+                say: Progress | None = None) -> list[dict]:
+    """index.csv (:func:`index_text`) written."""
+    text, rows = index_text(out, todo, say)
+    replace_file(out / "index.csv", text)
+    return rows
+
+
+def _point_folders(out: Path) -> list[Point]:
+    """The points whose folders lie in ``out`` (``<hip>_<leg>_<cost>/v<speed>``)."""
+    found = []
+    for conf in ("PEA/PEA", "PEA/SEA", "SEA/PEA", "SEA/SEA"):
+        for cost in COSTS:
+            chain = point_dir(out, conf, cost, 1.0).parent
+            for folder in chain.glob("v*") if chain.is_dir() else ():
+                try:
+                    v = float(folder.name[1:])
+                except ValueError:
+                    continue
+                if folder.is_dir() and point_dir(out, conf, cost, v) == folder:
+                    found.append((conf, cost, v))
+    return found
+
+
+def index_text(out: Path, todo: Iterable[tuple[str, str, list[float]]],
+               say: Progress | None = None) -> tuple[str, list[dict]]:
+    """index.csv with exactly one row per problem (never-solved points say so) and its
+    rows. A launch on a subset of the chains (``--set study.configurations=...``) keeps
+    the rows of the other problems, re-read from their folders: those the index names
+    and those with a folder (a damaged index is rebuilt from the folders alone)."""
     points = [(c, k, v) for c, k, vs in todo for v in vs]
     listed = set(points)
-    points += sorted(key for key in ((r["configuration"], r["cost"], float(r["velocity"]))
-                                     for r in read_index(out)) if key not in listed)
+    try:
+        named = [(r["configuration"], r["cost"], float(r["velocity"]))
+                 for r in read_index(out)]
+    except ConfigError as err:
+        (say or (lambda m: None))(f"{err}; rebuilt from the point folders")
+        named = []
+    points += sorted({key for key in named + _point_folders(out) if key not in listed})
     rows = []
     for c, k, v in points:
-        doc = load_result(point_dir(out, c, k, v))
+        try:
+            doc = load_result(point_dir(out, c, k, v), (c, k, v))
+        except ConfigError:
+            doc = None          # a launch sets it aside; until then the point has none
         if doc is None:
             tried = _attempts(point_dir(out, c, k, v))
             row = {"configuration": c, "cost": k, "velocity": v, "status": "not solved",
@@ -960,23 +1036,17 @@ def write_index(out: Path, todo: Iterable[tuple[str, str, list[float]]]) -> list
                 row["status"] = f"infeasible or failed ({doc.get('status')})"
         rows.append(row)
     text = ",".join(INDEX_FIELDS) + "\n" + "".join(_csv_line(r) for r in rows)
-    write_text_atomic(out / "index.csv", text)
-    return [{k: str(v) for k, v in r.items()} for r in rows]
+    return text, [{k: str(v) for k, v in r.items()} for r in rows]
 
 
 def read_index(out: Path) -> list[dict[str, str]]:
-    """index.csv rows, the last one per problem (the file may hold appended duplicates)."""
+    """index.csv rows, the last one per problem (the file may hold appended duplicates),
+    checked (monoped.readers: a damaged index is a `ConfigError`); [] without one."""
     path = out / "index.csv"
-    if not path.exists():
-        return []
-    last: dict[tuple, dict[str, str]] = {}
-    with path.open() as fh:
-        for row in csv.DictReader(fh):
-            last[(row["configuration"], row["cost"], float(row["velocity"]))] = row
-    return list(last.values())
+    return _read_index(path) if path.exists() else []
 
 
-__all__ = ["INDEX_FIELDS", "InlineExecutor", "StudyRun", "chains", "check_basin_from",
-           "committed_label", "motion_document",
+__all__ = ["INDEX_FIELDS", "MOTION_KEYS", "InlineExecutor", "StudyRun", "chains",
+           "check_basin_from", "committed_label", "index_text", "motion_document",
            "point_dir", "read_index", "run_study", "segments", "solve_task", "warm_up",
            "write_index"]

@@ -22,33 +22,16 @@ file, the key, what was expected and what was found.
 
 from __future__ import annotations
 
-import json
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
-
-import numpy as np
+from typing import TYPE_CHECKING, Any
 
 from monoped.config import PHASES, Config, ConfigError
-from monoped.motion import is_motion, motion_solution
-from shooting.guess import Guess, resample
+
+if TYPE_CHECKING:       # the solver's modules are imported once the start is read
+    from shooting.guess import Guess
 
 Log = Callable[[str], None]
-
-
-def _first_bad(values: Any) -> tuple[int, ...] | None:
-    """Index of the first NaN or infinite entry of ``values``, None when all are finite."""
-    a = np.asarray(values, float)
-    bad = np.argwhere(~np.isfinite(a))
-    return tuple(int(i) for i in bad[0]) if bad.size else None
-
-
-def _check_finite(name: str, key: str, values: Any) -> None:
-    where = _first_bad(values)
-    if where is not None:
-        got = np.asarray(values, float)[where] if where else float(np.asarray(values))
-        index = "".join(f"[{i}]" for i in where)
-        raise ConfigError(name, f"{key}{index}", "a number (finite)", float(got))
 
 
 START_FILES = ("result.json", "motion.json")     # in a folder, the first there is
@@ -56,59 +39,38 @@ START_FILES = ("result.json", "motion.json")     # in a folder, the first there 
 
 def read_result(path: Path, key: str = "--warm-start") -> dict[str, Any]:
     """The document of a result.json or motion.json (or of a folder's, ``START_FILES``),
-    with ``source``."""
+    checked (`monoped.readers`: a result's solution whole, a motion's nodes and controls),
+    with ``source``; a fault of the whole file names ``key``."""
+    from monoped.readers import read_json, read_motion, warm_document
+
     if path.is_dir():
         path = next((path / f for f in START_FILES if (path / f).exists()),
                     path / START_FILES[0])
     name = str(path)
     try:
-        text = path.read_bytes().decode("utf-8")
-    except FileNotFoundError:
-        raise ConfigError(name, key, "a result.json of monoped-opt run or a study's "
-                          "motion.json (or its folder)", "<no such file>") from None
-    except (OSError, UnicodeDecodeError) as err:
-        raise ConfigError(name, key, "a readable result.json of monoped-opt run",
-                          f"<{getattr(err, 'strerror', None) or err}>") from None
-    try:
-        doc = json.loads(text)
-    except ValueError as err:
-        raise ConfigError(name, key, "a result.json (JSON) of monoped-opt run",
-                          f"<{err}>") from None
-    if not isinstance(doc, dict):
-        raise ConfigError(name, key, "a result.json (a JSON object)", f"<{type(doc).__name__}>")
+        data = read_json(path, "a result.json of monoped-opt run or a study's motion.json "
+                         "(or its folder)")
+        doc = read_motion(path) if isinstance(data, dict) and _is_motion(data) else \
+            warm_document(data, name)
+    except ConfigError as err:
+        if err.path:
+            raise
+        raise ConfigError(err.file, key, err.expected, err.got) from None
     doc["source"] = name
     return doc
 
 
+def _is_motion(doc: dict[str, Any]) -> bool:
+    from monoped.motion import is_motion
+
+    return is_motion(doc)
+
+
 def _guess(doc: dict[str, Any], name: str) -> Guess:
-    sol = doc.get("solution")
-    phases = sol.get("phases") if isinstance(sol, dict) else None
-    if not isinstance(phases, dict):
-        raise ConfigError(name, "solution.phases", "the solved phases of a monoped-opt run "
-                          f"({', '.join(PHASES)})", "<missing>")
-    for ph in PHASES:
-        for part in ("states", "controls"):
-            if part not in phases.get(ph, {}):
-                raise ConfigError(name, f"solution.phases.{ph}.{part}", "node values",
-                                  "<missing>")
-            _check_finite(name, f"solution.phases.{ph}.{part}", phases[ph][part])
-    for part in ("durations", "parameters"):
-        if part not in sol:
-            raise ConfigError(name, f"solution.{part}", "a value per phase or parameter",
-                              "<missing>")
-    try:
-        durations = [sol["durations"][ph] for ph in PHASES]
-        _check_finite(name, "solution.durations", durations)
-        _check_finite(name, "solution.parameters", sol["parameters"])
-        for part, values in (sol.get("multipliers") or {}).items():
-            if part != "mu":
-                _check_finite(name, f"solution.multipliers.{part}", values)
-        return Guess.from_dict(sol, PHASES)
-    except (KeyError, TypeError, ValueError) as err:
-        if isinstance(err, ConfigError):
-            raise
-        raise ConfigError(name, "solution", "node states and controls of the same shape per "
-                          "phase, durations and parameters", f"<{err}>") from None
+    """The solution of a checked result document (`read_result`) as a Guess."""
+    from shooting.guess import Guess
+
+    return Guess.from_dict(doc["solution"], PHASES)
 
 
 def _layout(doc: dict[str, Any]) -> tuple[str, str | None]:
@@ -204,7 +166,11 @@ def warm_start_for(doc: dict[str, Any], config: Config, log: Log) -> dict[str, A
     it is (primal and dual); a motion, or a result on another grid, has its motion
     re-simulated at the config's nodes with the config's model (a result without its
     motion, an older file, is interpolated instead)."""
+    import numpy as np
+
+    from monoped.motion import motion_solution
     from monoped.solve import build_model
+    from shooting.guess import resample
 
     name = str(doc.get("source", "<warm start>"))
     m, p = config.model, config.problem
@@ -215,7 +181,7 @@ def warm_start_for(doc: dict[str, Any], config: Config, log: Log) -> dict[str, A
     doc = dict(doc)
     grid = (p.intervals.descent, p.intervals.stance, p.intervals.ascent)
     shown = "/".join(map(str, grid))
-    motion = is_motion(doc)
+    motion = _is_motion(doc)
     model = build_model(config) if motion or all(k in doc for k in MOTION_PARTS) else None
     old = motion_solution(doc, model, name) if motion else _guess(doc, name)
     here = on_grid(old, grid)

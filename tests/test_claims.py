@@ -63,7 +63,11 @@ def write_study(folder, cots, settings=None, sensitivities=None, errors=None):
     for (conf, cost, v), sens in (sensitivities or {}).items():
         point = point_dir(folder, conf, cost, v)
         point.mkdir(parents=True)
-        (point / "result.json").write_text(json.dumps({"sensitivities": sens}))
+        hip, leg = conf.split("/")
+        (point / "result.json").write_text(json.dumps({
+            "configuration": {"hip": hip, "leg": leg}, "cost": cost, "velocity": v,
+            "status": "Solve_Succeeded", "certified": True, "cot": cots[(conf, cost, v)],
+            "sensitivities": sens}))
     return folder
 
 

@@ -268,10 +268,20 @@ def test_plot_and_compare_on_a_broken_index_exit_2(tmp_path, command, content):
     assert not (tmp_path / "comparison.md").exists()
 
 
+def run_result(path: Path) -> dict:
+    """A run's result.json that plot reads (the warm-start fields and the run's own)."""
+    doc = fake_result(path)
+    doc.update({"configuration": {"hip": "PEA", "leg": "SEA"}, "status": "Solve_Succeeded",
+                "certified": True, "cot": 0.2, "coordinates": list(Monoped("PEA", "SEA")
+                                                                   .coordinates)})
+    path.write_text(json.dumps(doc))
+    return doc
+
+
 @pytest.mark.parametrize("broken", ["result.json", "trajectory.npz"])
 def test_plot_of_a_run_folder_with_a_truncated_file_exits_2(tmp_path, broken):
     """plot of a run folder whose result.json or trajectory.npz is truncated exits 2 naming it."""
-    fake_result(tmp_path / "result.json")
+    run_result(tmp_path / "result.json")
     np.savez(tmp_path / "trajectory.npz", t=np.zeros(3), x=np.zeros((3, 2)), u=np.zeros((3, 2)),
              phase=np.zeros(3))
     path = tmp_path / broken
@@ -512,7 +522,9 @@ def test_a_resumed_study_never_shows_nan_for_the_time_left(tmp_path):
     def finish(v: float) -> None:
         folder = point_dir(tmp_path, "PEA/SEA", "positive_motor_work", v)
         folder.mkdir(parents=True)
-        (folder / "result.json").write_text(json.dumps({"certified": True, "cot": 0.2}))
+        (folder / "result.json").write_text(json.dumps({
+            "configuration": {"hip": "PEA", "leg": "SEA"}, "cost": "positive_motor_work",
+            "velocity": v, "status": "Solve_Succeeded", "certified": True, "cot": 0.2}))
 
     finish(0.5)                                     # from the launch before
     run = StudyRun(config, tmp_path, InlineExecutor(), said.append)

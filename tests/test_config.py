@@ -160,3 +160,95 @@ def test_empty_file_means_all_defaults(tmp_path):
     file.write_text("")
     assert dataclasses.replace(load_config(file), source="") == dataclasses.replace(
         Config(), source="")
+
+
+# -- what YAML and the schema let through, and what the code can use (issue 33) -----------
+
+
+def test_numbers_in_exponent_notation_are_numbers(tmp_path):
+    """YAML 1.1 reads 1e3 (no dot, no exponent sign) as a string; a user means a number."""
+    path = tmp_path / "c.yaml"
+    path.write_text("problem: {velocity: 1e0, smoothing: 1.5e-3}\nsolver: {tolerance: 1E-7}\n")
+    c = load_config(path)
+    assert (c.problem.velocity, c.problem.smoothing, c.solver.tolerance) == (1.0, 1.5e-3, 1e-7)
+    with pytest.raises(ConfigError, match="expected an integer"):
+        load_config(path, ["solver.max_iterations=1e2"])   # a float, where an integer goes
+
+
+@pytest.mark.parametrize(("text", "said"), [
+    ("solver: {starts: &a [*a]}\n", "alias inside its own anchor"),
+    ("a0: &a0 [1, 2, 3, 4, 5, 6, 7, 8, 9]\n" + "".join(
+        f"a{i}: &a{i} [{', '.join([f'*a{i - 1}'] * 9)}]\n" for i in range(1, 8)),
+     "at most 100000 values"),
+    ("problem: {cost: \"\x01\"}\n", "printable characters"),
+    ("? [a, b]\n: 1\n", "plain keys"),
+])
+def test_what_yaml_aliases_and_characters_can_do_is_one_error(tmp_path, text, said):
+    path = tmp_path / "c.yaml"
+    path.write_text(text)
+    with pytest.raises(ConfigError, match=said) as err:
+        load_config(path)
+    assert err.value.file == str(path)
+
+
+def test_merge_keys_and_plain_aliases_still_work(tmp_path):
+    path = tmp_path / "c.yaml"
+    path.write_text("solver:\n  homotopy:\n    - &s {name: a, smoothing: 0.1}\n"
+                    "    - {<<: *s, name: b}\n    - *s\n")
+    c = load_config(path)
+    assert [(s.name, s.smoothing) for s in c.solver.homotopy] == [("a", 0.1), ("b", 0.1),
+                                                                ("a", 0.1)]
+
+
+@pytest.mark.parametrize(("sets", "blamed", "key"), [
+    (["study.velocities.start=5"], "--set study.velocities.start=5", "study.velocities.stop"),
+    (["problem.velocity=0.8", "study.velocities={start: 2, stop: 1}"],
+     "--set study.velocities={start: 2, stop: 1}", "study.velocities.stop"),
+    (["problem.cost=\x01"], "--set problem.cost=\x01", "problem.cost"),
+])
+def test_an_error_a_set_causes_is_blamed_on_that_set(tmp_path, sets, blamed, key):
+    """An error the file alone does not have names the --set behind it (a cross-field
+    check too); the file's own error names the file."""
+    path = tmp_path / "c.yaml"
+    path.write_text("problem: {velocity: 1.0}\n")
+    with pytest.raises(ConfigError) as err:
+        load_config(path, sets)
+    assert err.value.file == blamed and err.value.path == key
+    path.write_text("study: {velocities: {start: 1.5, stop: 1.0}}\n")
+    with pytest.raises(ConfigError) as err:
+        load_config(path, ["problem.velocity=0.8"])
+    assert err.value.file == str(path)
+
+
+@pytest.mark.parametrize(("raw", "key"), [
+    ({"solver": {"homotopy": []}}, "solver.homotopy"),
+    ({"solver": {"starts": []}}, "solver.starts"),
+    ({"study": {"output": ""}}, "study.output"),
+    ({"output": {"directory": " "}}, "output.directory"),
+    ({"study": {"scheduler": "not an address"}}, "study.scheduler"),
+    ({"study": {"scheduler": "tcp://host:port"}}, "study.scheduler"),
+    ({"study": {"costs": ["electrical_losses", "electrical_losses"]}}, "study.costs[1]"),
+    ({"study": {"velocities": [0.5, 0.6, 0.5]}}, "study.velocities[2]"),
+])
+def test_values_the_types_let_through_but_the_code_cannot_use_are_refused(raw, key):
+    with pytest.raises(ConfigError) as err:
+        config_from_dict(raw)
+    assert err.value.path == key
+    for fine in ("tcp://10.0.0.2:8786", "scheduler.local:8786", "tls://[::1]:8786"):
+        assert config_from_dict({"study": {"scheduler": fine}}).study.scheduler == fine
+
+
+def test_ipopt_options_are_checked_against_ipopt_before_the_first_solve():
+    """An option name Ipopt does not know, a value of the wrong type, a setting outside
+    the option's and a linear solver this build cannot load: each names the option."""
+    from monoped.ipoptcheck import check_options
+
+    check_options({"mu_strategy": "adaptive", "tol": 1e-7}, "c.yaml")
+    for options, expected in (({"tol_typo": 1.0}, "the name of an Ipopt option"),
+                              ({"tol": 1}, "a number with a decimal point"),
+                              ({"mu_strategy": "bogus"}, "one of monotone, adaptive"),
+                              ({"linear_solver": "ma57"}, "a linear solver this Ipopt")):
+        with pytest.raises(ConfigError) as err:
+            check_options(options, "c.yaml")
+        assert err.value.path == f"solver.options.{next(iter(options))}"
+        assert expected in err.value.expected

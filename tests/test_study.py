@@ -699,3 +699,51 @@ def test_each_certified_point_gets_its_grid_refined_after_the_basins(tmp_path, m
     seen.clear()
     st.run_study(cfg, executor=st.InlineExecutor())
     assert not any(ref for ref, _ in seen)
+
+
+def test_a_damaged_point_record_is_named_set_aside_and_solved_again(tmp_path, monkeypatch):
+    """A resume over a torn result.json, a result of another point copied into a point's
+    folder, and damaged attempts: each named in the progress, moved into damaged-*/
+    whole, and the point solved again (the one with a sound result keeps it); the study
+    finishes with every point certified."""
+    study = {"velocities": [0.5, 0.6, 0.7], "start_velocity": 0.6, "neighbour_passes": 0}
+
+    def outcome(v, label, donor):
+        return True, 0.2, "a"
+
+    run_stand_in(tmp_path, monkeypatch, outcome, study)
+    from monoped.study import point_dir
+
+    torn, foreign, attempts = (point_dir(tmp_path, "PEA/SEA", "positive_motor_work", v)
+                               for v in (0.5, 0.6, 0.7))
+    text = (torn / "result.json").read_text()
+    (torn / "result.json").write_text(text[: len(text) // 2])
+    doc = json.loads((foreign / "result.json").read_text())
+    (foreign / "result.json").write_text(json.dumps({**doc, "velocity": 0.9}))
+    (attempts / "attempts.json").write_bytes(b"\x00\xff binary")
+    lines: list[str] = []
+    calls, summary = run_stand_in(tmp_path, monkeypatch, outcome, study, lines)
+    assert {v for _, v, _ in calls} == {0.5, 0.6}
+    for folder, said in ((torn, "result.json: expected a result.json"),
+                         (foreign, "expected this folder's point"),
+                         (attempts, "attempts.json")):
+        assert any(str(folder) in m and said in m for m in lines), (said, lines)
+        assert len(list(folder.glob("damaged-*"))) == 1
+    assert summary["certified"] == 3
+    assert json.loads((attempts / "attempts.json").read_text())[0]["rebuilt"]
+
+
+def test_a_damaged_index_is_rebuilt_from_the_point_folders(tmp_path, monkeypatch):
+    """index.csv cut short (a disk full, an editor): the launch says so and rebuilds it
+    from the point folders, at its start and at its end."""
+    study = {"velocities": [0.5, 0.6], "start_velocity": 0.5, "neighbour_passes": 0}
+    run_stand_in(tmp_path, monkeypatch, lambda v, lab, d: (True, 0.2, "a"), study)
+    (tmp_path / "index.csv").write_text((tmp_path / "index.csv").read_text()[:-40])
+    lines: list[str] = []
+    calls, summary = run_stand_in(tmp_path, monkeypatch, lambda v, lab, d: (True, 0.2, "a"),
+                                  study, lines)
+    assert calls == [] and summary["certified"] == 2
+    assert any("index.csv" in m and "rebuilt from the point folders" in m for m in lines)
+    import monoped.study as st
+
+    assert len(st.read_index(tmp_path)) == 2
