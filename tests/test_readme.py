@@ -177,8 +177,8 @@ def test_config_keys_named_exist_in_the_schema():
     pattern = r"(?<![\w/.-])((?:{})\.[a-z_]+(?:\.[a-z_]+)*)(?![\w(])".format("|".join(SECTIONS))
     for block in [prose(), *code_blocks("sh"), *code_blocks("")]:
         for path in re.findall(pattern, block):
-            if path.endswith((".py", ".md")):
-                continue         # a module (`study.py`), not a key
+            if path.endswith((".py", ".md", ".json")):
+                continue         # a module (`study.py`) or a file (`study.json`), not a key
             assert resolve(path), f"config key {path} is not in the schema"
 
 
