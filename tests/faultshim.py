@@ -134,6 +134,8 @@ def stand_in_stride(config, warm_start=None, log=print, **kwargs):  # noqa: ANN0
               "contact_drift": 0.0, "peak_friction_ratio": 0.1,
               "touchdown_foot_velocity": -0.1, "coordinates": list(model.coordinates),
               "certificate": {"success": True, "checks": {}, "reasons": []},
+              "intervals": {"descent": 2, "stance": 2, "ascent": 2},
+              "discretization_error": None, "discretization": None,
               "token": uuid.uuid4().hex}
     best = SimpleNamespace(label="start 1", certified=True, report=report,
                            homotopy=SimpleNamespace(result=SimpleNamespace(solution=sol),
@@ -146,13 +148,15 @@ def stand_in_stride(config, warm_start=None, log=print, **kwargs):  # noqa: ANN0
 def stand_in_task(task):  # noqa: ANN001, ANN201
     """A study point's task (:func:`monoped.continuation.solve_task`), certified at once:
     COT 0.2 + 0.01 v from the built-in guess, 0.001 lower from any donor (another basin,
-    reached once)."""
+    reached once); a grid refinement keeps the COT, its result marked refined."""
     time.sleep(float(os.environ.get("FAULT_SLEEP", "0")))
     v, cost = float(task["velocity"]), task["cost"]
     hip, leg = task["configuration"].split("/")
-    donor = task.get("donor")
+    donor, refine = task.get("donor"), task.get("refine")
     label = task.get("donor_label") if donor else task.get("cold_label", "built-in guess")
     cot = 0.2 + 0.01 * v - (0.001 if donor else 0.0)
+    if refine is not None:         # the point's optimum, its grid refined: the same COT
+        label, cot = task.get("refine_label", "grid refinement"), float(refine["cot"])
     _, sol = _guess(hip, leg)
     token = uuid.uuid4().hex
     doc = {"configuration": {"hip": hip, "leg": leg}, "cost": cost, "velocity": v,
@@ -163,21 +167,28 @@ def stand_in_task(task):  # noqa: ANN001, ANN201
                         for ph in ("descent", "stance", "ascent")},
            "parameters": {}, "phase_durations": {}, "sensitivities": {"token": token},
            "token": token}
+    if refine is not None:
+        doc.update(discretization={"converged": True, "rounds": [], "reason": ""},
+                   discretization_error=1e-4, intervals={"descent": 3, "stance": 3,
+                                                         "ascent": 3})
     buf = io.BytesIO()
     np.savez(buf, token=np.array(token))
     attempt = {"label": label, "status": doc["status"], "certified": True, "cot": cot,
                "seconds": 0.0, "iterations": 1, "reasons": []}
     rank = task.get("incumbent")
-    if rank is not None and not (rank[0] or cot < rank[1] * (1 - 1e-4)):
+    if refine is None and rank is not None and not (rank[0] or cot < rank[1] * (1 - 1e-4)):
         return {"attempts": [attempt], "best": None}
     return {"attempts": [attempt], "best": {"result": doc, "trajectory": buf.getvalue()}}
 
 
 def install_stand_in() -> None:
+    import monoped.point_sensitivities
     import monoped.solve
     import monoped.study
 
     monoped.solve.solve_stride = stand_in_stride
+    monoped.point_sensitivities.optimum_sensitivities = \
+        lambda config, best: ({"velocity": 0.1, "parameters": {"m1": 0.2}}, None)
     monoped.study.solve_task = stand_in_task
     monoped.study.warm_up = lambda config: 0.0
     monoped.study.make_executor = lambda config: monoped.study.InlineExecutor()

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from monoped.config import PHASES, load_config
+from monoped.config import PHASES, ConfigError, load_config
 from monoped.motion import is_motion, load_motion, motion_solution
 from monoped.solve import build_model, solve_stride
 from monoped.warmstart import load_warm_start, refined_once, warm_start_for
@@ -125,7 +125,9 @@ def test_a_study_folder_gives_its_motion_and_a_result_wins_over_it(tmp_path):
     (folder / "motion.json").write_text((POINT / "motion.json").read_text())
     assert is_motion(read_result(folder))
     (folder / "result.json").write_text(json.dumps({"solution": {}}))
-    assert read_result(folder)["source"].endswith("result.json")
+    with pytest.raises(ConfigError) as err:         # the result.json is read (and refused)
+        read_result(folder)
+    assert err.value.file.endswith("result.json")
 
 
 def one_line_error(result: subprocess.CompletedProcess, *names: str) -> str:

@@ -61,9 +61,14 @@ def committed_motion(root, configuration, cost, v, cot, basin):
     folder = point_dir(root, configuration, cost, v)
     folder.mkdir(parents=True, exist_ok=True)
     hip, leg = configuration.split("/")
-    (folder / "motion.json").write_text(json.dumps({
+    phases = ("descent", "stance", "ascent")
+    (folder / "motion.json").write_text(json.dumps({         # the shapes the reader checks
         "configuration": {"hip": hip, "leg": leg}, "cost": cost, "velocity": v,
-        "initial_state": [], "controls": {}, "cot": cot, "basin": basin}))
+        "coordinates": ["x", "y"], "initial_state": [0.0, 1.0, 0.5, 0.0],
+        "controls": {ph: {"times": [0.0, 0.3], "values": [[0.0, 0.0], [0.0, 0.0]]}
+                     for ph in phases},
+        "parameters": {}, "phase_durations": dict.fromkeys(phases, 0.3), "cot": cot,
+        "sensitivities": None, "basin": basin}))
     return folder
 
 
