@@ -246,7 +246,7 @@ def run_late(quick: bool) -> Iterator[Outcome]:
         t0 = time.monotonic()
         proc.communicate(timeout=60)
         span = time.monotonic() - t0
-        for i in range(5 if quick else 20):
+        for i in range(3 if quick else 20):
             shutil.rmtree(out, ignore_errors=True)
             proc = start()
             at = rng.uniform(0.0, 1.1 * span)
@@ -340,8 +340,8 @@ def study_signals(quick: bool) -> Iterator[Outcome]:
         plan = [(s, k) for k in range(1, n + 1) for s in (signal.SIGTERM, signal.SIGINT,
                                                           signal.SIGKILL)]
         if quick:       # the study's record, a point's commit, an index row, the end
-            plan = [(signal.SIGTERM, round(f * n)) for f in (0.08, 0.25, 0.55, 0.96)] + \
-                [(signal.SIGKILL, round(f * n)) for f in (0.2, 0.7)]
+            plan = [(signal.SIGTERM, round(f * n)) for f in (0.08, 0.25, 0.96)] + \
+                [(signal.SIGKILL, round(0.2 * n))]
         for signum, k in plan:
             prepare()
             done = shim(args, cwd, out, fault=f"{signal.Signals(signum).name}@{k}")

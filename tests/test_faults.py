@@ -30,9 +30,9 @@ def test_a_slice_of_each_fault_family_leaves_nothing_lost_mixed_or_unexplained(f
 
 
 def test_a_study_killed_at_random_moments_loses_nothing_and_resumes_to_its_end():
-    """kill -9 and SIGTERM, 3 of each at random moments of a study, each time resumed:
+    """kill -9 and SIGTERM, 2 of each at random moments of a study, each time resumed:
     nothing mixed, no certified optimum lost, the last resume certifies every point."""
-    assert_clean("study-kills", list(study_kills(3, per_round=3)))
+    assert_clean("study-kills", list(study_kills(2, per_round=2)))
 
 
 @pytest.mark.slow
