@@ -591,3 +591,26 @@ def test_an_interrupt_raised_inside_a_c_callback_is_raised_again_after_it():
         for s, h in old.items():
             sig.signal(s, h)
         signals._received, signals._swallowed = None, False
+
+
+@pytest.mark.parametrize("command", ["plot", "compare"])
+def test_plot_and_compare_refuse_a_folder_they_cannot_write_to(tmp_path, monkeypatch, capsys,
+                                                               command):
+    """A study folder this user cannot write to (os.access: root writes anywhere, so the
+    check is what is tested): exit 2 naming the folder, nothing drawn or written."""
+    import monoped.cli as cli
+    from monoped.study import INDEX_FIELDS
+
+    row = dict.fromkeys(INDEX_FIELDS, "")
+    row.update({"configuration": "PEA/SEA", "cost": "positive_motor_work", "velocity": "0.5",
+                "certified": "1", "cot": "0.2", "stride_time": "1.0"})
+    (tmp_path / "index.csv").write_text(",".join(INDEX_FIELDS) + "\n" +
+                                        ",".join(row[k] for k in INDEX_FIELDS) + "\n")
+    before = listing(tmp_path)
+    real = os.access
+    monkeypatch.setattr(os, "access", lambda path, mode: False if str(path) == str(tmp_path)
+                        else real(path, mode))
+    assert cli.main([command, str(tmp_path)]) == cli.EXIT_USAGE
+    err = capsys.readouterr().err
+    assert "a folder this user can write to" in err and str(tmp_path) in err
+    assert listing(tmp_path) == before
