@@ -63,9 +63,10 @@ def test_overrides_and_parameters_reach_the_kernels():
 
 
 def test_import_is_light():
-    """`from monoped import Monoped` pulls in neither the shooting core, the CLI,
-    plotting nor Ipopt (numba and numpy only)."""
-    heavy = ["shooting", "monoped.cli", "monoped.config", "matplotlib", "cyipopt"]
+    """`from monoped import Monoped` pulls in neither the shooting core (only its compile
+    cache, `shooting.jitcache`), the CLI, plotting nor Ipopt (numba and numpy only)."""
+    heavy = ["shooting.transcription", "shooting.nlp", "monoped.cli", "monoped.config",
+             "matplotlib", "cyipopt"]
     code = f"import sys; from monoped import Monoped; print([m in sys.modules for m in {heavy}])"
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert res.stdout.strip() == str([False] * len(heavy))

@@ -121,7 +121,7 @@ def test_a_certificate_failure_refines_only_what_can_help():
     """Nodes missed: twice the steps there; a constraint or bound failing between the
     samples: twice the samples everywhere; anything else (the energy balance): no
     re-solve."""
-    from monoped.solve import _refined
+    from monoped.discretization import finer_discretization
     from shooting.result import Result
 
     _, nlp, _ = stride_point("PEA", "SEA", n_steps=(4, 4, (4, 9, 4)), path_samples=3,
@@ -133,18 +133,18 @@ def test_a_certificate_failure_refines_only_what_can_help():
                        if k != "energy"})
         return Result(success=False, checks=checks, reasons=[])
 
-    finer = _refined(nlp, cert(node_states="descent"))
+    finer = finer_discretization(nlp, cert(node_states="descent"))
     assert finer.n_steps == (8, 4, (4, 9, 4)) and finer.path_samples == (3, 3, 3)
-    finer = _refined(nlp, cert(state_bounds="ascent"))
+    finer = finer_discretization(nlp, cert(state_bounds="ascent"))
     assert finer.n_steps == (7, 7, (7, 9, 7)) and finer.path_samples == (6, 6, 6)
-    finer = _refined(nlp, cert(path_constraints="stance", node_states="ascent"))
+    finer = finer_discretization(nlp, cert(path_constraints="stance", node_states="ascent"))
     assert finer.n_steps == (7, 7, (8, 18, 8)) and finer.path_samples == (6, 6, 6)
-    assert _refined(nlp, cert(energy=True, node_states="descent")) is None
+    assert finer_discretization(nlp, cert(energy=True, node_states="descent")) is None
     # stance ended early in the re-simulation: everything finer, stance's samples too
     early = cert(switching_times=None)
     early.checks["switching_times"].update(simulated=[0.3, 0.5], nlp=[0.3, 0.9],
                                            tolerance=1e-6)
-    finer = _refined(nlp, early)
+    finer = finer_discretization(nlp, early)
     assert finer.n_steps == (8, 8, (8, 18, 8)) and finer.path_samples == (3, 6, 3)
 
 
