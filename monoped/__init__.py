@@ -3,7 +3,7 @@
 import importlib
 
 
-def _track_cache() -> None:
+def track_cache() -> None:
     """Key monoped's numba cache on its sources and those it imports (shooting.jitcache);
     called by the modules that define cached functions, before they define them (not
     here: ``import monoped`` stays light, as ``monoped-opt`` needs it to be: its signal

@@ -398,6 +398,12 @@ CLAIMS: tuple[Claim, ...] = (
 # -- the table --------------------------------------------------------------------------
 
 
+def study_label(folder: Path) -> str:
+    """Whose results a study's figures show: the folder and, for a variant, the model
+    settings that differ from docs/model.md's (from its config.resolved.json)."""
+    return f"ours: {Path(folder).name} ({describe_settings(Study.read(folder).settings())})"
+
+
 def describe_settings(settings: dict[str, Any], code: bool = False) -> str:
     """A study's model settings that differ from docs/model.md's, in words."""
     if not settings:
@@ -647,5 +653,5 @@ def read_studies(folders: Sequence[Path]) -> list[Study]:
 
 
 __all__ = ["CLAIMS", "Claim", "Gap", "Study", "claims_table", "compare_claims", "gap_figure",
-           "gap_plot", "describe_settings", "read_studies",
+           "gap_plot", "describe_settings", "study_label", "read_studies",
            "gap_verdict", "one_parameter", "update_section", "variant_groups"]

@@ -259,15 +259,16 @@ def _plot(args: argparse.Namespace) -> int:
     if kind == "study" and (folder / "index.csv").is_file():
         rows = readers.read_index(folder / "index.csv")
         _writable(folder, "plot")
+        from monoped.claims import study_label
         from monoped.figures import study_figures
 
-        paths = study_figures(folder, rows)
+        paths = study_figures(folder, rows, study_label(folder))
     elif kind == "run" or (folder / "trajectory.npz").is_file() or \
             (folder / "motion.json").is_file():     # a run, or a committed study point
         with outdir.claim(folder, "RESULTS"):
-            from monoped.figures import run_figures
+            from monoped.stride_plots import stride_figures
 
-            paths = run_figures(folder)             # its files read by monoped.readers
+            paths = stride_figures(folder)          # its files read by monoped.readers
     else:
         raise ConfigError(str(folder), None, "a study folder (index.csv), a run folder "
                           "(result.json, trajectory.npz) or a study point (motion.json)",

@@ -131,11 +131,23 @@ def _journal(folder: Path) -> dict | None:
     return plan if isinstance(plan, dict) else {}
 
 
+def alive(pid: int) -> bool:
+    """Is process ``pid`` of this host alive (a zombie is not)?"""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    try:        # a zombie (killed, not yet reaped) holds nothing any more
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except (OSError, IndexError):
+        return True
+
+
 def _alive(pid: object, host: object) -> bool:
     if host != socket.gethostname() or not isinstance(pid, int):
         return host != socket.gethostname()          # another host's: assume it lives
-    from monoped.outdir import alive
-
     return alive(pid)
 
 
@@ -187,5 +199,5 @@ def written(under: Path | None = None) -> list[Path]:
     return [p for p in _written if Path(os.path.abspath(p)).is_relative_to(root)]
 
 
-__all__ = ["JOURNAL", "Unsettled", "check_settled", "commit", "replace_file", "settle",
-           "written"]
+__all__ = ["JOURNAL", "Unsettled", "alive", "check_settled", "commit", "replace_file",
+           "settle", "written"]

@@ -737,10 +737,8 @@ def _check_cross_fields(config: Config, file: str) -> None:
     if config.study.variants_only and not config.study.variants:
         raise ConfigError(file, "study.variants_only", "study.variants to name at least one "
                           "variant (there is nothing else to run)", True)
-    if config.study.variants:
-        from monoped.variants import study_configs
-
-        study_configs(dataclasses.replace(config, source=file))
+    # each variant's own settings are checked where the study is launched
+    # (monoped.variants.study_configs, before any study runs)
 
 
 # a Dask scheduler's address: [protocol://]host[:port] (inproc:// takes anything after it)

@@ -376,17 +376,12 @@ def _morphology(plt: Any, tab: dict, costs: list[str], configs: list[str],
     return fig
 
 
-def study_label(folder: Path) -> str:
-    """Whose results a study's figures show: the folder and, for a variant, the model
-    settings that differ from docs/model.md's (from its config.resolved.json)."""
-    from monoped.claims import Study, describe_settings
-
-    return f"ours: {Path(folder).name} ({describe_settings(Study.read(folder).settings())})"
-
-
-def study_figures(folder: Path, rows: list[dict[str, str]] | None = None) -> list[Path]:
+def study_figures(folder: Path, rows: list[dict[str, str]] | None = None,
+                  label: str | None = None) -> list[Path]:
     """``fig2_cot``, ``fig3_losses`` and ``morphology`` (PNG and PDF) of a study folder,
-    from its index's ``rows`` (default: read, checked, from its index.csv)."""
+    from its index's ``rows`` (default: read, checked, from its index.csv); ``label`` says
+    whose results they are (default: ours, the folder's name; `monoped.claims.study_label`
+    adds a variant's model settings)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -396,7 +391,7 @@ def study_figures(folder: Path, rows: list[dict[str, str]] | None = None) -> lis
     tab = _table(rows)
     costs = [c for c in COST_ORDER if any(k[1] == c for k in tab)]
     configs = [c for c in CONFIG_ORDER if any(k[0] == c for k in tab)]
-    label = study_label(folder)
+    label = f"ours: {Path(folder).name}" if label is None else label
     paths: list[Path] = []
     figs = [("fig2_cot", lambda: _fig2(plt, tab, costs, configs, label))]
     if any(k[1] == "positive_motor_work" for k in tab):
@@ -452,12 +447,4 @@ def comparison(folder: Path) -> str:
     return "\n".join(lines)
 
 
-def run_figures(folder: Path) -> list[Path]:
-    """Trajectories and the gait animation of a run folder or of a committed study point
-    (`monoped.stride_plots`)."""
-    from monoped.stride_plots import stride_figures
-
-    return stride_figures(folder)
-
-
-__all__ = ["comparison", "run_figures", "save_figure", "study_figures"]
+__all__ = ["comparison", "save_figure", "study_figures"]

@@ -62,9 +62,9 @@ import math
 import numpy as np
 from numba import njit
 
-from monoped import _track_cache
+from monoped import track_cache
 
-_track_cache()      # before the first cached function below
+track_cache()      # before the first cached function below
 
 # ---------------------------------------------------------------------------------------
 # data layout (MODEL.md names in brackets)

@@ -30,6 +30,7 @@ from pathlib import Path
 from typing import Any
 
 from monoped import commit as _commit
+from monoped.commit import alive
 from monoped.config import Config, ConfigError, config_to_dict
 
 LOCK_NAME = ".monoped-opt.lock"
@@ -70,20 +71,6 @@ def _holder(lock: Path) -> dict | None:
     except (OSError, ValueError):
         return None
     return data if isinstance(data, dict) else None
-
-
-def alive(pid: int) -> bool:
-    """Is process ``pid`` of this host alive (a zombie is not)?"""
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    try:        # a zombie (killed, not yet reaped) holds nothing any more
-        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
-    except (OSError, IndexError):
-        return True
 
 
 def _live_holder(lock: Path) -> dict | None:

@@ -70,9 +70,10 @@ def test_a_variant_changes_exactly_its_keys():
     ({"z": {"model..hip": "SEA"}}, "study.variants.z.model..hip"),
 ])
 def test_a_bad_variant_is_a_config_error_naming_its_key(variants, path):
-    """A bad study variant is a ConfigError naming its file and key path."""
+    """A bad study variant is a ConfigError naming its file and key path, raised when the
+    launch expands the variants (`study_configs`, before any study runs)."""
     with pytest.raises(ConfigError) as err:
-        base(variants)
+        study_configs(base(variants))
     assert err.value.file == "s.yaml" and err.value.path == path
 
 
