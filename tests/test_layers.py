@@ -1,11 +1,13 @@
-"""The layering of docs/design.md, read from the sources: ``shooting`` imports nothing of
-``monoped``, no two modules import each other (directly or round a longer circle, an
-import inside a function included: type-only imports under ``TYPE_CHECKING`` aside), and
-no module imports another's private name."""
+"""The layers of docs/design.md against the sources: every module placed in a layer and
+importing only from its own and those above (an import inside a function included,
+type-only imports under ``TYPE_CHECKING`` aside), ``shooting`` importing nothing of
+``monoped``, no two modules importing each other (directly or round a longer circle), and
+no module importing another's private name."""
 
 from __future__ import annotations
 
 import ast
+import re
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -88,6 +90,32 @@ def test_the_circle_finder_finds_a_circle():
     chain is not."""
     graph = {"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"e"}, "e": {"d"}, "f": {"a"}}
     assert sorted(_circles(graph)) == [["a", "b", "c"], ["d", "e"]]
+
+
+def _layers() -> dict[str, int]:
+    """Each module's layer (0: the first row of shooting's table) from the tables of the
+    "Layers" section of docs/design.md; monoped's rows follow shooting's."""
+    text = (ROOT / "docs" / "design.md").read_text()
+    section = text.split("\n## Layers\n", 1)[1].split("\n## ", 1)[0]
+    rank: dict[str, int] = {"shooting": 0, "monoped": 100}
+    parts = re.split(r"\n`(shooting|monoped)` \(", section)[1:]     # name, table, ...
+    assert tuple(parts[::2]) == PACKAGES
+    for pkg, table in zip(parts[::2], parts[1::2], strict=True):
+        rows = [line for line in table.splitlines() if line.startswith("| ")][1:]
+        for i, row in enumerate(rows):
+            cells = row.split("|")[2]
+            for name in re.findall(r"`(\w+)`", cells):
+                rank[f"{pkg}.{name}"] = (0 if pkg == "shooting" else 100) + i
+    return rank
+
+
+def test_every_module_is_placed_and_imports_only_from_its_layer_or_above():
+    rank, graph = _layers(), _graph()
+    assert sorted(set(graph) - set(rank)) == []           # a module docs/design.md lacks
+    assert sorted(set(rank) - set(graph)) == []           # a module that is gone
+    upward = [f"{m} -> {t}" for m, targets in graph.items() for t in targets
+              if rank[t] > rank[m]]
+    assert upward == []
 
 
 def test_no_import_circle():
