@@ -24,9 +24,11 @@ files' contents.
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 import tempfile
 import time
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -57,15 +59,60 @@ def point_config(base: Config, configuration: str, cost: str, v: float) -> Confi
         problem=dataclasses.replace(base.problem, cost=cost, velocity=v))
 
 
-def warm_label(donor: dict[str, Any], prefix: str = "") -> str:
-    """How an attempt warm-started from ``donor`` is labelled: the donor's speed and COT
-    (a neighbour improved since is a new start)."""
-    return f"{prefix}warm from v = {donor['velocity']:g} (COT {donor['cot']:.6g})"
+# -- where a start comes from ----------------------------------------------------------------
+# An attempt's *origin* is plain data: ``kind`` (``cold``: the built-in guess; ``warm``: a
+# neighbour's optimum at ``velocity``; ``cross``: another ``cost``'s optimum at this
+# speed; ``committed``: the point's own committed motion.json; ``study``: another
+# ``study`` folder's optimum; ``refine``: the point's optimum on the starting grid), the
+# donor's ``cot`` (a donor improved since is a new start), and what only describes the
+# attempt: ``pass`` (a basin pass), ``retry``, ``steps`` (the half steps on the way). A
+# resume compares origins (:func:`start_key`), never the words :func:`origin_label`
+# shows.
+DESCRIPTIVE = ("pass", "retry", "steps")
 
 
-def cross_cost_label(donor_cost: str) -> str:
-    """How an attempt started from another cost's solution at its speed is labelled."""
-    return f"from the {donor_cost} solution at this speed"
+def warm_origin(donor: Mapping[str, Any], **describe: Any) -> dict[str, Any]:
+    """A start from a neighbour's optimum ``donor`` (a result or motion document)."""
+    return {"kind": "warm", "velocity": float(donor["velocity"]), "cot": donor["cot"],
+            **describe}
+
+
+def start_key(origin: Mapping[str, Any] | None) -> str | None:
+    """What makes two starts the same start (their origins without the descriptive
+    keys), as a hashable text; None for a record without an origin."""
+    if not isinstance(origin, Mapping):
+        return None
+    return json.dumps({k: v for k, v in origin.items() if k not in DESCRIPTIVE},
+                      sort_keys=True)
+
+
+def origin_label(origin: Mapping[str, Any]) -> str:
+    """An attempt's start in words (progress lines, attempts.json's ``label``)."""
+    kind = origin.get("kind")
+    cot = f" (COT {origin['cot']:.6g})" if isinstance(origin.get("cot"), float | int) else ""
+    if kind == "warm":
+        text = f"warm from v = {origin['velocity']:g}{cot}"
+    elif kind == "cross":
+        text = f"from the {origin['cost']} solution at this speed{cot}"
+    elif kind == "committed":
+        text = f"its committed motion.json{cot}"
+    elif kind == "study":
+        text = f"from {origin['study']}{cot}"
+    elif kind == "refine":
+        text = "grid refinement" + (f" (coarse COT {origin['cot']:.6g})" if cot else "")
+    else:
+        text = "built-in guess"
+    if origin.get("pass"):
+        text = f"{origin['pass']} pass: {text}"
+    if origin.get("retry"):
+        text = f"retry: {text}"
+    for step, v in origin.get("steps") or ():
+        text += f": half step to v = {v:g}" if step == "half" else f" via v = {v:g}"
+    return text
+
+
+def _stepped(origin: Mapping[str, Any], step: str, v: float) -> dict[str, Any]:
+    return {**origin, "steps": [*(origin.get("steps") or ()), [step, v]]}
 
 
 def warm_document(doc: dict[str, Any], with_multipliers: bool = True) -> dict[str, Any]:
@@ -182,20 +229,23 @@ class _Outcome:
         return self.best is not None and bool(self.best.homotopy.result.success)
 
 
-def _attempt(cfg: Config, warm: dict[str, Any] | None, label: str,
+def _attempt(cfg: Config, warm: dict[str, Any] | None, origin: Mapping[str, Any],
              max_iterations: int | None, first_certified: bool = False) -> _Outcome:
     t0 = time.perf_counter()
+    label, origin = origin_label(origin), dict(origin)
     try:
         best, cands = solve_stride(cfg, warm, warm_iterations=max_iterations,
                                    first_certified=first_certified)
     except Exception as err:  # noqa: BLE001 - one start's failure must not stop the point
-        return _Outcome({"label": label, "status": "error", "certified": False, "cot": None,
+        return _Outcome({"label": label, "origin": origin, "status": "error",
+                         "certified": False, "cot": None,
                          "seconds": time.perf_counter() - t0, "iterations": 0,
                          "velocity": cfg.problem.velocity,
                          "reasons": [f"{type(err).__name__}: {err}"]})
     rep = best.report
     predictor = None if warm is None else warm.get("predictor", "previous")
-    return _Outcome({"label": label, "status": rep["status"], "certified": rep["certified"],
+    return _Outcome({"label": label, "origin": origin, "status": rep["status"],
+                     "certified": rep["certified"],
                      "cot": rep["cot"], "seconds": time.perf_counter() - t0,
                      "iterations": rep["iterations"], "velocity": cfg.problem.velocity,
                      "reasons": rep["certificate"]["reasons"], "start": best.label,
@@ -215,10 +265,10 @@ def _donor_of(out: _Outcome, use_tangent: bool) -> dict[str, Any]:
     return doc
 
 
-def _continue(cfg: Config, donor: dict[str, Any], v: float, label: str, halvings: int,
-              cap: int, use_tangent: bool, log: list[_Outcome]) -> _Outcome:
+def _continue(cfg: Config, donor: dict[str, Any], v: float, origin: Mapping[str, Any],
+              halvings: int, cap: int, use_tangent: bool, log: list[_Outcome]) -> _Outcome:
     """The predictor-corrector step from ``donor`` to ``v`` (module docstring)."""
-    out = _attempt(cfg, predicted(donor, v, use_tangent), label, cap)
+    out = _attempt(cfg, predicted(donor, v, use_tangent), origin, cap)
     log.append(out)
     if out.certified or halvings <= 0:
         return out
@@ -226,19 +276,19 @@ def _continue(cfg: Config, donor: dict[str, Any], v: float, label: str, halvings
     mid_v = round(0.5 * (v0 + v), 12)
     mid_cfg = dataclasses.replace(cfg, problem=dataclasses.replace(cfg.problem,
                                                                    velocity=mid_v))
-    mid = _continue(mid_cfg, donor, mid_v, f"{label}: half step to v = {mid_v:g}",
-                    halvings - 1, cap, use_tangent, log)
+    mid = _continue(mid_cfg, donor, mid_v, _stepped(origin, "half", mid_v), halvings - 1,
+                    cap, use_tangent, log)
     if not mid.converged:
         return out
     nxt = _donor_of(mid, use_tangent)
-    again = _attempt(cfg, predicted(nxt, v, use_tangent),
-                     f"{label} via v = {mid_v:g}", cap)
+    again = _attempt(cfg, predicted(nxt, v, use_tangent), _stepped(origin, "via", mid_v),
+                     cap)
     log.append(again)
     return again
 
 
-def _fitted(doc: dict[str, Any], cfg: Config, label: str, log: list[_Outcome]
-            ) -> dict[str, Any] | None:
+def _fitted(doc: dict[str, Any], cfg: Config, origin: Mapping[str, Any],
+            log: list[_Outcome]) -> dict[str, Any] | None:
     """A start document fitted to the point's config (`monoped.warmstart.warm_start_for`:
     a committed motion's nodes re-simulated, a solution with other interval counts, of
     another study, interpolated onto this grid); None, with the attempt recorded as
@@ -256,7 +306,8 @@ def _fitted(doc: dict[str, Any], cfg: Config, label: str, log: list[_Outcome]
     try:
         return warm_start_for(doc, cfg, lambda message: None)
     except ConfigError as err:
-        log.append(_Outcome({"label": label, "status": "error", "certified": False,
+        log.append(_Outcome({"label": origin_label(origin), "origin": dict(origin),
+                             "status": "error", "certified": False,
                              "cot": None, "seconds": 0.0, "iterations": 0,
                              "velocity": cfg.problem.velocity, "reasons": [str(err)]}))
         return None
@@ -264,11 +315,12 @@ def _fitted(doc: dict[str, Any], cfg: Config, label: str, log: list[_Outcome]
 
 def solve_task(task: dict[str, Any]) -> dict[str, Any]:
     """Solve one point (module docstring). ``task``: ``config`` (a config document),
-    ``source``, ``configuration``, ``cost``, ``velocity``; starts: ``committed`` [label,
-    the point's own committed motion.json] (tried first), ``donor`` (a result or a
-    motion document, or None), its ``donor_label`` and ``halvings`` (default
-    ``study.step_halvings``), ``alternates`` [[label, document], ...],
-    ``cold`` (may the built-in guess be tried), ``cold_label``; ``stop_at_first``: stop at
+    ``source``, ``configuration``, ``cost``, ``velocity``; starts, each with its origin
+    (the module's origins): ``committed`` [origin, the point's own committed motion.json]
+    (tried first), ``donor`` (a result or a motion document, or None), its
+    ``donor_origin`` and ``halvings`` (default ``study.step_halvings``), ``alternates``
+    [[origin, document], ...], ``cold`` (may the built-in guess be tried),
+    ``cold_origin``; ``stop_at_first``: stop at
     the first certified start (a sweep) or try every start (a basin pass); ``incumbent``:
     the point's result so far as [uncertified, COT] (nothing is returned that would not
     replace it). Returns
@@ -276,7 +328,7 @@ def solve_task(task: dict[str, Any]) -> dict[str, Any]:
     None, or {``result``: the result document, ``trajectory``: the trajectory file's
     bytes or None} of the best optimum of this task (certified first, lowest COT).
     ``refine``: a result document whose grid is to be refined (the config's
-    ``problem.discretization``), warm from its optimum; ``refine_label`` its label."""
+    ``problem.discretization``), warm from its optimum; ``refine_origin`` its origin."""
     config = config_from_dict(task["config"], source=task.get("source", "<task>"))
     v = float(task["velocity"])
     cfg = point_config(config, task["configuration"], task["cost"], v)
@@ -289,32 +341,32 @@ def solve_task(task: dict[str, Any]) -> dict[str, Any]:
         # the point's certified optimum on the starting grid, its grid refined (a warm
         # re-solve on its own grid first: a few iterations)
         finals.append(_attempt(cfg, warm_document(task["refine"]),
-                               task.get("refine_label", "grid refinement"), None))
+                               task.get("refine_origin", {"kind": "refine"}), None))
         log.append(finals[-1])
     if task.get("committed"):
-        label, doc = task["committed"]
-        start = _fitted(doc, cfg, label, log)
+        origin, doc = task["committed"]
+        start = _fitted(doc, cfg, origin, log)
         if start is not None:
-            out = _attempt(cfg, start, label, s.warm_iterations)
+            out = _attempt(cfg, start, origin, s.warm_iterations)
             log.append(out)
             finals.append(out)
     donor = None if task.get("donor") is None or (stop and any(o.certified for o in finals)) \
-        else _fitted(task["donor"], cfg, task["donor_label"], log)
+        else _fitted(task["donor"], cfg, task["donor_origin"], log)
     if donor is not None:
         halvings = task.get("halvings", s.step_halvings)
-        finals.append(_continue(cfg, donor, v, task["donor_label"], halvings,
+        finals.append(_continue(cfg, donor, v, task["donor_origin"], halvings,
                                 s.warm_iterations, use_tangent, log))
-    for label, doc in task.get("alternates", []):
+    for origin, doc in task.get("alternates", []):
         if stop and any(o.certified for o in finals):
             break
-        out = _attempt(cfg, warm_document(doc, with_multipliers=False), label,
+        out = _attempt(cfg, warm_document(doc, with_multipliers=False), origin,
                        s.warm_iterations)
         log.append(out)
         finals.append(out)
     if task.get("cold") and not any(o.certified for o in finals):
         # a seed tries every start (the chain's basin); a retry stops at its first
         # certified one
-        out = _attempt(cfg, None, task.get("cold_label", "built-in guess"), None,
+        out = _attempt(cfg, None, task.get("cold_origin", {"kind": "cold"}), None,
                        first_certified=task.get("donor") is not None)
         log.append(out)
         finals.append(out)
@@ -334,7 +386,7 @@ def _files(out: _Outcome, use_tangent: bool) -> dict[str, Any]:
     """The result document (with the tangent and the sensitivities of a certified
     optimum: one KKT factorization for both) and the trajectory file's bytes, made in a
     scratch folder."""
-    extra: dict[str, Any] = {"start": out.record["label"]}
+    extra: dict[str, Any] = {"start": out.record["label"], "origin": out.record["origin"]}
     if out.certified:
         extra["sensitivities"], sens = _sensitivities(out)
         if use_tangent:
@@ -356,5 +408,5 @@ def _sensitivities(out: _Outcome) -> tuple[dict[str, Any], ParametricSensitivity
     return optimum_sensitivities(out.config, out.best)
 
 
-__all__ = ["cross_cost_label", "point_config", "predicted", "solve_task", "tangent_document",
-           "warm_document", "warm_label"]
+__all__ = ["origin_label", "point_config", "predicted", "solve_task", "start_key",
+           "tangent_document", "warm_document", "warm_origin"]

@@ -303,6 +303,7 @@ def _result_checks(doc: _Doc) -> dict[str, Callable[[str, Any], Any]]:
         "iterations": lambda k, v: doc.integer(k, v, null=True),
         "attempts": lambda k, v: doc.integer(k, v, null=True),
         "start": lambda k, v: doc.string(k, v, null=True),
+        "origin": lambda k, v: doc.mapping(k, v, null=True),
         "binding": doc.strings, "coordinates": doc.strings,
         "certificate": lambda k, v: _certificate(doc, k, v),
         "sensitivities": lambda k, v: doc.mapping(k, v, null=True),
@@ -467,7 +468,9 @@ def read_attempts(path: Path) -> list[dict[str, Any]]:
             "cot": lambda k, v: doc.number(k, v, null=True),
             "seconds": lambda k, v: doc.number(k, v, null=True),
             "iterations": lambda k, v: doc.integer(k, v, null=True),
-            "reasons": doc.strings}, ("label", "certified"), prefix=key + ".")
+            "reasons": doc.strings,
+            "origin": lambda k, v: doc.mapping(k, v, null=True)},
+            ("label", "certified"), prefix=key + ".")
         if isinstance(record.get("cot"), float) and math.isnan(record["cot"]):
             record["cot"] = None
     return data

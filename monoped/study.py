@@ -72,10 +72,10 @@ from monoped import signals
 from monoped.commit import commit, replace_file
 from monoped.config import COSTS, Config, ConfigError, config_to_dict
 from monoped.continuation import (
-    cross_cost_label,
     point_config,
     solve_task,
-    warm_label,
+    start_key,
+    warm_origin,
 )
 from monoped.jsonio import dumps
 from monoped.motion import is_motion, load_motion
@@ -101,7 +101,7 @@ INDEX_FIELDS = (
     "dcot_dv", "intervals", "discretization_error",
 )
 SPIKE = 1.25   # a COT this many times both neighbours' is worth another start
-COLD_LABELS = ("built-in guess", "retry: built-in guess")   # a seed's, a sweep's
+COLD = {"kind": "cold"}          # a seed's start (a sweep's: with retry)
 
 
 def point_dir(out: Path, configuration: str, cost: str, v: float) -> Path:
@@ -209,10 +209,9 @@ def donor_payload(doc: dict[str, Any]) -> dict[str, Any]:
     return {k: doc.get(k) for k in keys}
 
 
-def cross_label(cost: str, doc: dict[str, Any]) -> str:
-    """The label of a start from another cost's optimum at this speed, with that
-    optimum's COT (a donor improved since is a new start)."""
-    return f"{cross_cost_label(cost)} (COT {doc['cot']:.6g})"
+def cross_origin(cost: str, doc: dict[str, Any]) -> dict[str, Any]:
+    """A start from another cost's optimum ``doc`` at this speed."""
+    return {"kind": "cross", "cost": cost, "cot": doc["cot"]}
 
 
 def _descends_from(donor: dict[str, Any], here: dict[str, Any]) -> bool:
@@ -220,9 +219,8 @@ def _descends_from(donor: dict[str, Any], here: dict[str, Any]) -> bool:
     carried one speed on: nothing to gain)?"""
     if not here.get("certified"):
         return False
-    start = str(donor.get("start", ""))
-    named = f"warm from v = {here['velocity']:g}"
-    return start.endswith(named) or f"{named} (COT {here['cot']:.6g})" in start
+    origin = donor.get("origin")
+    return isinstance(origin, dict) and start_key(origin) == start_key(warm_origin(here))
 
 
 def coarse_config(config: Config) -> Config:
@@ -237,24 +235,23 @@ def _refined(doc: dict[str, Any]) -> bool:
     return doc.get("discretization") is not None
 
 
-def committed_label(doc: dict[str, Any]) -> str:
-    """How a start from a point's own committed motion.json is labelled (with its COT: a
-    motion committed since is a new start)."""
-    return f"its committed motion.json (COT {doc['cot']:.6g})"
+def committed_origin(doc: dict[str, Any]) -> dict[str, Any]:
+    """A start from a point's own committed motion.json ``doc`` (with its COT: a motion
+    committed since is a new start)."""
+    return {"kind": "committed", "cot": doc["cot"]}
 
 
 def _tried_cold(folder: Path) -> bool:
     """Was the point started from the built-in guess before (as a seed or a retry)?"""
-    return any(at.get("label") in COLD_LABELS for at in _attempts(folder))
+    return any(start_key(at.get("origin")) == start_key(COLD) for at in _attempts(folder))
 
 
-def _tried(folder: Path, label: str) -> bool:
-    """Was the point started from this donor optimum before (by a sweep or a pass)?"""
-    if "warm from " in label:
-        donor = label.split("warm from ")[1]
-        return any(at.get("label", "").partition("warm from ")[2] == donor
-                   for at in _attempts(folder))
-    return any(at.get("label") == label for at in _attempts(folder))
+def _tried(folder: Path, origin: dict[str, Any]) -> bool:
+    """Was the point started from this start before (by a sweep or a pass, on the way of
+    half steps or not)? Origins compared, not labels (`monoped.continuation`); a record
+    written before origins has none and counts as not tried (one start made again)."""
+    key = start_key(origin)
+    return any(start_key(at.get("origin")) == key for at in _attempts(folder))
 
 
 class StudyRun:
@@ -289,7 +286,7 @@ class StudyRun:
             self.docs[p] = open_point(point_dir(out, *p), p, say)
         # points solved, with a result or having failed every start (no result.json)
         self.settled = {p for p in self.points if self._doc(p) is not None or any(
-            at.get("label") != "not attempted" for at in _attempts(point_dir(out, *p)))}
+            at.get("status") != "not attempted" for at in _attempts(point_dir(out, *p)))}
         self.done_before = len(self.settled)
         self._dask = hasattr(pool, "scheduler_info")
         self.compile_s = 0.0
@@ -330,13 +327,13 @@ class StudyRun:
     def _committed(self, p: Point) -> dict[str, Any]:
         """A task's start from the point's own committed motion.json, where it has no
         result.json (a clean clone's study folder, resumed or re-run on another grid or
-        model) and was not started from it before: {"committed": [label, motion]}, else
-        {}."""
+        model) and was not started from it before: {"committed": [origin, motion]},
+        else {}."""
         folder = point_dir(self.out, *p)
         motion = load_motion(folder) if self._doc(p) is None else None
-        if motion is None or _tried(folder, committed_label(motion)):
+        if motion is None or _tried(folder, committed_origin(motion)):
             return {}
-        return {"committed": [committed_label(motion), motion]}
+        return {"committed": [committed_origin(motion), motion]}
 
     def _finished(self, p: Point) -> bool:
         doc = self._doc(p)
@@ -477,7 +474,7 @@ class StudyRun:
                         _tried_cold(point_dir(self.out, *p)):
                     self._start(fronts, p)      # solved, or failed every start before
                 else:
-                    self._submit("seed", p, {"cold": True, "cold_label": "built-in guess",
+                    self._submit("seed", p, {"cold": True, "cold_origin": COLD,
                                              **self._committed(p)},
                                  None, lambda fr=fronts, q=p: self._start(fr, q))
         self._drain()
@@ -522,7 +519,7 @@ class StudyRun:
             # failed (a point past the chain's reach has attempts but no result.json)
             folder = point_dir(self.out, *p)
             again = self.config.study.retry_failed
-            if donor is not None and not again and _tried(folder, warm_label(donor)):
+            if donor is not None and not again and _tried(folder, warm_origin(donor)):
                 donor = None
             cold_before = not again and _tried_cold(folder)
             # past a speed that failed from the built-in guess too, the chain is most
@@ -537,10 +534,11 @@ class StudyRun:
                 front.cold_failed |= cold_before
                 continue
             fields: dict[str, Any] = {"alternates": alternates, "cold": cold,
-                                      "cold_label": COLD_LABELS[front.donor is not None],
+                                      "cold_origin": {**COLD, "retry": True}
+                                      if front.donor is not None else COLD,
                                       **committed}
             if donor is not None:
-                fields.update(donor=donor_payload(donor), donor_label=warm_label(donor))
+                fields.update(donor=donor_payload(donor), donor_origin=warm_origin(donor))
 
             def then(fr: _Front = front, q: Point = p, tried_cold: bool = cold) -> None:
                 self._account(fr, q)
@@ -564,7 +562,7 @@ class StudyRun:
 
     def _other_costs(self, p: Point, promising: bool = False) -> list[list[Any]]:
         """Certified optima of the other costs at this point's speed (any cost, also one
-        outside this launch) it was not started from: [label, donor payload]. With
+        outside this launch) it was not started from: [origin, donor payload]. With
         ``promising``, for a certified point only those whose motion, costed with this
         point's cost, is within ``study.cross_cost_within`` of its COT (the motion is
         feasible here: a lower one means this point sits in a worse basin)."""
@@ -575,14 +573,14 @@ class StudyRun:
         out = []
         for donor in COSTS:
             doc = None if donor == k else self._certified((c, donor, v))
-            if doc is None or _tried(folder, cross_label(donor, doc)):
+            if doc is None or _tried(folder, cross_origin(donor, doc)):
                 continue
             if promising and here is not None and within is not None:
                 theirs = (doc.get("costs") or {}).get(k)
                 if theirs is None or theirs > (1.0 + within) * here["cot"]:
                     self.skipped_cross += 1
                     continue
-            out.append([cross_label(donor, doc), donor_payload(doc)])
+            out.append([cross_origin(donor, doc), donor_payload(doc)])
         return out
 
     # -- basins -----------------------------------------------------------------------
@@ -608,13 +606,15 @@ class StudyRun:
                        for p in self.points):
                 return
 
-    def _submit_basins(self, jobs: list[tuple[Point, str, dict[str, Any]]]) -> None:
-        for p, label, fields in jobs:
-            self.inflight.add((p, label))
+    def _submit_basins(self, jobs: list[tuple[Point, dict[str, Any], dict[str, Any]]]
+                       ) -> None:
+        for p, origin, fields in jobs:
+            key = (p, start_key(origin))
+            self.inflight.add(key)
 
-            def then(q: Point = p, lab: str = label, rank: tuple = report_rank(
+            def then(q: Point = p, k: tuple = key, rank: tuple = report_rank(
                     self._doc(p) or {})) -> None:
-                self.inflight.discard((q, lab))
+                self.inflight.discard(k)
                 if lower_basin(report_rank(self._doc(q) or {}), rank):
                     self._submit_basins(self._basin_jobs(self._neighbours(q)))
 
@@ -634,8 +634,14 @@ class StudyRun:
         same = [(c, k, vs[j]) for j in (i - 1, i + 1) if 0 <= j < len(vs)]
         return same + [q for q in self.points if q[0] == c and q[2] == v and q[1] != k]
 
-    def _basin_jobs(self, targets: Iterable[Point]) -> list[tuple[Point, str, dict[str, Any]]]:
+    def _basin_jobs(self, targets: Iterable[Point]
+                    ) -> list[tuple[Point, dict[str, Any], dict[str, Any]]]:
         jobs = []
+
+        def new(p: Point, origin: dict[str, Any]) -> bool:
+            return (p, start_key(origin)) not in self.inflight and \
+                not _tried(point_dir(self.out, *p), origin)
+
         for p in targets:
             c, k, v = p
             vs, i = self._chain_position(p)
@@ -643,29 +649,28 @@ class StudyRun:
             spike = self._spike(vs, p, i)
             if not self.everywhere and here.get("certified") and not spike:
                 continue
-            folder = point_dir(self.out, *p)
             for j in (i - 1, i + 1):
                 nb = self._certified((c, k, vs[j])) if 0 <= j < len(vs) else None
                 # a neighbour carried on from this optimum is in its basin, unless this
                 # point stands out above both neighbours
                 if nb is None or (_descends_from(nb, here) and not spike):
                     continue
-                label = warm_label(nb, "neighbour pass: ")
-                if (p, label) not in self.inflight and not _tried(folder, label):
-                    jobs.append((p, label, {"donor": donor_payload(nb),
-                                            "donor_label": label, "halvings": 0}))
+                origin = warm_origin(nb, **{"pass": "neighbour"})
+                if new(p, origin):
+                    jobs.append((p, origin, {"donor": donor_payload(nb),
+                                             "donor_origin": origin, "halvings": 0}))
             for src in self.config.study.basin_from:
                 doc = self._from_folder(src, p)
                 if doc is None:
                     continue
-                label = f"from {src} (COT {doc['cot']:.6g})"
-                if (p, label) not in self.inflight and not _tried(folder, label):
+                origin = {"kind": "study", "study": str(src), "cot": doc["cot"]}
+                if new(p, origin):
                     # another model's optimum at this speed: its tangent is not this one's
-                    jobs.append((p, label, {"donor": {**donor_payload(doc), "tangent": None},
-                                            "donor_label": label, "halvings": 0}))
+                    jobs.append((p, origin, {"donor": {**donor_payload(doc), "tangent": None},
+                                             "donor_origin": origin, "halvings": 0}))
             jobs += [(p, o[0], {"alternates": [o]})
                      for o in self._other_costs(p, promising=not spike)
-                     if (p, o[0]) not in self.inflight]
+                     if (p, start_key(o[0])) not in self.inflight]
         return jobs
 
     # -- grids ------------------------------------------------------------------------
@@ -686,8 +691,8 @@ class StudyRun:
         for p in todo:
             doc = self._doc(p)
             self._submit("refine", p, {"refine": donor_payload(doc),
-                                       "refine_label": f"grid refinement (coarse COT "
-                                                       f"{doc['cot']:.6g})"},
+                                       "refine_origin": {"kind": "refine",
+                                                         "cot": doc["cot"]}},
                          self.produced.get(p))
         self._drain()
 
@@ -715,7 +720,9 @@ class StudyRun:
         kinds: dict[str, list[float]] = {}
         for t in self.tasks:
             kinds.setdefault(t["kind"], []).append(t["seconds"])
-        steps = [r for r in self.records if r.get("label", "").startswith("warm from")]
+        # the sweeps' steps (and their half steps), not the basin passes' starts
+        steps = [r for r in self.records if (r.get("origin") or {}).get("kind") == "warm"
+                 and not r["origin"].get("pass")]
         failed = [r["seconds"] for r in steps if not r.get("certified")]
         doc = {"launches": self.launches, "finished": finished,
                "wall_s": time.perf_counter() - self.t0, "compile_s": self.compile_s,
@@ -891,8 +898,9 @@ def _launch(config: Config, out: Path, say: Progress, pool: Executor, own: bool
                "seconds": wall, "compile_seconds": compile_s,
                "sweeps_seconds": t_sweeps, "basins_seconds": t_basins - t_sweeps,
                "refinement_seconds": wall - t_basins, "solves": len(run.records),
-               "retries": sum(1 for r in run.records if r["label"].startswith(
-                   ("retry", "from the"))),
+               "retries": sum(1 for r in run.records
+                              if (r.get("origin") or {}).get("retry") or
+                              (r.get("origin") or {}).get("kind") == "cross"),
                "basins": run.basin_summary()}
     # the launch's record as one set: index, summary and timing agree
     commit(out, {"index.csv": index.encode(), "summary.json": dumps(summary).encode(),
@@ -1047,6 +1055,6 @@ def read_index(out: Path) -> list[dict[str, str]]:
 
 
 __all__ = ["INDEX_FIELDS", "MOTION_KEYS", "InlineExecutor", "StudyRun", "chains",
-           "check_basin_from", "committed_label", "index_text", "motion_document",
+           "check_basin_from", "committed_origin", "index_text", "motion_document",
            "point_dir", "read_index", "run_study", "segments", "solve_task", "warm_up",
            "write_index"]

@@ -149,19 +149,22 @@ def stand_in_task(task):  # noqa: ANN001, ANN201
     """A study point's task (:func:`monoped.continuation.solve_task`), certified at once:
     COT 0.2 + 0.01 v from the built-in guess, 0.001 lower from any donor (another basin,
     reached once); a grid refinement keeps the COT, its result marked refined."""
+    from monoped.continuation import origin_label
+
     time.sleep(float(os.environ.get("FAULT_SLEEP", "0")))
     v, cost = float(task["velocity"]), task["cost"]
     hip, leg = task["configuration"].split("/")
     donor, refine = task.get("donor"), task.get("refine")
-    label = task.get("donor_label") if donor else task.get("cold_label", "built-in guess")
+    origin = task.get("donor_origin") if donor else task.get("cold_origin", {"kind": "cold"})
     cot = 0.2 + 0.01 * v - (0.001 if donor else 0.0)
     if refine is not None:         # the point's optimum, its grid refined: the same COT
-        label, cot = task.get("refine_label", "grid refinement"), float(refine["cot"])
+        origin, cot = task.get("refine_origin", {"kind": "refine"}), float(refine["cot"])
+    label = origin_label(origin)
     _, sol = _guess(hip, leg)
     token = uuid.uuid4().hex
     doc = {"configuration": {"hip": hip, "leg": leg}, "cost": cost, "velocity": v,
            "status": "Solve_Succeeded", "success": True, "certified": True, "cot": cot,
-           "costs": {cost: cot}, "start": label, "solution": sol.to_dict(
+           "costs": {cost: cot}, "start": label, "origin": origin, "solution": sol.to_dict(
                ("descent", "stance", "ascent")), "coordinates": ["x"], "initial_state": [0.0],
            "controls": {ph: {"times": [0.0, 1.0], "values": [[0.0], [0.0]]}
                         for ph in ("descent", "stance", "ascent")},
@@ -173,7 +176,8 @@ def stand_in_task(task):  # noqa: ANN001, ANN201
                                                          "ascent": 3})
     buf = io.BytesIO()
     np.savez(buf, token=np.array(token))
-    attempt = {"label": label, "status": doc["status"], "certified": True, "cot": cot,
+    attempt = {"label": label, "origin": origin, "status": doc["status"], "certified": True,
+               "cot": cot,
                "seconds": 0.0, "iterations": 1, "reasons": []}
     rank = task.get("incumbent")
     if refine is None and rank is not None and not (rank[0] or cot < rank[1] * (1 - 1e-4)):

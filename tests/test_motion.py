@@ -24,7 +24,11 @@ from shooting.guess import Guess, resample
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "results" / "paper"
-POINT = PAPER / "pea_pea_positive_motor_work" / "v1.025"      # the issue's example
+# results/paper's PEA/PEA optimum at v = 1.025 on the starting grid 8/12/8 as the study of
+# 2026-12-17 committed it (the tests below need a motion on a known uniform grid; the
+# committed study's own motions are on their refined grids)
+POINT = ROOT / "tests" / "data" / "pea_pea_v1.025_8-12-8"
+REFINED = PAPER / "pea_pea_positive_motor_work" / "v1.025"     # the issue's example
 CONFIG = ROOT / "configs" / "pea_pea_positive_motor_work.yaml"
 SCRIPT = Path(sys.executable).with_name("monoped-opt")
 COMMAND = [str(SCRIPT)] if SCRIPT.exists() else [sys.executable, "-m", "monoped.cli"]
@@ -41,7 +45,7 @@ def cli(*args: str) -> subprocess.CompletedProcess:
                           timeout=300)
 
 
-@pytest.mark.parametrize("folder", [POINT, PAPER / "sea_sea_electrical_losses" / "v0.625"])
+@pytest.mark.parametrize("folder", [POINT, REFINED, PAPER / "sea_sea_electrical_losses" / "v0.625"])
 def test_the_resimulated_nodes_are_the_committed_periodic_stride(folder):
     """The nodes re-simulated from a committed motion.json start at its initial state,
     follow its control times and durations, and close the stride's period (MODEL.md
@@ -171,7 +175,7 @@ def test_a_broken_motion_names_its_key(tmp_path, break_it, key):
 
 @pytest.mark.parametrize("grid", [None, (12, 16, 12)])
 def test_a_warm_start_from_a_committed_motion_certifies_in_under_150_iterations(grid):
-    """From results/paper's PEA/PEA optimum at v = 1.025 (its motion.json only): certified
+    """From a committed PEA/PEA optimum at v = 1.025 (its motion.json only): certified
     in under 150 iterations, on the config's grid and on 12/16/12 intervals, and on the
     config's grid at the committed COT to 1e-4 (the same optimum)."""
     # the warm start itself (a refinement of its grid comes after it: its own tests)
@@ -192,17 +196,18 @@ def test_a_study_task_starts_from_a_committed_motion_on_another_grid():
     interpolated onto the study's grid, certified warm without the built-in guess; the
     result's motion.json carries the discretization it was solved on."""
     from monoped.config import config_to_dict
-    from monoped.continuation import solve_task
-    from monoped.study import MOTION_KEYS, committed_label, motion_document
+    from monoped.continuation import origin_label, solve_task
+    from monoped.study import MOTION_KEYS, committed_origin, motion_document
 
     config = load_config(CONFIG, ["problem.intervals={descent: 4, stance: 8, ascent: 4}",
                                   "problem.discretization.tolerance=null"])
     doc = committed()
     out = solve_task({"config": config_to_dict(config), "configuration": "PEA/PEA",
                       "cost": doc["cost"], "velocity": doc["velocity"],
-                      "committed": [committed_label(doc), doc], "cold": False})
+                      "committed": [committed_origin(doc), doc], "cold": False})
     (attempt,) = out["attempts"]
-    assert attempt["label"] == committed_label(doc) and attempt["certified"], attempt
+    assert attempt["origin"] == committed_origin(doc) and attempt["certified"], attempt
+    assert attempt["label"] == origin_label(committed_origin(doc))
     result = out["best"]["result"]
     assert result["intervals"] == {"descent": 4, "stance": 8, "ascent": 4}
     motion = motion_document(result)

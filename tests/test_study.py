@@ -25,6 +25,7 @@ import pytest
 import yaml
 
 from monoped.config import config_from_dict, config_to_dict
+from monoped.continuation import origin_label
 
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = Path(sys.executable).with_name("monoped-opt")
@@ -225,16 +226,18 @@ def stand_in(outcome, calls):
                    "discretization": {"rounds": [], "error": 1e-4, "converged": True,
                                       "reason": "stand-in", "kept": 0},
                    "intervals": {"descent": 24, "stance": 36, "ascent": 24}}
-            return {"attempts": [{"label": task["refine_label"], "certified": True,
+            return {"attempts": [{"label": origin_label(task["refine_origin"]),
+                                  "origin": task["refine_origin"], "certified": True,
                                   "cot": doc["cot"], "status": doc["status"],
                                   "seconds": 1.0, "reasons": []}],
                     "best": {"result": doc, "trajectory": None}}
         starts = ([tuple(task["committed"])] if task.get("committed") else []) + \
-            ([(task["donor_label"], task["donor"])] if task.get("donor") else []) + \
+            ([(task["donor_origin"], task["donor"])] if task.get("donor") else []) + \
             [tuple(a) for a in task.get("alternates", [])]
         if task.get("cold"):
-            starts.append((task.get("cold_label", "built-in guess"), None))
-        for label, donor in starts:
+            starts.append((task.get("cold_origin", {"kind": "cold"}), None))
+        for origin, donor in starts:
+            label = origin_label(origin)
             calls.append((task["cost"], v, label))
             ok, cot, basin, *converged = outcome(v, label, donor)
             converged = ok or bool(converged and converged[0])
@@ -243,8 +246,9 @@ def stand_in(outcome, calls):
                    "velocity": v, "certified": ok, "cot": cot if converged else None,
                    "status": "Solve_Succeeded" if converged else "Infeasible_Problem_Detected",
                    "success": converged,
-                   "start": label, "solution": {"basin": basin}}
-            attempts.append({"label": label, "certified": ok, "cot": doc["cot"],
+                   "start": label, "origin": origin, "solution": {"basin": basin}}
+            attempts.append({"label": label, "origin": origin, "certified": ok,
+                             "cot": doc["cot"],
                              "status": doc["status"], "seconds": 1.0,
                              "reasons": [] if ok else ["stand-in failure"]})
             if best is None or report_rank(doc) < report_rank(best):
@@ -567,6 +571,34 @@ def test_a_resume_does_not_repeat_the_starts_that_failed_before(tmp_path, monkey
     retried, _ = run_stand_in(tmp_path, monkeypatch, outcome,
                               {**study, "retry_failed": True})
     assert {v for _, v, _ in retried} == {failing}
+
+
+def test_a_resume_reads_where_starts_came_from_not_how_they_were_worded(tmp_path,
+                                                                         monkeypatch):
+    """Every start's wording reworded between two launches (the labels of the progress
+    lines and attempts.json): the resume still knows each start it made, and repeats
+    none; the records hold the origin as data beside the words."""
+    import monoped.continuation as cont
+
+    def outcome(v, label, donor):
+        return v < 0.25, 0.2 + v, "a"          # 0.3 fails every start
+
+    study = {"velocities": [0.1, 0.2, 0.3], "start_velocity": 0.1}
+    first, _ = run_stand_in(tmp_path, monkeypatch, outcome, study)
+    assert len(first) >= 3
+    reworded = lambda origin: "START " + cont.start_key(origin)[::-1]   # noqa: E731
+    monkeypatch.setattr(cont, "origin_label", reworded)
+    monkeypatch.setitem(globals(), "origin_label", reworded)
+    again, _ = run_stand_in(tmp_path, monkeypatch, outcome, study)
+    assert again == []
+    records = json.loads((point_dir_of(tmp_path, 0.3) / "attempts.json").read_text())
+    assert records and all(r["origin"]["kind"] in ("warm", "cold", "cross") for r in records)
+
+
+def point_dir_of(root, v, cost="positive_motor_work"):
+    from monoped.study import point_dir
+
+    return point_dir(root, "PEA/SEA", cost, v)
 
 
 def test_a_gain_within_the_solvers_tolerance_is_not_a_new_basin(tmp_path, monkeypatch):
