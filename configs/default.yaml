@@ -88,6 +88,7 @@ study:                        # used by `monoped-opt study`
   give_up_after: 3            # a sweep stops after this many failed speeds in a row (null: never)
   start_velocity: 1.025       # each chain starts at the grid speed nearest this, sweeps up, then down (null: the lowest, up)
   retry_failed: false         # on a resume, solve every point without a certified result again (after a change of code or config)
+  refine_unconverged: false   # on a resume, refine again every certified point whose grid did not converge (no error bar, or one above the tolerance)
   neighbour_passes: 3         # then every point warm from each certified neighbour optimum it was not tried from, repeated while one improves (0: only failing or spiking points)
   cross_cost_within: 0.1      # ... and from another cost's optimum at its speed where that motion, costed with this cost, is within this fraction of the point's COT (null: always)
   seed_velocities: []         # more speeds where every chain starts from the built-in guess (segments: more parallel work, other basins)

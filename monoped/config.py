@@ -321,6 +321,10 @@ class StudyConfig:
     # on a resume, solve again every point whose result is not certified (after a change
     # of code or config; its attempts are kept and the better result wins)
     retry_failed: bool = False
+    # on a resume, refine again every certified point whose grid did not converge (no
+    # error estimate, or one above problem.discretization.tolerance), from its optimum
+    # (after a change of the refinement; the better result is kept)
+    refine_unconverged: bool = False
     # after the sweeps, warm starts of every point from each certified neighbour optimum
     # it was not tried from, up then down the grid, repeated while one improves, at most
     # this many times (0: only points still failing or spiking, once)

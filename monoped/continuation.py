@@ -26,6 +26,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import re
 import tempfile
 import time
 from collections.abc import Mapping
@@ -71,10 +72,16 @@ def point_config(base: Config, configuration: str, cost: str, v: float) -> Confi
 DESCRIPTIVE = ("pass", "retry", "steps")
 
 
+def donor_cot(cot: float) -> float:
+    """A donor's COT as origins hold it: 6 significant digits (a donor improved by less is
+    the same start)."""
+    return float(f"{cot:.6g}")
+
+
 def warm_origin(donor: Mapping[str, Any], **describe: Any) -> dict[str, Any]:
     """A start from a neighbour's optimum ``donor`` (a result or motion document)."""
-    return {"kind": "warm", "velocity": float(donor["velocity"]), "cot": donor["cot"],
-            **describe}
+    return {"kind": "warm", "velocity": float(donor["velocity"]),
+            "cot": donor_cot(donor["cot"]), **describe}
 
 
 def start_key(origin: Mapping[str, Any] | None) -> str | None:
@@ -84,6 +91,54 @@ def start_key(origin: Mapping[str, Any] | None) -> str | None:
         return None
     return json.dumps({k: v for k, v in origin.items() if k not in DESCRIPTIVE},
                       sort_keys=True)
+
+
+_NUMBER = r"[-+0-9.eE]+"
+_COT = rf"(?: \(COT (?P<cot>{_NUMBER})\))?"
+# the labels of attempts written before origins were recorded, and the origin each names
+_LEGACY = [(re.compile(pattern), kind) for pattern, kind in (
+    (rf"warm from v = (?P<velocity>{_NUMBER}){_COT}", "warm"),
+    (rf"from the (?P<cost>\w+) solution at this speed{_COT}", "cross"),
+    (rf"its committed motion\.json{_COT}", "committed"),
+    (rf"grid refinement(?: \(coarse COT (?P<cot>{_NUMBER})\))?", "refine"),
+    (r"built-in guess", "cold"),
+    (rf"from (?P<study>\S+){_COT}", "study"))]
+
+
+def attempt_origin(record: Mapping[str, Any]) -> dict[str, Any] | None:
+    """An attempt record's origin; for a record written before origins were recorded
+    (attempts.json of an older study folder), the origin its label spelled out then (read
+    once, so such a folder resumes without repeating its starts); None if neither."""
+    if isinstance(record.get("origin"), Mapping):
+        return dict(record["origin"])
+    label = record.get("label")
+    if not isinstance(label, str):
+        return None
+    text = label.removeprefix("retry: ").removeprefix("neighbour pass: ")
+    text = re.split(r": half step to v = | via v = ", text)[0]
+    for pattern, kind in _LEGACY:
+        if (m := pattern.fullmatch(text)) is not None:
+            origin: dict[str, Any] = {"kind": kind, **{
+                k: float(v) if k in ("velocity", "cot") else v
+                for k, v in m.groupdict().items() if v is not None}}
+            return origin
+    return None
+    text = label.removeprefix("retry: ").removeprefix("neighbour pass: ")
+    text = re.split(r": half step to v = | via v = ", text)[0]
+    for pattern, kind in _LEGACY:
+        if kind == "refine" and "cot" in pattern.groupindex and text.startswith("grid"):
+            m = re.fullmatch(r"grid refinement(?: \(coarse COT (?P<cot>[-+0-9.eE]+)\))?",
+                             text)
+        else:
+            m = pattern.fullmatch(text)
+        if m:
+            found = {k: v for k, v in m.groupdict().items() if v is not None}
+            origin: dict[str, Any] = {"kind": kind, **found}
+            for key in ("velocity", "cot"):
+                if key in origin:
+                    origin[key] = float(origin[key])
+            return origin
+    return None
 
 
 def origin_label(origin: Mapping[str, Any]) -> str:

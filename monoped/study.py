@@ -45,7 +45,9 @@ rewritten at the end with one row per problem, ``summary.json`` and ``timing.jso
 launch's wall time, workers, cores, and every task's kind, dependency and seconds, from
 which ``benchmarks/study.py`` projects the wall time on more workers) beside it. After
 a change of code or config, ``study.retry_failed: true`` solves every point without a
-certified result again (its attempts kept, the better result kept).
+certified result again (its attempts kept, the better result kept), and
+``study.refine_unconverged: true`` refines again every certified point whose grid did not
+converge.
 """
 
 from __future__ import annotations
@@ -72,6 +74,8 @@ from monoped import signals
 from monoped.commit import commit, replace_file
 from monoped.config import COSTS, Config, ConfigError, config_to_dict
 from monoped.continuation import (
+    attempt_origin,
+    donor_cot,
     point_config,
     solve_task,
     start_key,
@@ -211,7 +215,7 @@ def donor_payload(doc: dict[str, Any]) -> dict[str, Any]:
 
 def cross_origin(cost: str, doc: dict[str, Any]) -> dict[str, Any]:
     """A start from another cost's optimum ``doc`` at this speed."""
-    return {"kind": "cross", "cost": cost, "cot": doc["cot"]}
+    return {"kind": "cross", "cost": cost, "cot": donor_cot(doc["cot"])}
 
 
 def _descends_from(donor: dict[str, Any], here: dict[str, Any]) -> bool:
@@ -219,8 +223,8 @@ def _descends_from(donor: dict[str, Any], here: dict[str, Any]) -> bool:
     carried one speed on: nothing to gain)?"""
     if not here.get("certified"):
         return False
-    origin = donor.get("origin")
-    return isinstance(origin, dict) and start_key(origin) == start_key(warm_origin(here))
+    origin = attempt_origin({"origin": donor.get("origin"), "label": donor.get("start")})
+    return origin is not None and start_key(origin) == start_key(warm_origin(here))
 
 
 def coarse_config(config: Config) -> Config:
@@ -235,23 +239,28 @@ def _refined(doc: dict[str, Any]) -> bool:
     return doc.get("discretization") is not None
 
 
+def _converged(doc: dict[str, Any], tolerance: float) -> bool:
+    """Did the point's grid converge (an error estimate within ``tolerance``)?"""
+    err = doc.get("discretization_error")
+    return isinstance(err, float | int) and err <= tolerance
+
+
 def committed_origin(doc: dict[str, Any]) -> dict[str, Any]:
     """A start from a point's own committed motion.json ``doc`` (with its COT: a motion
     committed since is a new start)."""
-    return {"kind": "committed", "cot": doc["cot"]}
+    return {"kind": "committed", "cot": donor_cot(doc["cot"])}
 
 
 def _tried_cold(folder: Path) -> bool:
     """Was the point started from the built-in guess before (as a seed or a retry)?"""
-    return any(start_key(at.get("origin")) == start_key(COLD) for at in _attempts(folder))
+    return any(start_key(attempt_origin(at)) == start_key(COLD) for at in _attempts(folder))
 
 
 def _tried(folder: Path, origin: dict[str, Any]) -> bool:
     """Was the point started from this start before (by a sweep or a pass, on the way of
-    half steps or not)? Origins compared, not labels (`monoped.continuation`); a record
-    written before origins has none and counts as not tried (one start made again)."""
+    half steps or not)? Origins compared, not labels (`monoped.continuation`)."""
     key = start_key(origin)
-    return any(start_key(at.get("origin")) == key for at in _attempts(folder))
+    return any(start_key(attempt_origin(at)) == key for at in _attempts(folder))
 
 
 class StudyRun:
@@ -646,6 +655,8 @@ class StudyRun:
             c, k, v = p
             vs, i = self._chain_position(p)
             here = self._doc(p) or {}
+            if _refined(here):
+                continue        # past the basin passes: its grid refined (a resume's)
             spike = self._spike(vs, p, i)
             if not self.everywhere and here.get("certified") and not spike:
                 continue
@@ -663,7 +674,7 @@ class StudyRun:
                 doc = self._from_folder(src, p)
                 if doc is None:
                     continue
-                origin = {"kind": "study", "study": str(src), "cot": doc["cot"]}
+                origin = {"kind": "study", "study": str(src), "cot": donor_cot(doc["cot"])}
                 if new(p, origin):
                     # another model's optimum at this speed: its tangent is not this one's
                     jobs.append((p, origin, {"donor": {**donor_payload(doc), "tangent": None},
@@ -680,8 +691,10 @@ class StudyRun:
         the starting grid; one task per point, all independent."""
         if self.config.problem.discretization.tolerance is None:
             return
+        tol = self.config.problem.discretization.tolerance
+        again = self.config.study.refine_unconverged
         todo = [p for p in self.points if (doc := self._certified(p)) is not None and
-                not _refined(doc)]
+                (not _refined(doc) or again and not _converged(doc, tol))]
         if not todo:
             return
         self.say(f"grids: refining {len(todo)} certified optima to a COT within "
@@ -692,7 +705,7 @@ class StudyRun:
             doc = self._doc(p)
             self._submit("refine", p, {"refine": donor_payload(doc),
                                        "refine_origin": {"kind": "refine",
-                                                         "cot": doc["cot"]}},
+                                                         "cot": donor_cot(doc["cot"])}},
                          self.produced.get(p))
         self._drain()
 

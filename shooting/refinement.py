@@ -25,6 +25,11 @@ estimate is within ``tolerance`` (relative), not on a certificate: each round's 
 is certified by the caller's ``measure``, and a round that fails (no convergence, no
 certificate, or another branch: a phase duration or a phase's start state jumps by more
 than ``branch_tolerance``) ends the refinement with the round before it kept and says why.
+One exception: a round that lands on another branch *below* the kept optimum (the finer
+grid resolved a motion the coarse one could not) is a better optimum of the problem, not
+a failure. The sequence restarts there (``branch_restarts`` times at most): the values
+of the old branch are dropped from the estimate, which is made from the new branch's
+rounds alone, and the record marks the round (``restart``) and says so in its reason.
 
 The estimate is a model of the sequence, so it is checked where the optimum is known
 (tests: a minimum-time bang-bang problem, the hypersensitive problem, the
@@ -68,7 +73,9 @@ class RefinementOptions:
     ``max(|v|, floor)`` (an objective near zero); ``resolution``: the least error ever
     estimated (relative), the accuracy of a solve that no refinement can go below;
     ``require_certificate``: a round whose optimum the certificate rejects ends the
-    refinement (False: its value still counts, for an estimate alone)."""
+    refinement (False: its value still counts, for an estimate alone);
+    ``branch_restarts``: how many times a round on a lower branch may restart the
+    sequence there (0: any branch change ends the refinement)."""
 
     tolerance: float | None = 1e-3
     max_rounds: int = 6
@@ -79,6 +86,7 @@ class RefinementOptions:
     floor: float = 0.0
     resolution: float = 1e-9
     require_certificate: bool = True
+    branch_restarts: int = 1
 
 
 def error_estimate(values: Sequence[float], ratio: tuple[float, float] = (0.2, 0.8),
@@ -166,6 +174,7 @@ def refine(nlp: MultipleShooting, result: OcpResult, build: Build, resolve: Reso
     kept = (nlp, result, certificate)
     reason = "no refinement asked"
     uniform = opt.tolerance is None
+    restarts: list[str] = []
     for _ in range(opt.max_rounds if not uniform else 1):
         err = error_estimate(values, opt.ratio, opt.floor, opt.resolution)
         if not uniform and err <= opt.tolerance:
@@ -205,10 +214,18 @@ def refine(nlp: MultipleShooting, result: OcpResult, build: Build, resolve: Reso
                       f"{certified}); the round before it is kept")
             break
         if jump > opt.branch_tolerance:
-            reason = (f"round {len(rounds) - 1} moved a phase duration or start state by "
-                      f"{jump:.2g} of its scale (another optimum); the round before it is "
-                      "kept")
-            break
+            lower = bool(values) and new_value < values[-1]
+            if uniform or not lower or len(restarts) >= opt.branch_restarts:
+                reason = (f"round {len(rounds) - 1} moved a phase duration or start state "
+                          f"by {jump:.2g} of its scale (another optimum"
+                          f"{', lower' if lower else ''}); the round before it is kept")
+                break
+            # a lower optimum of the finer grid: the sequence starts again from it
+            restarts.append(f"round {len(rounds) - 1} moved to another optimum "
+                            f"{100.0 * (1.0 - new_value / values[-1]):.2g} % lower (by "
+                            f"{jump:.2g} of a scale): the estimate is from its rounds on")
+            rec["restart"] = True
+            values = []
         rec["accepted"] = True
         values.append(new_value)
         rec["error"] = _finite(error_estimate(values, opt.ratio, opt.floor, opt.resolution))
@@ -223,6 +240,7 @@ def refine(nlp: MultipleShooting, result: OcpResult, build: Build, resolve: Reso
                       f"{opt.max_rounds} rounds done")
     error = error_estimate(values, opt.ratio, opt.floor, opt.resolution)
     converged = opt.tolerance is not None and error <= opt.tolerance
+    reason = "; ".join([*restarts, reason])
     record = Discretization(rounds, error, converged, reason,
                             kept=max(j for j, r in enumerate(rounds) if r["accepted"]))
     return (*kept, record)

@@ -105,3 +105,36 @@ def test_a_coarse_grid_is_reported_and_warned_about():
                             discretization_tolerance=1e-5)
     assert fine.discretization_error <= 1e-5
     assert np.isfinite(fine.discretization_error)
+
+
+def test_a_round_on_a_lower_branch_restarts_the_estimate_there(monkeypatch):
+    """The bang-bang problem with the branch check made to see a jump at round 1 (its
+    value below round 0's: a lower optimum): the sequence restarts there, round 1 marked,
+    the estimate made from rounds 1 on (so never from round 0's value) and still honest;
+    a second jump, past ``branch_restarts`` = 1, ends the refinement with the round before
+    it kept."""
+    import shooting.refinement as rf
+
+    real = rf._branch_change
+    for jumps in (1, 2):
+        calls = []
+
+        def fake(nlp, a, b, calls=calls, jumps=jumps):
+            calls.append(1)
+            return 10.0 if len(calls) <= jumps else real(nlp, a, b)
+
+        monkeypatch.setattr(rf, "_branch_change", fake)
+        r, _ = solve_ocp(min_time(4), still(4), RK4, TIGHT, refine_intervals=10,
+                         discretization_tolerance=1e-4)
+        rounds, reason = r.rounds, r.refinement
+        assert rounds[1].get("restart") and rounds[1]["accepted"], rounds[1]
+        assert rounds[1]["value"] < rounds[0]["value"]
+        assert "lower" in reason
+        if jumps == 1:
+            assert r.success and abs(r.objective - 2.0) <= r.discretization_error * 2.0
+            assert r.discretization_error <= 1e-4
+            assert rounds[1]["error"] is None       # one value of the new branch: no bar
+            _honest(r, 2.0)
+        else:
+            assert not rounds[2]["accepted"] and r.objective == rounds[1]["value"]
+            assert "the round before it is kept" in reason

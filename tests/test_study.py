@@ -736,6 +736,18 @@ def test_each_certified_point_gets_its_grid_refined_after_the_basins(tmp_path, m
     seen.clear()
     st.run_study(cfg, executor=st.InlineExecutor())
     assert not any(ref for ref, _ in seen)
+    # a point whose refinement ended without an estimate (a branch change): refined again
+    # by a resume only with study.refine_unconverged
+    path = st.point_dir(tmp_path, "PEA/SEA", "positive_motor_work", 1.025) / "result.json"
+    doc = json.loads(path.read_text())
+    path.write_text(json.dumps({**doc, "discretization_error": None, "cot": 2.1}))
+    st.run_study(cfg, executor=st.InlineExecutor())
+    assert not any(ref for ref, _ in seen)
+    again = config_from_dict({**config_to_dict(cfg), "study": {
+        **config_to_dict(cfg)["study"], "refine_unconverged": True}})
+    st.run_study(again, executor=st.InlineExecutor())
+    assert sum(ref for ref, _ in seen) == 1
+    assert json.loads(path.read_text())["discretization_error"] == pytest.approx(1e-4)
 
 
 def test_a_damaged_point_record_is_named_set_aside_and_solved_again(tmp_path, monkeypatch):
@@ -784,3 +796,29 @@ def test_a_damaged_index_is_rebuilt_from_the_point_folders(tmp_path, monkeypatch
     import monoped.study as st
 
     assert len(st.read_index(tmp_path)) == 2
+
+
+@pytest.mark.parametrize(("label", "origin"), [
+    ("built-in guess", {"kind": "cold"}),
+    ("retry: built-in guess", {"kind": "cold"}),
+    ("warm from v = 0.125 (COT 0.0458778)", {"kind": "warm", "velocity": 0.125,
+                                             "cot": 0.0458778}),
+    ("neighbour pass: warm from v = 1.325 (COT 0.189366): half step to v = 1.275",
+     {"kind": "warm", "velocity": 1.325, "cot": 0.189366}),
+    ("warm from v = 0.2 (COT 0.2) via v = 0.15", {"kind": "warm", "velocity": 0.2,
+                                                  "cot": 0.2}),
+    ("from the electrical_losses solution at this speed (COT 0.294772)",
+     {"kind": "cross", "cost": "electrical_losses", "cot": 0.294772}),
+    ("its committed motion.json (COT 0.25634)", {"kind": "committed", "cot": 0.25634}),
+    ("grid refinement (coarse COT 0.24169)", {"kind": "refine", "cot": 0.24169}),
+    ("from results/paper (COT 0.1902)", {"kind": "study", "study": "results/paper",
+                                         "cot": 0.1902}),
+    ("not attempted", None),
+])
+def test_an_attempt_written_before_origins_is_read_by_its_label(label, origin):
+    """attempts.json of a folder made before origins were recorded: each label of then
+    names the start a resume compares (the same key as the origin written today)."""
+    from monoped.continuation import attempt_origin, start_key
+
+    got = attempt_origin({"label": label})
+    assert start_key(got) == start_key(origin)
