@@ -414,7 +414,11 @@ def solve_task(task: dict[str, Any]) -> dict[str, Any]:
     for origin, doc in task.get("alternates", []):
         if stop and any(o.certified for o in finals):
             break
-        out = _attempt(cfg, warm_document(doc, with_multipliers=False), origin,
+        # another cost's optimum, on its own grid (a refined one: onto this one)
+        start = _fitted(doc, cfg, origin, log)
+        if start is None:
+            continue
+        out = _attempt(cfg, warm_document(start, with_multipliers=False), origin,
                        s.warm_iterations)
         log.append(out)
         finals.append(out)
