@@ -230,3 +230,21 @@ def test_run_from_a_committed_motion_writes_its_sensitivities(tmp_path):
     assert set(sens["parameters"]) == set(FIXED_PARAMETER_NAMES)
     assert len(FIXED_PARAMETER_NAMES) >= 5
     assert all(np.isfinite(x) for x in sens["parameters"].values())
+
+
+def test_every_committed_motion_has_step_counts_that_fit_its_grid():
+    """Each committed motion.json of results/paper*: a phase's step counts are one count or
+    one per interval of its grid (a refinement that rejected its last round once wrote that
+    round's counts beside the kept grid, and a start from it failed)."""
+    motions = sorted(ROOT.glob("results/paper*/*/v*/motion.json"))
+    assert len(motions) > 100
+    bad = []
+    for path in motions:
+        doc = json.loads(path.read_text())
+        intervals = doc.get("intervals")
+        if intervals is None:          # a motion committed before grids were recorded
+            continue
+        for phase, steps in zip(PHASES, doc["n_steps"], strict=True):
+            if isinstance(steps, list) and len(steps) != intervals[phase]:
+                bad.append(f"{path}: {phase} {len(steps)} counts, {intervals[phase]} intervals")
+    assert bad == []
