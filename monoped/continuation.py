@@ -123,22 +123,6 @@ def attempt_origin(record: Mapping[str, Any]) -> dict[str, Any] | None:
                 for k, v in m.groupdict().items() if v is not None}}
             return origin
     return None
-    text = label.removeprefix("retry: ").removeprefix("neighbour pass: ")
-    text = re.split(r": half step to v = | via v = ", text)[0]
-    for pattern, kind in _LEGACY:
-        if kind == "refine" and "cot" in pattern.groupindex and text.startswith("grid"):
-            m = re.fullmatch(r"grid refinement(?: \(coarse COT (?P<cot>[-+0-9.eE]+)\))?",
-                             text)
-        else:
-            m = pattern.fullmatch(text)
-        if m:
-            found = {k: v for k, v in m.groupdict().items() if v is not None}
-            origin: dict[str, Any] = {"kind": kind, **found}
-            for key in ("velocity", "cot"):
-                if key in origin:
-                    origin[key] = float(origin[key])
-            return origin
-    return None
 
 
 def origin_label(origin: Mapping[str, Any]) -> str:
@@ -467,5 +451,5 @@ def _sensitivities(out: _Outcome) -> tuple[dict[str, Any], ParametricSensitivity
     return optimum_sensitivities(out.config, out.best)
 
 
-__all__ = ["origin_label", "point_config", "predicted", "solve_task", "start_key",
-           "tangent_document", "warm_document", "warm_origin"]
+__all__ = ["attempt_origin", "donor_cot", "origin_label", "point_config", "predicted",
+           "solve_task", "start_key", "tangent_document", "warm_document", "warm_origin"]

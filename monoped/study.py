@@ -253,7 +253,7 @@ def committed_origin(doc: dict[str, Any]) -> dict[str, Any]:
 
 def _tried_cold(folder: Path) -> bool:
     """Was the point started from the built-in guess before (as a seed or a retry)?"""
-    return any(start_key(attempt_origin(at)) == start_key(COLD) for at in _attempts(folder))
+    return _tried(folder, COLD)
 
 
 def _tried(folder: Path, origin: dict[str, Any]) -> bool:
@@ -689,17 +689,16 @@ class StudyRun:
         """Every certified point's grid refined until its COT is converged in it
         (``problem.discretization``; `monoped.discretization`), warm from its optimum on
         the starting grid; one task per point, all independent."""
-        if self.config.problem.discretization.tolerance is None:
-            return
         tol = self.config.problem.discretization.tolerance
+        if tol is None:
+            return
         again = self.config.study.refine_unconverged
         todo = [p for p in self.points if (doc := self._certified(p)) is not None and
                 (not _refined(doc) or again and not _converged(doc, tol))]
         if not todo:
             return
-        self.say(f"grids: refining {len(todo)} certified optima to a COT within "
-                 f"{self.config.problem.discretization.tolerance:g} of the continuous-time "
-                 "optimum")
+        self.say(f"grids: refining {len(todo)} certified optima to a COT within {tol:g} of "
+                 "the continuous-time optimum")
         self.refining = len(todo)
         for p in todo:
             doc = self._doc(p)
