@@ -379,8 +379,11 @@ def solve_task(task: dict[str, Any]) -> dict[str, Any]:
     if task.get("refine") is not None:
         # the point's certified optimum on the starting grid, its grid refined (a warm
         # re-solve on its own grid first: a few iterations)
-        finals.append(_attempt(cfg, warm_document(task["refine"]),
-                               task.get("refine_origin", {"kind": "refine"}), None))
+        start = warm_document(task["refine"])
+        # a refined optimum refined again goes on with its sequence
+        start["discretization"] = task["refine"].get("discretization")
+        finals.append(_attempt(cfg, start, task.get("refine_origin", {"kind": "refine"}),
+                               None))
         log.append(finals[-1])
     if task.get("committed"):
         origin, doc = task["committed"]

@@ -196,13 +196,15 @@ class StrideGrids:
 
 def refine_stride(config: Config, model: Monoped, hom: HomotopyResult, cert: Result,
                   physics: Physics, stage: Stage, solver: SolverOptions,
-                  certificate: CertificateOptions, log: Callable[[str], None]
+                  certificate: CertificateOptions, log: Callable[[str], None],
+                  history: list[float] | None = None
                   ) -> tuple[HomotopyResult, Result, Discretization]:
     """Refine the grid of an optimum (module docstring), each round solved as ``stage``
     (the problem's own: the homotopy's last). ``physics(solution, certificate)`` is the
     model's report of a re-simulation (its ``cot`` and ``certified``). Returns the kept
     round's homotopy result (its stages followed by one record per round) and
-    certificate, and the refinement's record."""
+    certificate, and the refinement's record. ``history``: the values of the refinement
+    that made ``hom``'s grid, to go on with (:func:`shooting.refinement.refine`)."""
     t_start = time.perf_counter()
     grids = StrideGrids(model, hom, physics, stage, solver, certificate, log,
                         config.certificate.refinements)
@@ -211,7 +213,7 @@ def refine_stride(config: Config, model: Monoped, hom: HomotopyResult, cert: Res
     nlp, result, _, record = refine(hom.nlp, hom.result, grids.build, grids.resolve,
                                     grids.measure, refinement_options(config), value,
                                     Result(success=bool(first["certified"]),
-                                           simulation=cert.simulation))
+                                           simulation=cert.simulation), history or ())
     kept = grids.kept(nlp, result, time.perf_counter() - t_start)
     err = record.error
     log(f"  grid {'/'.join(str(lay.N) for lay in nlp.layouts)}: estimated distance of the "

@@ -400,7 +400,8 @@ def warm_document(data: Any, file: str) -> dict[str, Any]:
 # older motion.json has the first ten
 MOTION_KEYS = ("configuration", "cost", "velocity", "coordinates", "initial_state",
                "controls", "parameters", "phase_durations", "cot", "sensitivities",
-               "intervals", "discretization_error", "n_steps", "constraint_samples")
+               "intervals", "discretization_error", "n_steps", "constraint_samples",
+               "discretization")
 
 
 def read_motion(path: Path, point: Point | None = None) -> dict[str, Any]:
@@ -420,12 +421,31 @@ def read_motion(path: Path, point: Point | None = None) -> dict[str, Any]:
                       "initial_state": doc.vector,
                       "controls": lambda k, v: _controls(doc, k, v),
                       "intervals": lambda k, v: doc.mapping(k, v, null=True),
-                      "discretization_error": lambda k, v: doc.number(k, v, null=True)},
+                      "discretization_error": lambda k, v: doc.number(k, v, null=True),
+                      "discretization": lambda k, v: _discretization(doc, k, v)},
                MOTION_KEYS[:9])
     if point is not None:
         check_point(doc, data, point)
     data["source"] = str(path)
     return data
+
+
+def _discretization(doc: _Doc, key: str, value: Any) -> None:
+    """The grid refinement's record (:meth:`shooting.refinement.Discretization.to_dict`):
+    the values its error bar is estimated from, re-read by a resume."""
+    if value is None:
+        return
+    doc.mapping(key, value)
+    doc.number(f"{key}.error", value.get("error"), null=True)
+    rounds = value.get("rounds")
+    if not isinstance(rounds, list):
+        doc.fail(f"{key}.rounds", "a list of refinement rounds", rounds)
+    for j, rd in enumerate(rounds):
+        doc.mapping(f"{key}.rounds[{j}]", rd)
+        doc.number(f"{key}.rounds[{j}].value", rd.get("value"), null=True)
+        doc.boolean(f"{key}.rounds[{j}].accepted", rd.get("accepted"))
+    for j, v in enumerate(value.get("history") or []):
+        doc.number(f"{key}.history[{j}]", v)
 
 
 def _controls(doc: _Doc, key: str, value: Any) -> None:

@@ -44,6 +44,7 @@ from shooting.certificate import CertificateOptions, certify
 from shooting.guess import Guess
 from shooting.hybrid import control_at
 from shooting.nlp import Nlp
+from shooting.refinement import sequence
 from shooting.result import Result
 from shooting.solve import SolverOptions
 from shooting.transcription import (
@@ -238,8 +239,10 @@ def solve_stride(config: Config, warm_start: dict[str, Any] | None = None,
         # the best optimum whose certificate passed, or failed only where more nodes help
         best = min((c for c in candidates if _refinable(c)), key=_rank, default=best)
     if _refinable(best) and config.problem.discretization.tolerance is not None:
+        # a warm start that is a refined optimum of this point goes on with its sequence
+        history = refinement_history(warm_start) if best.label == "warm start" else []
         best = _refined_grid(config, model, best, stages[-1] if stages else Stage("cost"),
-                             solver, log)
+                             solver, log, history)
         candidates = [best if c.label == best.label else c for c in candidates]
     return best, candidates
 
@@ -257,10 +260,20 @@ def _refinable(cand: Candidate) -> bool:
         math.isfinite(cand.report.get("cot", math.nan))
 
 
+def refinement_history(warm_start: dict[str, Any] | None) -> list[float]:
+    """The refinement sequence a warm start ends (its record's values but the last, which
+    the warm start's re-solve measures again), or none: only a start that carries its
+    record (``discretization``: a study's re-refinement of a point from its own
+    optimum) has one; a start from another speed or cost begins its own."""
+    record = (warm_start or {}).get("discretization")
+    return sequence(record)[:-1] if isinstance(record, dict) else []
+
+
 def _refined_grid(config: Config, model: Monoped, cand: Candidate, stage: Stage,
-                  solver: SolverOptions, log: Log) -> Candidate:
+                  solver: SolverOptions, log: Log, history: list[float]) -> Candidate:
     """The candidate on the grid its COT is converged in (`monoped.discretization`), with
-    ``discretization_error`` and the rounds in its report."""
+    ``discretization_error`` and the rounds in its report; ``history``: the values of the
+    refinement its grid came from."""
     from monoped.discretization import refine_stride
 
     log(f"{cand.label}: refining the grid to a COT within "
@@ -268,7 +281,7 @@ def _refined_grid(config: Config, model: Monoped, cand: Candidate, stage: Stage,
     hom, cert, record = refine_stride(
         config, model, cand.homotopy, cand.certificate,
         lambda sol, c: _physics(config, model, sol, c), stage, solver,
-        certificate_options(config), log)
+        certificate_options(config), log, history)
     report = stride_report(config, model, hom, cert)
     report["certificate_history"] = cand.report.get("certificate_history", [])
     report["discretization_error"] = _plain(record.error) if math.isfinite(record.error) \

@@ -88,6 +88,7 @@ from monoped.readers import MOTION_KEYS, read_attempts, read_result, read_timing
 from monoped.readers import read_index as _read_index
 from monoped.remote import stoppable
 from monoped.solve import lower_basin, report_rank, solve_stride
+from shooting.refinement import converged as grid_converged
 
 Progress = Callable[[str], None]
 Point = tuple[str, str, float]
@@ -209,7 +210,7 @@ def donor_payload(doc: dict[str, Any]) -> dict[str, Any]:
     if is_motion(doc):
         return dict(doc)
     keys = ("solution", "tangent", "n_steps", "constraint_samples", "config", "velocity",
-            "cot", "cost")
+            "cot", "cost", "discretization")
     return {k: doc.get(k) for k in keys}
 
 
@@ -240,9 +241,11 @@ def _refined(doc: dict[str, Any]) -> bool:
 
 
 def _converged(doc: dict[str, Any], tolerance: float) -> bool:
-    """Did the point's grid converge (an error estimate within ``tolerance``)?"""
+    """Did the point's grid converge (an error estimate within ``tolerance``, settled
+    under today's stopping rule: :func:`shooting.refinement.converged`)?"""
     err = doc.get("discretization_error")
-    return isinstance(err, float | int) and err <= tolerance
+    return isinstance(err, float | int) and err <= tolerance and \
+        grid_converged(doc.get("discretization"), tolerance)
 
 
 def committed_origin(doc: dict[str, Any]) -> dict[str, Any]:

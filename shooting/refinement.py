@@ -20,8 +20,14 @@ tail of the last change (:func:`error_estimate`)::
     |v_k - v_inf| ~ |v_k - v_(k-1)| r / (1 - r),
 
 with r the larger of the last two observed ratios of successive changes (a single change:
-r = 1/2, the tail equal to the change), held in ``ratio``. The rounds stop when that
-estimate is within ``tolerance`` (relative), not on a certificate: each round's optimum
+r = 1/2, the tail equal to the change), held in ``ratio``. A change below ``ratio[0]`` of
+the one before is trusted only when the change before it was as small (:func:`settled`):
+one round that split none of the intervals carrying the error (a stance with no marked
+feature, say) also changes the value little, and the estimate then reads a sequence that
+has not converged as one that has (seen on the monoped: an estimate of 1.1e-4 where three
+more rounds went 1.1e-3 lower). Such a stop asks for one more round. The rounds stop when
+the estimate is within ``tolerance`` (relative) and settled, not on a certificate: each
+round's optimum
 is certified by the caller's ``measure``, and a round that fails (no convergence, no
 certificate, or another branch: a phase duration or a phase's start state jumps by more
 than ``branch_tolerance``) ends the refinement with the round before it kept and says why.
@@ -89,6 +95,25 @@ class RefinementOptions:
     branch_restarts: int = 1
 
 
+def _changes(values: Sequence[float]) -> list[float]:
+    v = [float(x) for x in values]
+    return [abs(a - b) for a, b in zip(v[:-1], v[1:], strict=True)]
+
+
+def settled(values: Sequence[float], ratio: tuple[float, float] = (0.2, 0.8)) -> bool:
+    """May :func:`error_estimate` of ``values`` be trusted for a stop? Not when the last
+    change is below ``ratio[0]`` of the one before while that one was not below
+    ``ratio[0]`` of its own predecessor (or had none): a single sharp drop is as likely a
+    round that missed the error's intervals as a fast contraction (module docstring)."""
+    d = _changes(values)
+    lo = ratio[0]
+
+    def sharp(j: int) -> bool:                  # the change j fell below lo of change j-1
+        return d[j] < lo * d[j - 1]
+
+    return len(d) < 2 or not sharp(len(d) - 1) or (len(d) >= 3 and sharp(len(d) - 2))
+
+
 def error_estimate(values: Sequence[float], ratio: tuple[float, float] = (0.2, 0.8),
                    floor: float = 0.0, resolution: float = 0.0) -> float:
     """The relative distance of ``values[-1]`` from the limit of the sequence of refined
@@ -96,7 +121,7 @@ def error_estimate(values: Sequence[float], ratio: tuple[float, float] = (0.2, 0
     v = [float(x) for x in values]
     if len(v) < 2 or not all(math.isfinite(x) for x in v):
         return math.inf
-    d = [abs(a - b) for a, b in zip(v[:-1], v[1:], strict=True)]
+    d = _changes(v)
     lo, hi = ratio
     rs = [d[j] / d[j - 1] if d[j - 1] > 0.0 else hi for j in range(max(1, len(d) - 2),
                                                                     len(d))]
@@ -109,18 +134,45 @@ class Discretization:
     """What :func:`refine` did: ``rounds`` (per round: ``intervals``, ``value``,
     ``success``, ``certified``, ``iterations``, ``seconds``, ``split``, ``reasons``,
     ``error``, ``accepted``), the kept round's ``error`` estimate (relative; inf without
-    one), whether it met the tolerance (``converged``) and ``reason`` (why it stopped)."""
+    one), whether it met the tolerance (``converged``) and ``reason`` (why it stopped);
+    ``history``: the values of an earlier refinement this one went on from (coarser grids
+    of the same sequence, the start's own value not among them)."""
 
     rounds: list[dict[str, Any]]
     error: float
     converged: bool
     reason: str
     kept: int = 0
+    history: list[float] = field(default_factory=list)
 
     def to_dict(self) -> dict[str, Any]:
         return {"rounds": self.rounds, "error": None if not math.isfinite(self.error) else
                 float(self.error), "converged": bool(self.converged), "reason": self.reason,
-                "kept": int(self.kept)}
+                "kept": int(self.kept), "history": [float(v) for v in self.history]}
+
+
+def sequence(record: dict[str, Any]) -> list[float]:
+    """The values the estimate of a refinement record (:meth:`Discretization.to_dict`)
+    is made from: its history and its accepted rounds since the last restart. A record
+    whose rounds' values are missing gives the values it has."""
+    values = [float(v) for v in record.get("history") or []]
+    for rd in record.get("rounds") or []:
+        if not rd.get("accepted") or rd.get("value") is None:
+            continue
+        if rd.get("restart"):
+            values = []
+        values.append(float(rd["value"]))
+    return values
+
+
+def converged(record: dict[str, Any] | None, tolerance: float,
+              ratio: tuple[float, float] = (0.2, 0.8)) -> bool:
+    """Does a refinement record meet ``tolerance`` with a settled estimate (read again
+    from its values, so a record written under an older stopping rule is judged by this
+    one)?"""
+    if not record or record.get("error") is None:
+        return False
+    return float(record["error"]) <= tolerance and settled(sequence(record), ratio)
 
 
 Build = Callable[[list[np.ndarray], tuple[Any, ...]], MultipleShooting]
@@ -152,7 +204,8 @@ def _branch_change(nlp: MultipleShooting, a: Guess, b: Guess) -> float:
 
 def refine(nlp: MultipleShooting, result: OcpResult, build: Build, resolve: Resolve,
            measure: Measure, options: RefinementOptions | None = None,
-           value: float | None = None, certificate: Any = None
+           value: float | None = None, certificate: Any = None,
+           history: Sequence[float] = ()
            ) -> tuple[MultipleShooting, OcpResult, Any, Discretization]:
     """Refine the grid of ``result`` (a solution of ``nlp``) until the estimated distance
     of its objective from the continuous-time value meets the tolerance (module
@@ -161,7 +214,9 @@ def refine(nlp: MultipleShooting, result: OcpResult, build: Build, resolve: Reso
     guess)`` solves it warm (it may return another NLP, e.g. on more steps);
     ``measure(nlp, result)`` gives the value to converge and a certificate (an object
     with ``success`` and ``simulation``, or None). ``value``/``certificate``: the measure
-    of ``result`` when the caller has it.
+    of ``result`` when the caller has it. ``history``: the values of the refinement that
+    made ``result``'s grid (its rounds before the last; ``result`` re-solves the last),
+    to go on with that sequence rather than start one.
 
     Returns the kept round's NLP, result and certificate, and the record."""
     opt = options or RefinementOptions()
@@ -170,14 +225,15 @@ def refine(nlp: MultipleShooting, result: OcpResult, build: Build, resolve: Reso
     rounds: list[dict[str, Any]] = [_round(nlp, result, value, certificate, 0.0, None,
                                            None, True)]
     # a starting optimum without a measure (its certificate failed) starts no sequence
-    values = [value] if math.isfinite(value) else []
+    history = [float(v) for v in history] if math.isfinite(value) else []
+    values = [*history, value] if math.isfinite(value) else []
     kept = (nlp, result, certificate)
     reason = "no refinement asked"
     uniform = opt.tolerance is None
     restarts: list[str] = []
     for _ in range(opt.max_rounds if not uniform else 1):
         err = error_estimate(values, opt.ratio, opt.floor, opt.resolution)
-        if not uniform and err <= opt.tolerance:
+        if not uniform and err <= opt.tolerance and settled(values, opt.ratio):
             reason = f"the estimated error {err:.2g} is within the tolerance {opt.tolerance:g}"
             break
         cur_nlp, cur_res, cur_cert = kept
@@ -225,7 +281,7 @@ def refine(nlp: MultipleShooting, result: OcpResult, build: Build, resolve: Reso
                             f"{100.0 * (1.0 - new_value / values[-1]):.2g} % lower (by "
                             f"{jump:.2g} of a scale): the estimate is from its rounds on")
             rec["restart"] = True
-            values = []
+            values, history = [], []
         rec["accepted"] = True
         values.append(new_value)
         rec["error"] = _finite(error_estimate(values, opt.ratio, opt.floor, opt.resolution))
@@ -235,14 +291,18 @@ def refine(nlp: MultipleShooting, result: OcpResult, build: Build, resolve: Reso
     else:
         if not uniform:
             err = error_estimate(values, opt.ratio, opt.floor, opt.resolution)
+            ok = settled(values, opt.ratio)
             reason = (f"the estimated error {err:.2g} is within the tolerance "
-                      f"{opt.tolerance:g}" if err <= opt.tolerance else
-                      f"{opt.max_rounds} rounds done")
+                      f"{opt.tolerance:g}" if err <= opt.tolerance and ok else
+                      f"{opt.max_rounds} rounds done" + (
+                          "" if ok else f" (the last change fell below {opt.ratio[0]:g} of "
+                          "the one before, unconfirmed by a further round)"))
     error = error_estimate(values, opt.ratio, opt.floor, opt.resolution)
-    converged = opt.tolerance is not None and error <= opt.tolerance
+    done = opt.tolerance is not None and error <= opt.tolerance and settled(values, opt.ratio)
     reason = "; ".join([*restarts, reason])
-    record = Discretization(rounds, error, converged, reason,
-                            kept=max(j for j, r in enumerate(rounds) if r["accepted"]))
+    record = Discretization(rounds, error, done, reason,
+                            kept=max(j for j, r in enumerate(rounds) if r["accepted"]),
+                            history=history)
     return (*kept, record)
 
 
@@ -341,5 +401,5 @@ def solve_refined(ocp: Ocp, guess: Guess, options: ShootingOptions | None = None
     return res, cert
 
 
-__all__ = ["Discretization", "DiscretizationWarning", "RefinementOptions", "error_estimate",
-           "refine", "solve_refined", "with_steps"]
+__all__ = ["Discretization", "DiscretizationWarning", "RefinementOptions", "converged",
+           "error_estimate", "refine", "sequence", "settled", "solve_refined", "with_steps"]

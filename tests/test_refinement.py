@@ -138,3 +138,88 @@ def test_a_round_on_a_lower_branch_restarts_the_estimate_there(monkeypatch):
         else:
             assert not rounds[2]["accepted"] and r.objective == rounds[1]["value"]
             assert "the round before it is kept" in reason
+
+
+# the monoped's PEA/SEA sequence at v = 1.025 (benchmarks/convergence.py): round 2 changed
+# the COT by 0.08 of round 1's change, round 3 by 1.8 times round 2's
+PEA_SEA = [0.190153016, 0.189112467, 0.189027983, 0.188877037, 0.188830232, 0.188815624]
+
+
+def test_a_single_sharp_drop_is_not_trusted_for_a_stop():
+    """The estimate at PEA/SEA's round 2 (1.1e-4) would have stopped a 1e-3 refinement
+    that three more rounds moved by 1.1e-3: a change below ratio[0] of the one before is
+    settled only when the change before it was as sharp (two in a row: a fast contraction,
+    as SEA/SEA's 1.4e-3, 1.3e-4, 1.3e-5)."""
+    from shooting.refinement import settled
+
+    assert error_estimate(PEA_SEA[:3]) <= 1e-3
+    assert abs(PEA_SEA[-1] - PEA_SEA[2]) / PEA_SEA[2] > 1e-3
+    assert not settled(PEA_SEA[:3])
+    assert settled(PEA_SEA[:4]) and settled(PEA_SEA)
+    assert settled([0.184734, 0.183354, 0.183223, 0.183210])
+    assert not settled([0.184734, 0.183354, 0.183223])
+    assert settled(PEA_SEA[:2]) and settled(PEA_SEA[:1])
+    v = [1.0 + 3.0**-k for k in range(5)]                # a steady r = 1/3
+    assert all(settled(v[:k]) for k in range(1, 6))
+
+
+def _scripted_refinement(values, history=(), tolerance=1e-3, rounds=6):
+    """:func:`refine` on the bang-bang problem with its measured values replaced by
+    ``values`` (round 0 first): the stopping rule alone decides where it stops."""
+    from shooting.condensing import transcribe
+    from shooting.refinement import RefinementOptions, refine, with_steps
+    from shooting.regrid import on_grids
+    from shooting.result import Result
+    from shooting.solve import solve
+
+    ocp = min_time(4)
+    nlp = transcribe(ocp, RK4)
+    res = solve(nlp, still(4), TIGHT)
+    assert res.success
+    seen = []
+
+    def build(grids, steps):
+        return transcribe(on_grids(ocp, grids), with_steps(RK4, steps))
+
+    def resolve(problem, start):
+        return problem, solve(problem, start, TIGHT)
+
+    def measure(problem, r):
+        seen.append(values[len(seen)])
+        return seen[-1], Result(success=True, simulation=None)
+
+    opt = RefinementOptions(tolerance=tolerance, max_rounds=rounds, floor=1.0)
+    return refine(nlp, res, build, resolve, measure, opt, history=history)[-1]
+
+
+def test_a_stop_on_a_sharp_drop_waits_for_the_next_round():
+    """Scripted on PEA/SEA's sequence (scaled to 1), a 1e-3 refinement goes past round 2
+    (estimate 1.1e-4, unsettled) to round 4, where the estimate is 1e-3 or below, settled;
+    with one round left after round 2 it ends unconverged and says why."""
+    vals = [v / PEA_SEA[0] for v in PEA_SEA]
+    rec = _scripted_refinement(vals)
+    assert len(rec.rounds) == 5 and rec.converged and rec.error <= 1e-3
+    assert [rd["value"] for rd in rec.rounds] == vals[:len(rec.rounds)]
+    short = _scripted_refinement(vals, rounds=2)
+    assert not short.converged and short.error <= 1e-3
+    assert "unconfirmed" in short.reason
+
+
+def test_a_refinement_goes_on_from_its_history():
+    """A refinement started on a refined grid with its earlier values as history: the
+    first round's estimate uses the whole sequence (so one round suffices where a fresh
+    sequence would need two), and the record's :func:`sequence` reads it back whole;
+    :func:`converged` judges a record by today's rule."""
+    from shooting.refinement import converged, sequence
+
+    hist = [1.0, 0.99]
+    rec = _scripted_refinement([0.9899, 0.98989], history=hist, rounds=1)
+    assert rec.history == hist and rec.converged
+    doc = rec.to_dict()
+    assert sequence(doc) == [1.0, 0.99, 0.9899, 0.98989]
+    assert converged(doc, 1e-3) and not converged(doc, 1e-7)
+    fresh = _scripted_refinement([0.9899, 0.98989], rounds=1)
+    assert fresh.error > rec.error
+    # a record written before the rule: its estimate met the tolerance on a single drop
+    old = {"error": 1.1e-4, "rounds": [{"value": v, "accepted": True} for v in PEA_SEA[:3]]}
+    assert not converged(old, 1e-3)

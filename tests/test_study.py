@@ -748,6 +748,19 @@ def test_each_certified_point_gets_its_grid_refined_after_the_basins(tmp_path, m
     st.run_study(again, executor=st.InlineExecutor())
     assert sum(ref for ref, _ in seen) == 1
     assert json.loads(path.read_text())["discretization_error"] == pytest.approx(1e-4)
+    # a record whose estimate met the tolerance on one sharp drop (written before the
+    # stopping rule asked for a confirming round): refined again, its record handed to
+    # the task so the refinement goes on with its sequence
+    unsettled = {"error": 1e-4, "converged": True, "reason": "", "kept": 2, "rounds": [
+        {"value": v, "accepted": True} for v in (2.2, 2.1, 2.099)]}
+    doc = json.loads(path.read_text())
+    path.write_text(json.dumps({**doc, "discretization": unsettled}))
+    handed = []
+    monkeypatch.setattr(st, "solve_task", lambda task: (
+        handed.append((task.get("refine") or {}).get("discretization")), spy(task))[1])
+    seen.clear()
+    st.run_study(again, executor=st.InlineExecutor())
+    assert sum(ref for ref, _ in seen) == 1 and unsettled in handed
 
 
 def test_a_damaged_point_record_is_named_set_aside_and_solved_again(tmp_path, monkeypatch):
