@@ -271,6 +271,10 @@ class SolverConfig:
     # A stage before the last that runs out of iterations hands its last iterate on
     # (monoped.homotopy); false: it ends the start.
     continue_on_iteration_limit: bool = True
+    # Threads that share the exact Hessian's shooting intervals (its compiled core runs
+    # without the GIL); null: this machine's cores for a run, the cores per worker in a
+    # study (1 on a Dask cluster, whose workers' machines it does not know).
+    threads: int | None = field(default=None, metadata=_bounds(1, 1024))
 
 
 @dataclass(frozen=True)

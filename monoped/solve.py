@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, fields, replace
@@ -120,7 +121,8 @@ def shooting_options(config: Config, n_steps: Any = None) -> ShootingOptions:
                            path_samples=config.problem.constraints.samples_per_interval,
                            path_stride=config.problem.constraints.sample_stride,
                            refine_per_interval=i.refine == "interval",
-                           transcription=config.problem.transcription)
+                           transcription=config.problem.transcription,
+                           threads=config.solver.threads or os.cpu_count() or 1)
 
 
 def certificate_options(config: Config) -> CertificateOptions:

@@ -61,11 +61,13 @@ import sys
 import time
 from collections.abc import Callable, Iterable
 from concurrent.futures import (
+    FIRST_COMPLETED,
     BrokenExecutor,
     CancelledError,
     Executor,
     Future,
     ProcessPoolExecutor,
+    wait,
 )
 from pathlib import Path
 from typing import Any
@@ -107,6 +109,7 @@ INDEX_FIELDS = (
 )
 SPIKE = 1.25   # a COT this many times both neighbours' is worth another start
 COLD = {"kind": "cold"}          # a seed's start (a sweep's: with retry)
+WAKE_S = 1.0    # how often a wait for the next finished task looks for a signal
 
 
 def point_dir(out: Path, configuration: str, cost: str, v: float) -> Path:
@@ -369,14 +372,26 @@ class StudyRun:
         self.submitted += 1
 
     def _drain(self) -> None:
+        """Handle the tasks as they finish (each may submit more) until none is left."""
         while self.pending:
             signals.raise_if_received()         # one an `except Exception` took for another
-            done = [f for f in self.pending if f.done()]
-            if not done:
-                time.sleep(0.05)
-                continue
-            for fut in done:
+            for fut in self._finished(WAKE_S):
                 self._handle(fut, self.pending.pop(fut))
+
+    def _finished(self, timeout: float) -> list[Any]:
+        """The pending futures done within ``timeout`` s, in submission order (a wait
+        for the first, not a poll; the timeout only bounds how late a signal is seen)."""
+        futures = list(self.pending)
+        if self._dask:
+            from distributed import wait as dask_wait
+
+            try:
+                dask_wait(futures, timeout=timeout, return_when="FIRST_COMPLETED")
+            except TimeoutError:
+                return []
+        else:
+            wait(futures, timeout=timeout, return_when=FIRST_COMPLETED)
+        return [f for f in futures if f.done()]
 
     def _handle(self, fut: Any, task: _Task) -> None:
         try:
@@ -764,6 +779,18 @@ class StudyRun:
 # -- the study ----------------------------------------------------------------------------
 
 
+def with_threads(config: Config, pool: Executor) -> Config:
+    """``config`` with ``solver.threads`` set for its tasks where it is null: this
+    machine's cores shared by the local workers, one on a Dask cluster (whose workers'
+    machines are not known here)."""
+    if config.solver.threads is not None:
+        return config
+    local = isinstance(pool, ProcessPoolExecutor | InlineExecutor)
+    threads = max(1, (os.cpu_count() or 1) // workers(config)) if local else 1
+    return dataclasses.replace(config, solver=dataclasses.replace(config.solver,
+                                                                  threads=threads))
+
+
 def make_executor(config: Config) -> Executor:
     """The study's executor: its local pool, or a client of ``study.scheduler`` (one
     that cannot be reached, or without Dask installed, is a `ConfigError`)."""
@@ -898,7 +925,7 @@ def _launch(config: Config, out: Path, say: Progress, pool: Executor, own: bool
     say(f"study: {len(todo)} chains, {total} problems, output {out}")
     compile_s = warm_up(config)
     say(f"kernels ready in {compile_s:.1f} s")
-    run = StudyRun(config, out, pool, say)
+    run = StudyRun(with_threads(config, pool), out, pool, say)
     run.compile_s, run.workers = compile_s, workers(config) if own else None
     run.sweeps()
     t_sweeps = time.perf_counter() - t0
