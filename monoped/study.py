@@ -429,11 +429,16 @@ class StudyRun:
         """Write the task's optimum if it beats the point's (certified first, then a COT
         lower by more than ``monoped.solve.SAME_OPTIMUM``: the same optimum again changes
         no file), with the task's attempts after it, as one set; False if it does not
-        beat it (nothing written)."""
+        beat it (nothing written). A grid refinement of the point's own optimum also
+        replaces it when it is no higher: the same optimum, with the record of a
+        refinement that went on (its estimate, settled or not, is the newer one)."""
         doc = best["result"]
         old = self._doc(p)
+        regrid = task.kind == "refine" and _refined(doc) and (
+            old is None or not _refined(old) or
+            not lower_basin(report_rank(old), report_rank(doc)))
         if old is not None and not lower_basin(report_rank(doc), report_rank(old)) and \
-                not (task.kind == "refine" and _refined(doc) and not _refined(old)):
+                not regrid:
             return False
         doc["attempts"] = len(_attempts(folder)) + len(records)
         certified = bool(doc.get("certified"))

@@ -761,6 +761,25 @@ def test_each_certified_point_gets_its_grid_refined_after_the_basins(tmp_path, m
     seen.clear()
     st.run_study(again, executor=st.InlineExecutor())
     assert sum(ref for ref, _ in seen) == 1 and unsettled in handed
+    # the refinement going on lands on the same optimum (a change below SAME_OPTIMUM):
+    # its record replaces the unsettled one, or every resume would refine the point again
+    doc = json.loads(path.read_text())
+    path.write_text(json.dumps({**doc, "discretization": unsettled}))
+
+    def same(task):
+        out = spy(task)
+        if task.get("refine") is not None:
+            out["best"]["result"]["cot"] = task["refine"]["cot"] * (1.0 - 1e-6)
+        return out
+
+    monkeypatch.setattr(st, "solve_task", same)
+    seen.clear()
+    st.run_study(again, executor=st.InlineExecutor())
+    assert sum(ref for ref, _ in seen) == 1
+    assert json.loads(path.read_text())["discretization"]["reason"] == "stand-in"
+    seen.clear()
+    st.run_study(again, executor=st.InlineExecutor())
+    assert not any(ref for ref, _ in seen)
 
 
 def test_a_damaged_point_record_is_named_set_aside_and_solved_again(tmp_path, monkeypatch):
