@@ -40,6 +40,7 @@ BENCHMARKS: dict[str, list[str]] = {
     "compile_time": [],
     "solve": ["--skip-hessian"],
     "convergence": [],
+    "honesty": [],
     "iteration": [],
     "scaling": [],
     "study": [],

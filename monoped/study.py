@@ -375,10 +375,10 @@ class StudyRun:
         """Handle the tasks as they finish (each may submit more) until none is left."""
         while self.pending:
             signals.raise_if_received()         # one an `except Exception` took for another
-            for fut in self._finished(WAKE_S):
+            for fut in self._completed(WAKE_S):
                 self._handle(fut, self.pending.pop(fut))
 
-    def _finished(self, timeout: float) -> list[Any]:
+    def _completed(self, timeout: float) -> list[Any]:
         """The pending futures done within ``timeout`` s, in submission order (a wait
         for the first, not a poll; the timeout only bounds how late a signal is seen)."""
         futures = list(self.pending)
