@@ -65,7 +65,8 @@ def point_config(base: Config, configuration: str, cost: str, v: float) -> Confi
 # neighbour's optimum at ``velocity``; ``cross``: another ``cost``'s optimum at this
 # speed; ``committed``: the point's own committed motion.json; ``study``: another
 # ``study`` folder's optimum; ``refine``: the point's optimum on the starting grid), the
-# donor's ``cot`` (a donor improved since is a new start), and what only describes the
+# donor's ``cot`` (a donor improved since is a new start; for a neighbour's or another
+# cost's optimum, its COT on the starting grid: :func:`coarse_cot`), and what only describes the
 # attempt: ``pass`` (a basin pass), ``retry``, ``steps`` (the half steps on the way). A
 # resume compares origins (:func:`start_key`), never the words :func:`origin_label`
 # shows.
@@ -78,10 +79,28 @@ def donor_cot(cot: float) -> float:
     return float(f"{cot:.6g}")
 
 
+def coarse_cot(doc: Mapping[str, Any]) -> float:
+    """The COT a start from the optimum ``doc`` is known by: that of its optimum on the
+    starting grid where its grid was refined since (the first value of its refinement's
+    record), else its own. The sweeps and basin passes fit a refined donor back onto the
+    starting grid, so its refinement does not make it another start: a resume after the
+    refinement phase would otherwise walk every failed speed again from the refined
+    donors (minutes of steps that fail as before)."""
+    record = doc.get("discretization")
+    if isinstance(record, Mapping):
+        rounds = record.get("rounds") or []
+        first = [*(record.get("history") or []),
+                 *([rounds[0].get("value")] if rounds and isinstance(rounds[0], Mapping)
+                   else [])]
+        if first and isinstance(first[0], int | float) and math.isfinite(first[0]):
+            return float(first[0])
+    return float(doc["cot"])
+
+
 def warm_origin(donor: Mapping[str, Any], **describe: Any) -> dict[str, Any]:
     """A start from a neighbour's optimum ``donor`` (a result or motion document)."""
     return {"kind": "warm", "velocity": float(donor["velocity"]),
-            "cot": donor_cot(donor["cot"]), **describe}
+            "cot": donor_cot(coarse_cot(donor)), **describe}
 
 
 def start_key(origin: Mapping[str, Any] | None) -> str | None:
@@ -454,5 +473,6 @@ def _sensitivities(out: _Outcome) -> tuple[dict[str, Any], ParametricSensitivity
     return optimum_sensitivities(out.config, out.best)
 
 
-__all__ = ["attempt_origin", "donor_cot", "origin_label", "point_config", "predicted",
+__all__ = ["attempt_origin", "coarse_cot", "donor_cot", "origin_label", "point_config",
+           "predicted",
            "solve_task", "start_key", "tangent_document", "warm_document", "warm_origin"]

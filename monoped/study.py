@@ -77,6 +77,7 @@ from monoped.commit import commit, replace_file
 from monoped.config import COSTS, Config, ConfigError, config_to_dict
 from monoped.continuation import (
     attempt_origin,
+    coarse_cot,
     donor_cot,
     point_config,
     solve_task,
@@ -219,7 +220,7 @@ def donor_payload(doc: dict[str, Any]) -> dict[str, Any]:
 
 def cross_origin(cost: str, doc: dict[str, Any]) -> dict[str, Any]:
     """A start from another cost's optimum ``doc`` at this speed."""
-    return {"kind": "cross", "cost": cost, "cot": donor_cot(doc["cot"])}
+    return {"kind": "cross", "cost": cost, "cot": donor_cot(coarse_cot(doc))}
 
 
 def _descends_from(donor: dict[str, Any], here: dict[str, Any]) -> bool:

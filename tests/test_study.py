@@ -223,7 +223,9 @@ def stand_in(outcome, calls):
                    "velocity": v, "certified": True, "cot": 0.99 * task["refine"]["cot"],
                    "status": "Solve_Succeeded", "success": True, "start": "refine",
                    "solution": task["refine"]["solution"], "discretization_error": 1e-4,
-                   "discretization": {"rounds": [], "error": 1e-4, "converged": True,
+                   "discretization": {"rounds": [{"value": task["refine"]["cot"],
+                                                  "accepted": True}],
+                                      "error": 1e-4, "converged": True,
                                       "reason": "stand-in", "kept": 0},
                    "intervals": {"descent": 24, "stance": 36, "ascent": 24}}
             return {"attempts": [{"label": origin_label(task["refine_origin"]),
@@ -735,7 +737,9 @@ def test_each_certified_point_gets_its_grid_refined_after_the_basins(tmp_path, m
     assert rows[1.225]["certified"] == "0" and rows[1.225]["intervals"] == ""
     seen.clear()
     st.run_study(cfg, executor=st.InlineExecutor())
-    assert not any(ref for ref, _ in seen)
+    # nothing at all: not the failed 1.225 again from its refined neighbour (the same
+    # start as its coarse optimum, which failed there before)
+    assert not seen
     # a point whose refinement ended without an estimate (a branch change): refined again
     # by a resume only with study.refine_unconverged
     path = st.point_dir(tmp_path, "PEA/SEA", "positive_motor_work", 1.025) / "result.json"
