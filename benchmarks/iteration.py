@@ -67,8 +67,11 @@ def side_by_side(a: argparse.Namespace) -> dict[str, Any]:
             for name, root in (("current", here.parents[1]), ("baseline", a.baseline)):
                 out = Path(tmp) / f"{name}.json"
                 env = dict(os.environ, PYTHONPATH=str(Path(root).resolve()))
-                subprocess.run([sys.executable, str(here), "--result", str(start),
-                                "--repeat", str(a.repeat), "--json", str(out)],
+                threads = a.threads if name == "current" else a.baseline_threads
+                subprocess.run([sys.executable, str(here),
+                                "--result", str(start), "--repeat", str(a.repeat),
+                                "--json", str(out),
+                                *([] if threads is None else ["--threads", str(threads)])],
                                cwd=root, env=env, check=True)
                 runs[name].append(json.loads(out.read_text()))
     med = {name: {k: statistics.median(r[k] for r in rs) for k in rs[0]
@@ -87,6 +90,10 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=2)
     ap.add_argument("--solve-to", type=Path, default=None, help=argparse.SUPPRESS)
     ap.add_argument("--json", type=Path, default=None)
+    # solver.threads of this checkout's and of the baseline's runs (unset: the config's;
+    # --baseline . --threads 2 --baseline-threads 1 times the threads side by side)
+    ap.add_argument("--threads", type=int, default=None)
+    ap.add_argument("--baseline-threads", type=int, default=None)
     a = ap.parse_args()
     if a.baseline is not None:
         out = side_by_side(a)
@@ -127,6 +134,9 @@ def main() -> None:
         # the problem alone (other sections differ between versions)
         raw = {k: doc["config"][k] for k in ("model", "problem") if k in doc["config"]}
     config = config_from_dict(raw) if raw else config_from_dict({})
+    if a.threads is not None:
+        config = dataclasses.replace(config, solver=dataclasses.replace(
+            config.solver, threads=a.threads))
     model = ms.build_model(config)
     sol = Guess.from_dict(doc["solution"], PHASE_NAMES)
     spec = stage_spec(ms.base_spec(config, model), ms.stages_of(config)[-1], sol)

@@ -272,9 +272,9 @@ class SolverConfig:
     # (monoped.homotopy); false: it ends the start.
     continue_on_iteration_limit: bool = True
     # Threads that share the exact Hessian's shooting intervals (its compiled core runs
-    # without the GIL); null: this machine's cores for a run, the cores per worker in a
-    # study (1 on a Dask cluster, whose workers' machines it does not know).
-    threads: int | None = field(default=None, metadata=_bounds(1, 1024))
+    # without the GIL). 1: on the 2-core machine two threads made no iteration faster
+    # (docs/performance.md, iteration), and a study's workers use the cores already.
+    threads: int = field(default=1, metadata=_bounds(1, 1024))
 
 
 @dataclass(frozen=True)

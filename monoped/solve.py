@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, fields, replace
@@ -122,7 +121,7 @@ def shooting_options(config: Config, n_steps: Any = None) -> ShootingOptions:
                            path_stride=config.problem.constraints.sample_stride,
                            refine_per_interval=i.refine == "interval",
                            transcription=config.problem.transcription,
-                           threads=config.solver.threads or os.cpu_count() or 1)
+                           threads=config.solver.threads)
 
 
 def certificate_options(config: Config) -> CertificateOptions:

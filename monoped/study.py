@@ -785,18 +785,6 @@ class StudyRun:
 # -- the study ----------------------------------------------------------------------------
 
 
-def with_threads(config: Config, pool: Executor) -> Config:
-    """``config`` with ``solver.threads`` set for its tasks where it is null: this
-    machine's cores shared by the local workers, one on a Dask cluster (whose workers'
-    machines are not known here)."""
-    if config.solver.threads is not None:
-        return config
-    local = isinstance(pool, ProcessPoolExecutor | InlineExecutor)
-    threads = max(1, (os.cpu_count() or 1) // workers(config)) if local else 1
-    return dataclasses.replace(config, solver=dataclasses.replace(config.solver,
-                                                                  threads=threads))
-
-
 def make_executor(config: Config) -> Executor:
     """The study's executor: its local pool, or a client of ``study.scheduler`` (one
     that cannot be reached, or without Dask installed, is a `ConfigError`)."""
@@ -931,7 +919,7 @@ def _launch(config: Config, out: Path, say: Progress, pool: Executor, own: bool
     say(f"study: {len(todo)} chains, {total} problems, output {out}")
     compile_s = warm_up(config)
     say(f"kernels ready in {compile_s:.1f} s")
-    run = StudyRun(with_threads(config, pool), out, pool, say)
+    run = StudyRun(config, out, pool, say)
     run.compile_s, run.workers = compile_s, workers(config) if own else None
     run.sweeps()
     t_sweeps = time.perf_counter() - t0

@@ -252,3 +252,14 @@ def test_ipopt_options_are_checked_against_ipopt_before_the_first_solve():
             check_options(options, "c.yaml")
         assert err.value.path == f"solver.options.{next(iter(options))}"
         assert expected in err.value.expected
+
+
+def test_solver_threads_reach_the_shooting_options():
+    """solver.threads is the Hessian's thread count (ShootingOptions.threads), 1 unless
+    set; a count below 1 is a config error naming the key."""
+    from monoped.solve import shooting_options
+
+    assert shooting_options(config_from_dict({})).threads == 1
+    assert shooting_options(config_from_dict({"solver": {"threads": 2}})).threads == 2
+    with pytest.raises(ConfigError, match="solver.threads"):
+        config_from_dict({"solver": {"threads": 0}})

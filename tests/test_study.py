@@ -859,22 +859,3 @@ def test_an_attempt_written_before_origins_is_read_by_its_label(label, origin):
     got = attempt_origin({"label": label})
     assert start_key(got) == start_key(origin)
 
-
-def test_each_worker_gets_its_share_of_the_cores_for_the_hessian(monkeypatch):
-    """solver.threads null: a run's Hessian uses every core, a study's tasks the cores per
-    local worker (at least one), one on a Dask cluster; a value set is kept everywhere."""
-    import monoped.study as st
-    from monoped.solve import shooting_options
-
-    monkeypatch.setattr(st.os, "cpu_count", lambda: 8)
-    monkeypatch.setattr("monoped.solve.os.cpu_count", lambda: 8)
-    cfg = config_from_dict({"study": {"workers": 3}})
-    assert shooting_options(cfg).threads == 8
-    assert st.with_threads(cfg, st.InlineExecutor()).solver.threads == 2
-    assert shooting_options(st.with_threads(cfg, st.InlineExecutor())).threads == 2
-    many = config_from_dict({"study": {"workers": 16}})
-    assert st.with_threads(many, st.InlineExecutor()).solver.threads == 1
-    assert st.with_threads(cfg, object()).solver.threads == 1      # not a local pool
-    fixed = config_from_dict({"solver": {"threads": 5}, "study": {"workers": 3}})
-    assert st.with_threads(fixed, st.InlineExecutor()).solver.threads == 5
-    assert shooting_options(fixed).threads == 5
