@@ -66,10 +66,10 @@ def point_config(base: Config, configuration: str, cost: str, v: float) -> Confi
 # speed; ``committed``: the point's own committed motion.json; ``study``: another
 # ``study`` folder's optimum; ``refine``: the point's optimum on the starting grid), the
 # donor's ``cot`` (a donor improved since is a new start; for a neighbour's or another
-# cost's optimum, its COT on the starting grid: :func:`coarse_cot`), and what only describes the
-# attempt: ``pass`` (a basin pass), ``retry``, ``steps`` (the half steps on the way). A
-# resume compares origins (:func:`start_key`), never the words :func:`origin_label`
-# shows.
+# cost's optimum, its COT on the starting grid: :func:`coarse_cot`), and what only
+# describes the attempt: ``pass`` (a basin pass), ``retry``, ``steps`` (the half steps on
+# the way). A resume compares origins (:func:`start_key`), never the words
+# :func:`origin_label` shows.
 DESCRIPTIVE = ("pass", "retry", "steps")
 
 
@@ -474,5 +474,5 @@ def _sensitivities(out: _Outcome) -> tuple[dict[str, Any], ParametricSensitivity
 
 
 __all__ = ["attempt_origin", "coarse_cot", "donor_cot", "origin_label", "point_config",
-           "predicted",
-           "solve_task", "start_key", "tangent_document", "warm_document", "warm_origin"]
+           "predicted", "solve_task", "start_key", "tangent_document", "warm_document",
+           "warm_origin"]
