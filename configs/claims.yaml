@@ -26,9 +26,6 @@ study:
   variants_only: true
   variants:
     zeta_alpha0: {model.parameters.zeta_alpha: 0.0}
-    # the hip damping ratio referred to the hip motor's reflected inertia,
-    # b_alpha = 2 zeta_alpha sqrt(k_alpha j_rotor / ubar_alpha^2), not the leg's
-    hip-rotor: {model.damping.hip: rotor_inertia}
     zeta_l0.4:
       model.parameters.zeta_l: 0.4
       study.configurations: [PEA/PEA, PEA/SEA]
@@ -38,3 +35,6 @@ study:
       model.parameters.zeta_alpha: 0.1
       study.basin_from: [results/paper, results/paper-zeta_alpha0]
     j_unsc_alpha0.45: {model.parameters.j_unsc_alpha: 0.45}
+    # the hip damping ratio referred to the hip motor's reflected inertia,
+    # b_alpha = 2 zeta_alpha sqrt(k_alpha j_rotor / ubar_alpha^2), not the leg's
+    hip-rotor: {model.damping.hip: rotor_inertia}
