@@ -32,13 +32,20 @@ from typing import Any
 from monoped import commit as _commit
 from monoped.commit import alive
 from monoped.config import Config, ConfigError, config_to_dict
+from monoped.studyfolder import (
+    INDEX_FILE,
+    RESOLVED_CONFIG_FILE,
+    RESULT_FILE,
+    RUN_CONFIG_FILE,
+    STUDY_FILE,
+    StudyFolder,
+)
 
 LOCK_NAME = ".monoped-opt.lock"
-STUDY_FILE = "study.json"
 # what makes a folder a study's: its record, or (written before the record existed) its
 # resolved config or its index
-STUDY_SIGNS = (STUDY_FILE, "config.resolved.json", "index.csv")
-RUN_SIGNS = ("result.json", "config.resolved.yaml")
+STUDY_SIGNS = (STUDY_FILE, RESOLVED_CONFIG_FILE, INDEX_FILE)
+RUN_SIGNS = (RESULT_FILE, RUN_CONFIG_FILE)
 NEW_FOLDER = "a new folder (--set study.output=...)"
 
 Writer = _commit.Writer
@@ -278,7 +285,7 @@ def recorded_identity(folder: Path) -> tuple[dict[str, Any], Path] | None:
     that records none. A damaged record is a `ConfigError` naming the file."""
     from monoped.readers import read_json_object
 
-    record = folder / STUDY_FILE
+    record = StudyFolder(folder).identity
     if record.exists():
         doc = read_json_object(record, "a study record of monoped-opt (JSON)")
         identity = doc.get("identity")
@@ -287,7 +294,7 @@ def recorded_identity(folder: Path) -> tuple[dict[str, Any], Path] | None:
             raise ConfigError(str(record), "identity", "a mapping with model and problem",
                               identity if not isinstance(identity, dict) else "<incomplete>")
         return identity, record
-    resolved = folder / "config.resolved.json"
+    resolved = StudyFolder(folder).resolved_config
     if resolved.exists():
         doc = read_json_object(resolved, "the resolved config of a study (JSON)")
         parts = {k: doc.get(k) for k in ("model", "problem")}
@@ -325,7 +332,7 @@ def record_study(folder: Path, config: Config) -> None:
 
     identity = study_identity(config)
     record = {"kind": "monoped-opt study", "identity": identity, "digest": digest(identity)}
-    write_files(folder, {"config.resolved.json": dumps(config_to_dict(config)).encode(),
+    write_files(folder, {RESOLVED_CONFIG_FILE: dumps(config_to_dict(config)).encode(),
                          STUDY_FILE: dumps(record).encode()})
 
 

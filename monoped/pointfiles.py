@@ -26,9 +26,10 @@ from monoped.commit import commit, settle
 from monoped.config import ConfigError
 from monoped.jsonio import dumps
 from monoped.readers import MOTION_KEYS, read_attempts, read_motion, read_result
+from monoped.studyfolder import ATTEMPTS_FILE, MOTION_FILE, RESULT_FILE, TRAJECTORY_FILE
 
 Point = tuple[str, str, float]
-SET = ("result.json", "trajectory.npz", "motion.json")
+SET = (RESULT_FILE, TRAJECTORY_FILE, MOTION_FILE)
 
 
 def motion_document(doc: dict[str, Any]) -> dict[str, Any]:
@@ -74,32 +75,32 @@ def open_point(folder: Path, point: Point, say: Callable[[str], None]
     if done:
         say(f"{label}: {done}")
     doc = None
-    if (folder / "result.json").exists():
+    if (folder / RESULT_FILE).exists():
         try:
-            doc = read_result(folder / "result.json", point)
+            doc = read_result(folder / RESULT_FILE, point)
         except ConfigError as err:
-            place = set_aside(folder, (*SET, "attempts.json"))
+            place = set_aside(folder, (*SET, ATTEMPTS_FILE))
             say(f"{label}: {err}; its files set aside in {place}, the point is solved again")
             return None
-    if (folder / "attempts.json").exists():
+    if (folder / ATTEMPTS_FILE).exists():
         try:
-            read_attempts(folder / "attempts.json")
+            read_attempts(folder / ATTEMPTS_FILE)
         except ConfigError as err:
-            place = set_aside(folder, ("attempts.json",))
+            place = set_aside(folder, (ATTEMPTS_FILE,))
             kept = "" if doc is None else ", the attempt of its result.json kept"
             say(f"{label}: {err}; set aside in {place} (its starts may be tried again"
                 f"{kept})")
             if doc is not None:
-                commit(folder, {"attempts.json": dumps([result_attempt(doc)]).encode()})
-    if (folder / "motion.json").exists() and (doc is None or doc.get("certified")):
+                commit(folder, {ATTEMPTS_FILE: dumps([result_attempt(doc)]).encode()})
+    if (folder / MOTION_FILE).exists() and (doc is None or doc.get("certified")):
         try:
-            read_motion(folder / "motion.json", point)
+            read_motion(folder / MOTION_FILE, point)
         except ConfigError as err:
             if doc is not None:
-                commit(folder, {"motion.json": dumps(motion_document(doc)).encode()})
+                commit(folder, {MOTION_FILE: dumps(motion_document(doc)).encode()})
                 say(f"{label}: {err}; made again from its result.json")
             else:           # a committed motion alone (a clean clone's): no start from it
-                place = set_aside(folder, ("motion.json",))
+                place = set_aside(folder, (MOTION_FILE,))
                 say(f"{label}: {err}; set aside in {place}, the point is solved from its "
                     "other starts")
     return doc

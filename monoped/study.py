@@ -90,6 +90,18 @@ from monoped.readers import MOTION_KEYS, read_attempts, read_result, read_timing
 from monoped.readers import read_index as _read_index
 from monoped.remote import stoppable
 from monoped.solve import lower_basin, report_rank, solve_stride
+from monoped.studyfolder import (
+    ATTEMPTS_FILE,
+    INDEX_FILE,
+    MOTION_FILE,
+    RESOLVED_CONFIG_FILE,
+    RESULT_FILE,
+    STUDY_FILE,
+    SUMMARY_FILE,
+    TIMING_FILE,
+    TRAJECTORY_FILE,
+    StudyFolder,
+)
 from shooting.refinement import converged as grid_converged
 
 Progress = Callable[[str], None]
@@ -113,8 +125,8 @@ WAKE_S = 1.0    # how often a wait for the next finished task looks for a signal
 
 
 def point_dir(out: Path, configuration: str, cost: str, v: float) -> Path:
-    hip, leg = configuration.split("/")
-    return out / f"{hip.lower()}_{leg.lower()}_{cost}" / f"v{v:.3f}"
+    """The folder of a point of the study folder ``out`` (`monoped.studyfolder`)."""
+    return StudyFolder(out).point(configuration, cost, v).path
 
 
 def chains(config: Config) -> list[tuple[str, str, list[float]]]:
@@ -126,12 +138,12 @@ def chains(config: Config) -> list[tuple[str, str, list[float]]]:
 def load_result(folder: Path, point: Point | None = None) -> dict[str, Any] | None:
     """A point's result.json, checked (monoped.readers; a damaged one is a
     `ConfigError`), None where the point has none."""
-    path = folder / "result.json"
+    path = folder / RESULT_FILE
     return read_result(path, point) if path.exists() else None
 
 
 def _attempts(folder: Path) -> list[dict[str, Any]]:
-    path = folder / "attempts.json"
+    path = folder / ATTEMPTS_FILE
     try:
         return read_attempts(path) if path.exists() else []
     except ConfigError:
@@ -145,7 +157,7 @@ def _attempts_file(folder: Path, records: list[dict[str, Any]]) -> bytes:
 
 def _record_attempts(folder: Path, records: list[dict[str, Any]]) -> None:
     folder.mkdir(parents=True, exist_ok=True)
-    replace_file(folder / "attempts.json", _attempts_file(folder, records))
+    replace_file(folder / ATTEMPTS_FILE, _attempts_file(folder, records))
 
 
 def segments(vs: list[float], seeds: list[float]) -> list[tuple[int, list[int], list[int]]]:
@@ -307,11 +319,12 @@ class StudyRun:
         self.compile_s = 0.0
         self.workers: int | None = None        # local pool's size (None: another executor)
         self.launches = 1
-        if (out / "timing.json").exists():
+        timing = StudyFolder(out).timing
+        if timing.exists():
             try:
-                self.launches = read_timing(out / "timing.json").get("launches", 0) + 1
+                self.launches = read_timing(timing).get("launches", 0) + 1
             except ConfigError as err:
-                say(f"{err}; set aside in {set_aside(out, ('timing.json',))} (the count "
+                say(f"{err}; set aside in {set_aside(out, (TIMING_FILE,))} (the count "
                     "of launches starts again)")
 
     # -- state ------------------------------------------------------------------------
@@ -438,10 +451,10 @@ class StudyRun:
         doc["attempts"] = len(_attempts(folder)) + len(records)
         certified = bool(doc.get("certified"))
         commit(folder, {
-            "trajectory.npz": best.get("trajectory"),
-            "motion.json": dumps(motion_document(doc)).encode() if certified else None,
-            "result.json": dumps(doc).encode(),
-            "attempts.json": _attempts_file(folder, records)})
+            TRAJECTORY_FILE: best.get("trajectory"),
+            MOTION_FILE: dumps(motion_document(doc)).encode() if certified else None,
+            RESULT_FILE: dumps(doc).encode(),
+            ATTEMPTS_FILE: _attempts_file(folder, records)})
         self.docs[p] = doc
         self.produced[p] = task.id
         append_index(self.out, index_row(doc))
@@ -740,7 +753,7 @@ class StudyRun:
     def write_timing(self, finished: bool) -> None:
         """``timing.json`` (:meth:`timing`), rewritten after every task, so a killed launch
         keeps its record (``finished`` false)."""
-        replace_file(self.out / "timing.json", dumps(self.timing(finished)).encode())
+        replace_file(StudyFolder(self.out).timing, dumps(self.timing(finished)).encode())
 
     def timing(self, finished: bool) -> dict[str, Any]:
         """How this folder's results were made (``launches``: every launch into it
@@ -893,8 +906,8 @@ def run_study(config: Config, progress: Progress | None = None,
 
     out = Path(config.study.output)
     key = f"study.output of {config.source}"
-    outdir.check_folder(out, key, ("config.resolved.json", "index.csv", "summary.json",
-                                   outdir.STUDY_FILE))
+    outdir.check_folder(out, key, (RESOLVED_CONFIG_FILE, INDEX_FILE, SUMMARY_FILE,
+                                   STUDY_FILE))
     outdir.check_study_place(out, key)
     check_basin_from(config)
     say = progress or (lambda m: None)
@@ -914,9 +927,10 @@ def run_study(config: Config, progress: Progress | None = None,
 def _launch(config: Config, out: Path, say: Progress, pool: Executor, own: bool
             ) -> dict[str, Any]:
     todo = chains(config)
-    if (out / "index.csv").exists():
+    index_file = StudyFolder(out).index
+    if index_file.exists():
         try:
-            _read_index(out / "index.csv")
+            _read_index(index_file)
         except ConfigError as err:
             say(f"{err}; rebuilt from the point folders")
             write_index(out, todo)
@@ -945,8 +959,8 @@ def _launch(config: Config, out: Path, say: Progress, pool: Executor, own: bool
                               (r.get("origin") or {}).get("kind") == "cross"),
                "basins": run.basin_summary()}
     # the launch's record as one set: index, summary and timing agree
-    commit(out, {"index.csv": index.encode(), "summary.json": dumps(summary).encode(),
-                 "timing.json": dumps(run.timing(finished=True)).encode()})
+    commit(out, {INDEX_FILE: index.encode(), SUMMARY_FILE: dumps(summary).encode(),
+                 TIMING_FILE: dumps(run.timing(finished=True)).encode()})
     b = summary["basins"]
     say(f"basins: {b['starts']} starts from neighbour optima improved {b['improved']} "
         f"points (largest gain {b['largest_gain_percent']:.2f} %)")
@@ -1019,7 +1033,7 @@ def _csv_line(row: dict[str, Any]) -> str:
 def append_index(out: Path, row: dict[str, Any]) -> None:
     """One row appended with a single write (O_APPEND: whole lines, also from several
     processes); the header when the file is new."""
-    path = out / "index.csv"
+    path = StudyFolder(out).index
     line = _csv_line(row)
     fd = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
     try:
@@ -1034,24 +1048,13 @@ def write_index(out: Path, todo: Iterable[tuple[str, str, list[float]]],
                 say: Progress | None = None) -> list[dict]:
     """index.csv (:func:`index_text`) written."""
     text, rows = index_text(out, todo, say)
-    replace_file(out / "index.csv", text)
+    replace_file(StudyFolder(out).index, text)
     return rows
 
 
 def _point_folders(out: Path) -> list[Point]:
     """The points whose folders lie in ``out`` (``<hip>_<leg>_<cost>/v<speed>``)."""
-    found = []
-    for conf in ("PEA/PEA", "PEA/SEA", "SEA/PEA", "SEA/SEA"):
-        for cost in COSTS:
-            chain = point_dir(out, conf, cost, 1.0).parent
-            for folder in chain.glob("v*") if chain.is_dir() else ():
-                try:
-                    v = float(folder.name[1:])
-                except ValueError:
-                    continue
-                if folder.is_dir() and point_dir(out, conf, cost, v) == folder:
-                    found.append((conf, cost, v))
-    return found
+    return [folder.point for folder in StudyFolder(out).points()]
 
 
 def index_text(out: Path, todo: Iterable[tuple[str, str, list[float]]],
@@ -1092,7 +1095,7 @@ def index_text(out: Path, todo: Iterable[tuple[str, str, list[float]]],
 def read_index(out: Path) -> list[dict[str, str]]:
     """index.csv rows, the last one per problem (the file may hold appended duplicates),
     checked (monoped.readers: a damaged index is a `ConfigError`); [] without one."""
-    path = out / "index.csv"
+    path = StudyFolder(out).index
     return _read_index(path) if path.exists() else []
 
 
