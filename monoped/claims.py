@@ -51,7 +51,8 @@ from monoped.config import Config, ConfigError, config_to_dict
 from monoped.figures import CONFIG_ORDER, COST_LABEL, save_figure
 from monoped.parameters import FixedParameters
 from monoped.readers import read_motion, read_resolved, read_result, read_text, sensitivity
-from monoped.study import point_dir, read_index
+from monoped.study import read_index
+from monoped.studyfolder import StudyFolder
 
 PMW, EL, PEW = "positive_motor_work", "electrical_losses", "positive_electrical_work"
 SECTION = "## Claims"
@@ -103,7 +104,7 @@ class Study:
         rows = {(r["configuration"], r["cost"], round(_number(r["velocity"]), 9)): r
                 for r in read_index(folder)}
         model: dict[str, Any] = {}
-        resolved = folder / "config.resolved.json"
+        resolved = StudyFolder(folder).resolved_config
         if resolved.exists():
             model = _flatten({"model": read_resolved(resolved)["model"]})
         return cls(folder, label, rows, model)
@@ -143,13 +144,12 @@ class Study:
     def sensitivity(self, conf: str, cost: str, v: float, name: str) -> float:
         """dCOT*/d(name) at a point (the exact COT's if given), nan when not stored or
         when the point's files cannot be read (named in ``unsound``)."""
-        folder = point_dir(self.folder, conf, cost, v)
-        for file, read in (("result.json", read_result), ("motion.json", read_motion)):
-            path = folder / file
+        point = StudyFolder(self.folder).point(conf, cost, v)
+        for path, read in ((point.result, read_result), (point.motion, read_motion)):
             if not path.exists() or path in self.unsound:
                 continue
             try:
-                check_settled(folder)
+                check_settled(point.path)
                 value = sensitivity(read(path, (conf, cost, v)), name)
             except (ConfigError, Unsettled) as err:
                 self.unsound[path] = str(err)

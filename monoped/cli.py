@@ -9,8 +9,9 @@ reasons), 130 / 143 interrupted by SIGINT / SIGTERM at any moment (one line sayi
 the output folders hold).
 
 The signal handlers are installed by :func:`main`'s first instruction: this module
-imports only the standard library and :mod:`monoped.signals` at load; everything else
-is imported by the command that needs it.
+imports only the standard library, :mod:`monoped.signals` and the file names of
+:mod:`monoped.studyfolder` (itself the standard library's only) at load; everything
+else is imported by the command that needs it.
 """
 
 from __future__ import annotations
@@ -23,6 +24,14 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from monoped import signals
+from monoped.studyfolder import (
+    MOTION_FILE,
+    RESULT_FILE,
+    RUN_CONFIG_FILE,
+    RUN_FILES,
+    TRAJECTORY_FILE,
+    StudyFolder,
+)
 
 if TYPE_CHECKING:
     from monoped.config import Config
@@ -30,7 +39,6 @@ if TYPE_CHECKING:
 EXIT_FAILURE = 1
 EXIT_USAGE = 2
 EXIT_NOT_CERTIFIED = 4
-RUN_FILES = ("config.resolved.yaml", "trajectory.npz", "result.json")
 # the figures `plot` draws from a run's files: a new result removes the old one's
 RUN_FIGURES = ("trajectories.png", "trajectories.pdf", "gait.gif")
 
@@ -144,10 +152,10 @@ def _run(args: argparse.Namespace) -> int:
         resolved = config_to_dict(config)
         extra = {"sensitivities": _sensitivities(config, best)} if best.certified else None
         write_result(out, best, candidates, resolved, extra=extra,
-                     files={"config.resolved.yaml": yaml.safe_dump(resolved, sort_keys=False),
+                     files={RUN_CONFIG_FILE: yaml.safe_dump(resolved, sort_keys=False),
                             **dict.fromkeys(RUN_FIGURES)})
     print(summary(best.report))
-    written = [p for p in (out / "result.json", out / "trajectory.npz") if p.exists()]
+    written = [p for p in (out / RESULT_FILE, out / TRAJECTORY_FILE) if p.exists()]
     print("written: " + ", ".join(map(str, written)))
     return 0 if best.certified else EXIT_NOT_CERTIFIED
 
@@ -256,15 +264,16 @@ def _plot(args: argparse.Namespace) -> int:
     folder = _path("RESULTS", args.results)
     args.folders = [folder]
     kind = outdir.folder_kind(folder)
-    if kind == "study" and (folder / "index.csv").is_file():
-        rows = readers.read_index(folder / "index.csv")
+    index = StudyFolder(folder).index
+    if kind == "study" and index.is_file():
+        rows = readers.read_index(index)
         _writable(folder, "plot")
         from monoped.claims import study_label
         from monoped.figures import study_figures
 
         paths = study_figures(folder, rows, study_label(folder))
-    elif kind == "run" or (folder / "trajectory.npz").is_file() or \
-            (folder / "motion.json").is_file():     # a run, or a committed study point
+    elif kind == "run" or (folder / TRAJECTORY_FILE).is_file() or \
+            (folder / MOTION_FILE).is_file():     # a run, or a committed study point
         with outdir.claim(folder, "RESULTS"):
             from monoped.stride_plots import stride_figures
 
@@ -288,10 +297,11 @@ def _compare(args: argparse.Namespace) -> int:
     folders = [_path("STUDY", f) for f in args.results]
     args.folders = folders[:1]
     for folder in folders:          # every folder whole before anything is written
-        if not (folder / "index.csv").is_file():
+        index = StudyFolder(folder).index
+        if not index.is_file():
             raise ConfigError(str(folder), None, "a study folder (index.csv)",
                               "<no index.csv>" if folder.is_dir() else "<no such folder>")
-        read_index(folder / "index.csv")
+        read_index(index)
         Study.read(folder)
     first = folders[0]
     if (first / "README.md").exists():
@@ -325,10 +335,10 @@ def _holds(args: argparse.Namespace | None) -> str:
     if command == "run" and folders:
         new = [p.name for p in written(folders[0])]
         return (f"{folders[0]} holds this run's result (written before the signal was "
-                "handled)") if "result.json" in new else \
+                "handled)") if RESULT_FILE in new else \
             f"{folders[0]} is as it was before the run"
     if command == "study":
-        points = {p.parent for f in folders for p in written(f) if p.name == "result.json"
+        points = {p.parent for f in folders for p in written(f) if p.name == RESULT_FILE
                   and p.parent != f}
         return (f"the {len(points)} point(s) written in this launch are kept, each whole; "
                 "the same command resumes")

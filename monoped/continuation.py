@@ -45,6 +45,7 @@ from monoped.solve import (
     write_result,
 )
 from monoped.stride import PHASE_NAMES
+from monoped.studyfolder import TRAJECTORY_FILE
 from shooting.guess import Guess, Multipliers
 from shooting.parametric import ParametricSensitivity
 
@@ -441,7 +442,7 @@ def _files(out: _Outcome, use_tangent: bool) -> dict[str, Any]:
         folder = Path(tmp)
         doc = write_result(folder, out.best, out.candidates, config_to_dict(out.config),
                            extra=extra)
-        npz = folder / "trajectory.npz"
+        npz = folder / TRAJECTORY_FILE
         trajectory = npz.read_bytes() if npz.exists() else None
     return {"result": doc, "trajectory": trajectory}
 

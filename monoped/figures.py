@@ -26,6 +26,7 @@ import numpy as np
 
 from monoped.commit import replace_file
 from monoped.study import SPIKE, read_index
+from monoped.studyfolder import StudyFolder
 
 CONFIG_ORDER = ("PEA/PEA", "PEA/SEA", "SEA/PEA", "SEA/SEA")
 COST_ORDER = ("positive_motor_work", "electrical_losses", "positive_electrical_work")
@@ -274,7 +275,7 @@ def parameter_bounds(folder: Path | None = None) -> dict[str, tuple[float, float
     from monoped.readers import read_resolved
 
     bounds = {fp.name: (fp.lower, fp.upper) for fp in FREE_PARAMETERS}
-    resolved = None if folder is None else Path(folder) / "config.resolved.json"
+    resolved = None if folder is None else StudyFolder(Path(folder)).resolved_config
     free = read_resolved(resolved)["model"].get("free_parameters", {}) \
         if resolved is not None and resolved.exists() else {}
     for name, fp in free.items():

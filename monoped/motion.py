@@ -32,6 +32,7 @@ import numpy as np
 from monoped.config import PHASES, ConfigError
 from monoped.model import Monoped
 from monoped.parameters import FREE_PARAMETER_NAMES
+from monoped.studyfolder import MOTION_FILE
 from shooting.guess import Guess
 from shooting.hybrid import ControlGrid, simulate
 from shooting.result import Result
@@ -139,7 +140,7 @@ def load_motion(folder: Path) -> dict[str, Any] | None:
     point, `monoped.pointfiles`)."""
     from monoped.readers import read_motion
 
-    path = Path(folder) / "motion.json"
+    path = Path(folder) / MOTION_FILE
     if not path.exists():
         return None
     try:

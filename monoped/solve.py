@@ -41,6 +41,7 @@ from monoped.model import COST_NAMES, Monoped
 from monoped.ocp import StrideSpec
 from monoped.parameters import FREE_PARAMETER_NAMES, active_free_parameters
 from monoped.stride import PHASE_NAMES
+from monoped.studyfolder import RESULT_FILE, TRAJECTORY_FILE
 from shooting.certificate import CertificateOptions, certify
 from shooting.guess import Guess
 from shooting.hybrid import control_at
@@ -572,10 +573,10 @@ def write_result(out: Path, best: Candidate, candidates: list[Candidate],
     doc["written"] = time.strftime("%Y-%m-%dT%H:%M:%S%z")
     doc.update(extra or {})
     doc = finite(_plain(doc))
-    write_files(out, {"trajectory.npz": trajectory,
+    write_files(out, {TRAJECTORY_FILE: trajectory,
                       **{name: None if text is None else text.encode()
                          for name, text in (files or {}).items()},
-                      "result.json": json.dumps(doc, indent=1, allow_nan=False).encode()})
+                      RESULT_FILE: json.dumps(doc, indent=1, allow_nan=False).encode()})
     return doc
 
 

@@ -31,6 +31,7 @@ from monoped import kernels as kn
 from monoped.commit import replace_file
 from monoped.model import Monoped
 from monoped.stride import PHASE_NAMES
+from monoped.studyfolder import MOTION_FILE, RESULT_FILE, TRAJECTORY_FILE, StudyFolder
 
 PHASE_COLOR = {"descent": "#dbe9f6", "stance": "#f6e3cf", "ascent": "#e3f1df"}
 FRAME_DT = 0.04        # gait.gif: one frame every this much time [sqrt(l_o/g)] ...
@@ -90,7 +91,7 @@ def _study_model(folder: Path, hip: str, leg: str) -> Monoped:
     from monoped.readers import read_resolved
     from monoped.solve import build_model
 
-    resolved = folder.parent.parent / "config.resolved.json"
+    resolved = StudyFolder.of_point(folder).resolved_config
     # its model only: what the re-simulation needs (other sections' keys change); a
     # damaged one is refused (the motion re-simulated with another model would be drawn)
     config = config_from_dict({"model": read_resolved(resolved)["model"]},
@@ -105,7 +106,7 @@ def _from_motion(folder: Path) -> Stride:
     from monoped.readers import read_motion
     from shooting.hybrid import control_at
 
-    doc = read_motion(folder / "motion.json")       # its error names what is wrong
+    doc = read_motion(folder / MOTION_FILE)       # its error names what is wrong
     if not is_motion(doc):
         raise ConfigError(doc["source"], None, "a study point's motion.json",
                           "<a result, not a motion>")
@@ -126,15 +127,15 @@ def _from_run(folder: Path) -> Stride:
     from monoped.readers import read_result, read_trajectory
     from monoped.solve import build_model
 
-    doc = read_result(folder / "result.json")
+    doc = read_result(folder / RESULT_FILE)
     model = build_model(config_from_dict({"model": doc["config"]["model"]},
-                                         source=str(folder / "result.json"))) \
+                                         source=str(folder / RESULT_FILE))) \
         if isinstance(doc.get("config"), dict) and "model" in doc["config"] \
         else Monoped(doc["configuration"]["hip"], doc["configuration"]["leg"])
-    arrays = read_trajectory(folder / "trajectory.npz")
+    arrays = read_trajectory(folder / TRAJECTORY_FILE)
     t, x, u, phase = (arrays[k] for k in ("t", "x", "u", "phase"))
     if x.shape[1] != model.nx or u.shape[1] != model.nu:
-        raise ConfigError(str(folder / "trajectory.npz"), "x", f"{model.nx} states and "
+        raise ConfigError(str(folder / TRAJECTORY_FILE), "x", f"{model.nx} states and "
                           f"{model.nu} motor forces per sample ({model.hip}/{model.leg})",
                           f"<{x.shape[1]} and {u.shape[1]}>")
     sol = doc.get("solution") or {}
@@ -147,7 +148,7 @@ def load_stride(folder: Path) -> Stride:
     """The stride of a run folder (result.json and trajectory.npz) or, without them, of
     a committed study point (motion.json)."""
     folder = Path(folder)
-    if (folder / "result.json").exists() and (folder / "trajectory.npz").exists():
+    if (folder / RESULT_FILE).exists() and (folder / TRAJECTORY_FILE).exists():
         return _from_run(folder)
     return _from_motion(folder)
 

@@ -27,6 +27,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from monoped.config import PHASES, Config, ConfigError
+from monoped.studyfolder import MOTION_FILE, RESULT_FILE
 
 if TYPE_CHECKING:       # the solver's modules are imported once the start is read
     from shooting.guess import Guess
@@ -34,7 +35,7 @@ if TYPE_CHECKING:       # the solver's modules are imported once the start is re
 Log = Callable[[str], None]
 
 
-START_FILES = ("result.json", "motion.json")     # in a folder, the first there is
+START_FILES = (RESULT_FILE, MOTION_FILE)     # in a folder, the first there is
 
 
 def read_result(path: Path, key: str = "--warm-start") -> dict[str, Any]:
