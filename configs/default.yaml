@@ -24,6 +24,7 @@ problem:
     tolerance: 1.0e-3         # estimated relative distance of the COT from the continuous-time optimum to reach (null: no refinement, no estimate)
     max_rounds: 6             # refinement rounds at most, each warm from the last optimum
     max_intervals: 600        # all phases together
+    confirm: true             # a stop confirmed on the grid bisected everywhere (the error at least what it gains)
   constraints:
     leg_length: true          # l_min <= l <= l_max
     motor_position: true      # SEA |u_alpha| <= pi/4, |u_l| <= 0.15

@@ -146,6 +146,10 @@ class DiscretizationConfig:
     max_rounds: int = field(default=6, metadata=_bounds(1, 50))
     # all phases together: a round that would exceed it is not made
     max_intervals: int = field(default=600, metadata=_bounds(3, 100_000))
+    # a stop confirmed by a re-solve on the grid bisected everywhere: the error is then
+    # at least what that grid gains (the marking looks where it expects error; the
+    # bisection looks everywhere: docs/design.md, "Converged grids")
+    confirm: bool = True
 
 
 @dataclass(frozen=True)

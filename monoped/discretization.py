@@ -101,7 +101,7 @@ def finer_discretization(nlp: Nlp, cert: Result | None) -> ShootingOptions | Non
 def refinement_options(config: Config) -> RefinementOptions:
     d = config.problem.discretization
     return RefinementOptions(tolerance=d.tolerance, max_rounds=d.max_rounds,
-                             max_intervals=d.max_intervals)
+                             max_intervals=d.max_intervals, confirm=d.confirm)
 
 
 def spec_on(spec: StrideSpec, grids: list[np.ndarray]) -> StrideSpec:

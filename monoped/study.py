@@ -256,12 +256,12 @@ def _refined(doc: dict[str, Any]) -> bool:
     return doc.get("discretization") is not None
 
 
-def _converged(doc: dict[str, Any], tolerance: float) -> bool:
+def _converged(doc: dict[str, Any], tolerance: float, confirm: bool) -> bool:
     """Did the point's grid converge (an error estimate within ``tolerance``, settled
     under today's stopping rule: :func:`shooting.refinement.converged`)?"""
     err = doc.get("discretization_error")
     return isinstance(err, float | int) and err <= tolerance and \
-        grid_converged(doc.get("discretization"), tolerance)
+        grid_converged(doc.get("discretization"), tolerance, confirm=confirm)
 
 
 def committed_origin(doc: dict[str, Any]) -> dict[str, Any]:
@@ -731,7 +731,8 @@ class StudyRun:
             return
         again = self.config.study.refine_unconverged
         todo = [p for p in self.points if (doc := self._certified(p)) is not None and
-                (not _refined(doc) or again and not _converged(doc, tol))]
+                (not _refined(doc) or again and
+                 not _converged(doc, tol, self.config.problem.discretization.confirm))]
         if not todo:
             return
         self.say(f"grids: refining {len(todo)} certified optima to a COT within {tol:g} of "

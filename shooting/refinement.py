@@ -81,7 +81,11 @@ class RefinementOptions:
     ``require_certificate``: a round whose optimum the certificate rejects ends the
     refinement (False: its value still counts, for an estimate alone);
     ``branch_restarts``: how many times a round on a lower branch may restart the
-    sequence there (0: any branch change ends the refinement)."""
+    sequence there (0: any branch change ends the refinement); ``confirm``: a stop is
+    confirmed by one more round on the kept grid with every interval bisected, the
+    marking deciding where the adaptive rounds look and the bisection looking everywhere:
+    the error becomes the larger of the estimate and the bisection's gain, and where that
+    misses the tolerance the rounds go on from the bisected grid, a new sequence."""
 
     tolerance: float | None = 1e-3
     max_rounds: int = 6
@@ -93,6 +97,7 @@ class RefinementOptions:
     resolution: float = 1e-9
     require_certificate: bool = True
     branch_restarts: int = 1
+    confirm: bool = False
 
 
 def _changes(values: Sequence[float]) -> list[float]:
@@ -136,7 +141,10 @@ class Discretization:
     ``error``, ``accepted``), the kept round's ``error`` estimate (relative; inf without
     one), whether it met the tolerance (``converged``) and ``reason`` (why it stopped);
     ``history``: the values of an earlier refinement this one went on from (coarser grids
-    of the same sequence, the start's own value not among them)."""
+    of the same sequence, the start's own value not among them); ``confirmation``: how
+    its stop was confirmed (``RefinementOptions.confirm``): "bisected grid", or "beyond
+    max_intervals" where the bisected grid would have exceeded the limit (the stop stands
+    on the adaptive rounds alone); None: not asked for, or not reached."""
 
     rounds: list[dict[str, Any]]
     error: float
@@ -144,35 +152,41 @@ class Discretization:
     reason: str
     kept: int = 0
     history: list[float] = field(default_factory=list)
+    confirmation: str | None = None
 
     def to_dict(self) -> dict[str, Any]:
         return {"rounds": self.rounds, "error": None if not math.isfinite(self.error) else
                 float(self.error), "converged": bool(self.converged), "reason": self.reason,
-                "kept": int(self.kept), "history": [float(v) for v in self.history]}
+                "kept": int(self.kept), "history": [float(v) for v in self.history],
+                "confirmation": self.confirmation}
 
 
 def sequence(record: dict[str, Any]) -> list[float]:
     """The values the estimate of a refinement record (:meth:`Discretization.to_dict`)
-    is made from: its history and its accepted rounds since the last restart. A record
-    whose rounds' values are missing gives the values it has."""
+    is made from: its history and its accepted rounds since the last restart, but a
+    stop's confirming bisection (it bounds the error from below, it is no term of the
+    sequence). A record whose rounds' values are missing gives the values it has."""
     values = [float(v) for v in record.get("history") or []]
     for rd in record.get("rounds") or []:
         if not rd.get("accepted") or rd.get("value") is None:
             continue
         if rd.get("restart"):
             values = []
+        elif rd.get("confirm"):      # a stop's confirmation: a floor of the bar, no term
+            continue
         values.append(float(rd["value"]))
     return values
 
 
 def converged(record: dict[str, Any] | None, tolerance: float,
-              ratio: tuple[float, float] = (0.2, 0.8)) -> bool:
+              ratio: tuple[float, float] = (0.2, 0.8), confirm: bool = False) -> bool:
     """Does a refinement record meet ``tolerance`` with a settled estimate (read again
     from its values, so a record written under an older stopping rule is judged by this
-    one)?"""
+    one), and, with ``confirm``, was its stop confirmed (:class:`Discretization`)?"""
     if not record or record.get("error") is None:
         return False
-    return float(record["error"]) <= tolerance and settled(sequence(record), ratio)
+    return float(record["error"]) <= tolerance and settled(sequence(record), ratio) and \
+        (record.get("confirmation") is not None or not confirm)
 
 
 Build = Callable[[list[np.ndarray], tuple[Any, ...]], MultipleShooting]
@@ -231,23 +245,37 @@ def refine(nlp: MultipleShooting, result: OcpResult, build: Build, resolve: Reso
     reason = "no refinement asked"
     uniform = opt.tolerance is None
     restarts: list[str] = []
+    confirming = False           # the round to come is the stop's confirming bisection
+    confirmation = None
+    bar = math.nan               # a confirmed stop's error: the estimate or the bisection's gain
     for _ in range(opt.max_rounds if not uniform else 1):
         err = error_estimate(values, opt.ratio, opt.floor, opt.resolution)
         if not uniform and err <= opt.tolerance and settled(values, opt.ratio):
             reason = f"the estimated error {err:.2g} is within the tolerance {opt.tolerance:g}"
-            break
+            if not opt.confirm:
+                break
+            confirming = True
         cur_nlp, cur_res, cur_cert = kept
         sim = getattr(cur_cert, "simulation", None)
-        marked = None if uniform else regrid(cur_nlp, cur_res.solution, opt.regrid, sim)
+        marked = None if uniform or confirming else \
+            regrid(cur_nlp, cur_res.solution, opt.regrid, sim)
         if marked is None or marked.n_split == 0:
-            # nothing marked (or only the estimate wanted): a uniform bisection measures
+            # nothing marked (or only the estimate wanted, or a stop to confirm): a
+            # uniform bisection measures
             grids = [split_grid(lay.taus, np.arange(lay.N), 2) for lay in cur_nlp.layouts]
-            split, reasons = sum(lay.N for lay in cur_nlp.layouts), {"uniform": 1}
+            split = sum(lay.N for lay in cur_nlp.layouts)
+            reasons = {"confirm": 1} if confirming else {"uniform": 1}
+            confirming = False
         else:
             grids, split, reasons = marked.grids, marked.n_split, marked.reasons
         if opt.max_intervals is not None and \
                 sum(g.shape[0] - 1 for g in grids) > opt.max_intervals:
-            reason = f"the next grid would exceed max_intervals = {opt.max_intervals}"
+            if "confirm" in reasons:
+                confirmation = "beyond max_intervals"
+                reason += (f", not confirmed: the bisected grid would exceed max_intervals "
+                           f"= {opt.max_intervals}")
+            else:
+                reason = f"the next grid would exceed max_intervals = {opt.max_intervals}"
             break
         steps = tuple(None if lay.steps is None else
                       tuple(int(n) for n in refined_steps(lay.taus, lay.steps, g))
@@ -283,9 +311,26 @@ def refine(nlp: MultipleShooting, result: OcpResult, build: Build, resolve: Reso
             rec["restart"] = True
             values, history = [], []
         rec["accepted"] = True
+        kept = (new_nlp, new_res, new_cert)
+        if "confirm" in reasons and not rec.get("restart"):
+            # the bisected grid may gain what the marking's rounds never looked for: the
+            # stop's error is the larger of the estimate and that gain (the kept optimum is
+            # the bisected grid's, between the stopped one and the limit)
+            rec["confirm"] = True
+            gain = (values[-1] - new_value) / max(abs(new_value), opt.floor, 1e-300)
+            bar = max(err, gain, opt.resolution)
+            rec["error"] = _finite(bar)
+            if bar <= opt.tolerance:
+                confirmation = "bisected grid"
+                reason = (f"the estimated error {bar:.2g} is within the tolerance "
+                          f"{opt.tolerance:g}, confirmed by a bisected grid (gain {gain:.2g})")
+                break
+            # it gained more: the sequence before it was wrong, a new one starts here
+            rec["restart"] = True
+            values, history = [new_value], []
+            continue
         values.append(new_value)
         rec["error"] = _finite(error_estimate(values, opt.ratio, opt.floor, opt.resolution))
-        kept = (new_nlp, new_res, new_cert)
         if uniform:
             reason = "one uniform bisection, for the estimate"
     else:
@@ -297,12 +342,16 @@ def refine(nlp: MultipleShooting, result: OcpResult, build: Build, resolve: Reso
                       f"{opt.max_rounds} rounds done" + (
                           "" if ok else f" (the last change fell below {opt.ratio[0]:g} of "
                           "the one before, unconfirmed by a further round)"))
-    error = error_estimate(values, opt.ratio, opt.floor, opt.resolution)
-    done = opt.tolerance is not None and error <= opt.tolerance and settled(values, opt.ratio)
+            if err <= opt.tolerance and ok and opt.confirm:
+                reason += f"; no round left to confirm it ({opt.max_rounds} rounds done)"
+    error = bar if confirmation == "bisected grid" else \
+        error_estimate(values, opt.ratio, opt.floor, opt.resolution)
+    done = opt.tolerance is not None and error <= opt.tolerance and \
+        settled(values, opt.ratio) and (confirmation is not None or not opt.confirm)
     reason = "; ".join([*restarts, reason])
     record = Discretization(rounds, error, done, reason,
                             kept=max(j for j, r in enumerate(rounds) if r["accepted"]),
-                            history=history)
+                            history=history, confirmation=confirmation)
     return (*kept, record)
 
 
@@ -340,7 +389,7 @@ def solve_refined(ocp: Ocp, guess: Guess, options: ShootingOptions | None = None
                   certificate: CertificateOptions | None = None, rounds: int = 0,
                   regrid_options: RegridOptions | None = None,
                   tolerance: float | None = 1e-3, estimate: bool = True,
-                  **certify_args: Any) -> tuple[OcpResult, Result]:
+                  confirm: bool = False, **certify_args: Any) -> tuple[OcpResult, Result]:
     """Transcribe, solve and certify ``ocp`` from ``guess``; then either refine its grid
     (``rounds`` > 0: :func:`refine` with ``tolerance``, relative to ``max(|J|, 1)``) or,
     with ``estimate``, re-solve once on the uniformly bisected grid, warm, to estimate
@@ -348,7 +397,8 @@ def solve_refined(ocp: Ocp, guess: Guess, options: ShootingOptions | None = None
     grid). ``result.discretization_error`` is that estimate (None where none was made);
     an estimate above ``tolerance`` raises a :class:`DiscretizationWarning`.
     ``result.rounds`` and ``result.refinement`` record the re-solves (the
-    :class:`Discretization` record)."""
+    :class:`Discretization` record); ``confirm``: a refinement's stop confirmed on the
+    bisected grid (:class:`RefinementOptions`)."""
     opt = options or ShootingOptions()
     nlp = transcribe(ocp, opt)
     res = solve(nlp, guess, solver)
@@ -380,7 +430,7 @@ def solve_refined(ocp: Ocp, guess: Guess, options: ShootingOptions | None = None
     ropt = RefinementOptions(tolerance=tolerance if rounds else None,
                              max_rounds=max(rounds, 1),
                              regrid=regrid_options or RegridOptions(), floor=1.0,
-                             require_certificate=bool(rounds))
+                             require_certificate=bool(rounds), confirm=confirm)
     _, refined, refined_cert, record = refine(nlp.lifted, res, build, resolve, measure, ropt,
                                               float(res.objective), cert)
     if rounds:

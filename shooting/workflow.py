@@ -35,7 +35,7 @@ def solve_ocp(ocp: Ocp, guess: Guess, options: ShootingOptions | None = None,
               certificate: CertificateOptions | None = None, refine_intervals: int = 0,
               regrid: RegridOptions | None = None,
               discretization_tolerance: float | None = 1e-3,
-              estimate_discretization: bool = True,
+              estimate_discretization: bool = True, confirm_discretization: bool = False,
               **certify_args: Any) -> tuple[OcpResult, Result]:
     """Transcribe ``ocp`` by ``options``, solve it from ``guess`` with ``solver`` and
     certify the solution; returns ``(result, certificate)`` (the three calls of the module
@@ -49,9 +49,12 @@ def solve_ocp(ocp: Ocp, guess: Guess, options: ShootingOptions | None = None,
     ``discretization_tolerance``. ``refine_intervals`` > 0: up to that many rounds of
     refining the grid where the solution needs it (``regrid``'s criteria) and re-solving
     warm, until the estimate meets the tolerance (:func:`shooting.refinement.refine`;
-    ``result.rounds`` reports each round, ``result.refinement`` why it stopped)."""
+    ``result.rounds`` reports each round, ``result.refinement`` why it stopped);
+    ``confirm_discretization``: that stop confirmed by a round on the grid bisected
+    everywhere (:class:`~shooting.refinement.RefinementOptions`)."""
     return solve_refined(ocp, guess, options, solver, certificate, refine_intervals, regrid,
-                         discretization_tolerance, estimate_discretization, **certify_args)
+                         discretization_tolerance, estimate_discretization,
+                         confirm=confirm_discretization, **certify_args)
 
 
 __all__ = ["EXACT", "solve_ocp"]

@@ -163,7 +163,7 @@ def test_a_single_sharp_drop_is_not_trusted_for_a_stop():
     assert all(settled(v[:k]) for k in range(1, 6))
 
 
-def _scripted_refinement(values, history=(), tolerance=1e-3, rounds=6):
+def _scripted_refinement(values, history=(), tolerance=1e-3, rounds=6, confirm=False):
     """:func:`refine` on the bang-bang problem with its measured values replaced by
     ``values`` (round 0 first): the stopping rule alone decides where it stops."""
     from shooting.condensing import transcribe
@@ -188,7 +188,8 @@ def _scripted_refinement(values, history=(), tolerance=1e-3, rounds=6):
         seen.append(values[len(seen)])
         return seen[-1], Result(success=True, simulation=None)
 
-    opt = RefinementOptions(tolerance=tolerance, max_rounds=rounds, floor=1.0)
+    opt = RefinementOptions(tolerance=tolerance, max_rounds=rounds, floor=1.0,
+                            confirm=confirm)
     return refine(nlp, res, build, resolve, measure, opt, history=history)[-1]
 
 
@@ -223,3 +224,31 @@ def test_a_refinement_goes_on_from_its_history():
     # a record written before the rule: its estimate met the tolerance on a single drop
     old = {"error": 1.1e-4, "rounds": [{"value": v, "accepted": True} for v in PEA_SEA[:3]]}
     assert not converged(old, 1e-3)
+
+
+def test_a_confirmed_stop_bisects_the_kept_grid_and_goes_on_when_it_gains():
+    """With ``confirm``, a settled stop is followed by a round on the kept grid with every
+    interval bisected; scripted so that it gains more than the estimate, the rounds go on
+    and the next stop is confirmed again (a bisection: twice the kept intervals). A real
+    refinement of the bang-bang problem ends on its confirming bisection, honest."""
+    from shooting.refinement import converged
+
+    vals = [1.0, 0.99, 0.9899, 0.98989, 0.985, 0.98499, 0.984989, 0.9849889, 0.98498889]
+    rec = _scripted_refinement(vals, rounds=10, confirm=True)
+    kinds = [next(iter(rd["reasons"])) if rd["reasons"] else None for rd in rec.rounds]
+    assert kinds[4] == "confirm" and kinds[-1] == "confirm", kinds
+    assert kinds.count("confirm") == 2
+    assert rec.converged and rec.confirmation == "bisected grid"
+    for j, k in enumerate(kinds):
+        if k == "confirm":
+            assert sum(rec.rounds[j]["intervals"]) == 2 * sum(rec.rounds[j - 1]["intervals"])
+    doc = rec.to_dict()
+    assert converged(doc, 1e-3, confirm=True)
+    assert not converged({**doc, "confirmation": None}, 1e-3, confirm=True)
+    assert converged({**doc, "confirmation": None}, 1e-3)
+    plain = _scripted_refinement(vals, rounds=10)
+    assert len(plain.rounds) == 4 and plain.confirmation is None
+    r, _ = solve_ocp(min_time(4), still(4), RK4, TIGHT, refine_intervals=10,
+                     discretization_tolerance=1e-4, confirm_discretization=True)
+    assert "confirm" in r.rounds[-1]["reasons"] or "confirm" in r.refinement, r.refinement
+    _honest(r, 2.0)

@@ -226,7 +226,8 @@ def stand_in(outcome, calls):
                    "discretization": {"rounds": [{"value": task["refine"]["cot"],
                                                   "accepted": True}],
                                       "error": 1e-4, "converged": True,
-                                      "reason": "stand-in", "kept": 0},
+                                      "reason": "stand-in", "kept": 0,
+                                      "confirmation": "bisected grid"},
                    "intervals": {"descent": 24, "stance": 36, "ascent": 24}}
             return {"attempts": [{"label": origin_label(task["refine_origin"]),
                                   "origin": task["refine_origin"], "certified": True,
