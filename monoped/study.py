@@ -926,6 +926,11 @@ def _launch(config: Config, out: Path, say: Progress, pool: Executor, own: bool
     if index_file.exists():
         try:
             _read_index(index_file)
+            # an index of an older version's columns: rows appended to it now would have
+            # more fields than its header (unreadable until the launch's last rewrite)
+            with index_file.open() as fh:
+                if fh.readline().rstrip("\r\n") != ",".join(INDEX_FIELDS):
+                    write_index(out, todo)
         except ConfigError as err:
             say(f"{err}; rebuilt from the point folders")
             write_index(out, todo)

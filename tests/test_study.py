@@ -835,6 +835,35 @@ def test_a_damaged_index_is_rebuilt_from_the_point_folders(tmp_path, monkeypatch
     assert len(st.read_index(tmp_path)) == 2
 
 
+def test_an_index_of_older_columns_is_rewritten_before_rows_are_appended(tmp_path,
+                                                                          monkeypatch):
+    """An index.csv written before the grid's columns (intervals, discretization_error)
+    is read, but a row appended to it would have more fields than its header: the
+    launch rewrites it first, so the index stays readable while the launch appends."""
+    import monoped.study as st
+
+    study = {"velocities": [0.5, 0.6], "start_velocity": 0.5, "neighbour_passes": 0}
+    run_stand_in(tmp_path, monkeypatch, lambda v, lab, d: (True, 0.2, "a"), study)
+    path = tmp_path / "index.csv"
+    rows = list(csv.DictReader(path.open()))
+    old = [f for f in st.INDEX_FIELDS if f not in ("intervals", "discretization_error")]
+    with path.open("w", newline="") as fh:
+        w = csv.DictWriter(fh, old, extrasaction="ignore", lineterminator="\n")
+        w.writeheader()
+        w.writerows(rows)
+    assert len(st.read_index(tmp_path)) == 2
+    real, appended = st.append_index, []
+
+    def checked(out, row):
+        real(out, row)
+        appended.append(len(st.read_index(out)))
+
+    monkeypatch.setattr(st, "append_index", checked)
+    run_stand_in(tmp_path, monkeypatch, lambda v, lab, d: (True, 0.2, "a"),
+                 {**study, "velocities": [0.5, 0.6, 0.7]})
+    assert appended and path.read_text().split("\n", 1)[0] == ",".join(st.INDEX_FIELDS)
+
+
 @pytest.mark.parametrize(("label", "origin"), [
     ("built-in guess", {"kind": "cold"}),
     ("retry: built-in guess", {"kind": "cold"}),
