@@ -10,15 +10,16 @@ hip and leg, the speed with three decimals), holding the point's ``result.json``
 ``result.json``, ``trajectory.npz`` and ``config.resolved.yaml``.
 
 Only names and layout live here; the files are read by the checking readers
-(:mod:`monoped.readers`). This module imports nothing but the standard library at load:
-the command line imports it before it installs its signal handlers.
+(:mod:`monoped.readers`). This module imports nothing but light parts of the standard
+library at load (named tuples, not dataclasses: those import ``inspect``, 16 ms): the
+command line imports it before it installs its signal handlers.
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterator
-from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 # a point's files (a run writes the first two as well)
 RESULT_FILE = "result.json"              # the result document
@@ -36,8 +37,7 @@ SUMMARY_FILE = "summary.json"
 TIMING_FILE = "timing.json"
 
 
-@dataclass(frozen=True)
-class StudyFolder:
+class StudyFolder(NamedTuple):
     """A study's folder (:attr:`path`) and the paths of its files."""
 
     path: Path
@@ -91,8 +91,7 @@ class StudyFolder:
                         yield point
 
 
-@dataclass(frozen=True)
-class PointFolder:
+class PointFolder(NamedTuple):
     """The folder of one point (configuration, cost, speed) of a study and the paths of
     its files."""
 
