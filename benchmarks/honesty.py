@@ -41,8 +41,7 @@ from monoped.solve import (
     stages_of,
 )
 from monoped.study import coarse_config, point_dir
-from shooting.regrid import refined_steps, split_grid
-from shooting.transfer import onto_grid
+from shooting.refinement import bisected, resolve_on
 
 SLACK = 1e-4       # issue 29: a doubled grid may gain at most this much beyond the estimate
 
@@ -76,12 +75,8 @@ def one(base: Any, study: Path, point: tuple[str, str, float]) -> dict[str, Any]
     grids = StrideGrids(model, hom, lambda sol, c: _physics(cfg, model, sol, c),
                         stages_of(cfg)[-1], solver_options(cfg), certificate_options(cfg),
                         lambda m: None)
-    fine = [split_grid(lay.taus, np.arange(lay.N), 2) for lay in hom.nlp.layouts]
-    steps = tuple(None if lay.steps is None else
-                  tuple(int(n) for n in refined_steps(lay.taus, lay.steps, g))
-                  for lay, g in zip(hom.nlp.layouts, fine, strict=True))
-    new = grids.build(fine, steps)
-    nlp, res = grids.resolve(new, onto_grid(hom.nlp, hom.result.solution, new))
+    nlp, res = resolve_on(hom.nlp, hom.result, bisected(hom.nlp), grids.build,
+                          grids.resolve)
     cot2, cert2 = grids.measure(nlp, res)
     gain = (cot - cot2) / cot if math.isfinite(cot2) else None
     out.update({"bisected_cot": cot2 if math.isfinite(cot2) else None,

@@ -89,12 +89,11 @@ def coarse_cot(doc: Mapping[str, Any]) -> float:
     donors (minutes of steps that fail as before)."""
     record = doc.get("discretization")
     if isinstance(record, Mapping):
-        rounds = record.get("rounds") or []
-        first = [*(record.get("history") or []),
-                 *([rounds[0].get("value")] if rounds and isinstance(rounds[0], Mapping)
-                   else [])]
-        if first and isinstance(first[0], int | float) and math.isfinite(first[0]):
-            return float(first[0])
+        history, rounds = record.get("history") or [], record.get("rounds") or []
+        first = history[0] if history else \
+            rounds[0].get("value") if rounds and isinstance(rounds[0], Mapping) else None
+        if isinstance(first, int | float) and math.isfinite(first):
+            return float(first)
     return float(doc["cot"])
 
 

@@ -242,9 +242,8 @@ def solve_stride(config: Config, warm_start: dict[str, Any] | None = None,
         best = min((c for c in candidates if _refinable(c)), key=_rank, default=best)
     if _refinable(best) and config.problem.discretization.tolerance is not None:
         # a warm start that is a refined optimum of this point goes on with its sequence
-        history = refinement_history(warm_start) if best.label == "warm start" else []
         best = _refined_grid(config, model, best, stages[-1] if stages else Stage("cost"),
-                             solver, log, history)
+                             solver, log, refinement_history(warm_start))
         candidates = [best if c.label == best.label else c for c in candidates]
     return best, candidates
 

@@ -27,8 +27,7 @@ feature, say) also changes the value little, and the estimate then reads a seque
 has not converged as one that has (seen on the monoped: an estimate of 1.1e-4 where three
 more rounds went 1.1e-3 lower). Such a stop asks for one more round. The rounds stop when
 the estimate is within ``tolerance`` (relative) and settled, not on a certificate: each
-round's optimum
-is certified by the caller's ``measure``, and a round that fails (no convergence, no
+round's optimum is certified by the caller's ``measure``, and a round that fails (no convergence, no
 certificate, or another branch: a phase duration or a phase's start state jumps by more
 than ``branch_tolerance``) ends the refinement with the round before it kept and says why.
 One exception: a round that lands on another branch *below* the kept optimum (the finer
@@ -262,7 +261,7 @@ def refine(nlp: MultipleShooting, result: OcpResult, build: Build, resolve: Reso
         if marked is None or marked.n_split == 0:
             # nothing marked (or only the estimate wanted, or a stop to confirm): a
             # uniform bisection measures
-            grids = [split_grid(lay.taus, np.arange(lay.N), 2) for lay in cur_nlp.layouts]
+            grids = bisected(cur_nlp)
             split = sum(lay.N for lay in cur_nlp.layouts)
             reasons = {"confirm": 1} if confirming else {"uniform": 1}
             confirming = False
@@ -277,13 +276,8 @@ def refine(nlp: MultipleShooting, result: OcpResult, build: Build, resolve: Reso
             else:
                 reason = f"the next grid would exceed max_intervals = {opt.max_intervals}"
             break
-        steps = tuple(None if lay.steps is None else
-                      tuple(int(n) for n in refined_steps(lay.taus, lay.steps, g))
-                      for lay, g in zip(cur_nlp.layouts, grids, strict=True))
         t0 = time.perf_counter()
-        new = build(grids, steps)
-        start = onto_grid(cur_nlp, cur_res.solution, new)
-        new_nlp, new_res = resolve(new, start)
+        new_nlp, new_res = resolve_on(cur_nlp, cur_res, grids, build, resolve)
         new_value, new_cert = measure(new_nlp, new_res) if new_res.success else \
             (math.nan, None)
         certified = new_res.success and (new_cert is None or bool(new_cert.success) or
@@ -353,6 +347,23 @@ def refine(nlp: MultipleShooting, result: OcpResult, build: Build, resolve: Reso
                             kept=max(j for j, r in enumerate(rounds) if r["accepted"]),
                             history=history, confirmation=confirmation)
     return (*kept, record)
+
+
+def bisected(nlp: MultipleShooting) -> list[np.ndarray]:
+    """The grids of ``nlp`` with every interval of every phase bisected."""
+    return [split_grid(lay.taus, np.arange(lay.N), 2) for lay in nlp.layouts]
+
+
+def resolve_on(nlp: MultipleShooting, result: OcpResult, grids: list[np.ndarray],
+               build: Build, resolve: Resolve) -> tuple[MultipleShooting, OcpResult]:
+    """``result`` (a solution of ``nlp``) carried onto ``grids`` (per phase, the node
+    times in normalized time; each interval's steps carried over) and solved there warm:
+    one round of :func:`refine`, with its callbacks."""
+    steps = tuple(None if lay.steps is None else
+                  tuple(int(n) for n in refined_steps(lay.taus, lay.steps, g))
+                  for lay, g in zip(nlp.layouts, grids, strict=True))
+    new = build(grids, steps)
+    return resolve(new, onto_grid(nlp, result.solution, new))
 
 
 def _finite(x: float) -> float | None:
@@ -451,5 +462,6 @@ def solve_refined(ocp: Ocp, guess: Guess, options: ShootingOptions | None = None
     return res, cert
 
 
-__all__ = ["Discretization", "DiscretizationWarning", "RefinementOptions", "converged",
-           "error_estimate", "refine", "sequence", "settled", "solve_refined", "with_steps"]
+__all__ = ["Discretization", "DiscretizationWarning", "RefinementOptions", "bisected",
+           "converged", "error_estimate", "refine", "resolve_on", "sequence", "settled",
+           "solve_refined", "with_steps"]
