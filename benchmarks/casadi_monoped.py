@@ -6,7 +6,7 @@ table gives M as its Hessian in qd, h follows from the Lagrangian as
 chain rule, plus gravity), and the stance, impact and cost expressions are written as
 the specification states them. CasADi's algorithmic differentiation then gives every
 derivative. The fixed Table I numbers come from `monoped.parameters.FixedParameters`, so
-the two implementations share data, not equations; `tests/test_casadi_peer.py` checks
+the two implementations share data, not equations; `tests/project/test_casadi_peer.py` checks
 that they agree to rounding.
 
     model = CasadiMonoped("PEA", "SEA")

@@ -11,7 +11,7 @@ use that structure too (one elimination of (x, y) and a 2 x 2 system, in scalars
 Jacobian columns in one loop, so no code generator or dual-number type is needed
 (sympy is not a dependency, and forward-mode duals in numba would need a second compiled
 copy of every kernel). Every block is checked against central finite differences and M, h
-against a second, independent Lagrangian derivation in `tests/test_model_*.py`.
+against a second, independent Lagrangian derivation in `tests/monoped/test_model_*.py`.
 
 All kernels are `@njit(cache=True)` (with numpy's error model: a division by zero gives
 inf or nan and never raises; the dynamics kernels also without numba's refcounting

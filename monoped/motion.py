@@ -39,7 +39,7 @@ from shooting.result import Result
 
 # RK8 steps per control interval of the re-simulation: on results/paper's PEA/PEA optimum
 # at 1.025 the nodes agree with 64 steps' to 1e-14 and the stride closes its period to
-# 1e-13 (tests/test_motion.py); 10 ms a stride once compiled
+# 1e-13 (tests/monoped/test_motion.py); 10 ms a stride once compiled
 RESIMULATION_STEPS = 16
 
 

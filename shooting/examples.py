@@ -175,7 +175,7 @@ def chain_rhs(t, x, u, p, data, out, jac, want_jac):  # noqa: ANN001, ANN201
 
 
 # --------------------------------------------------------------------------------------
-# Lagrange integrands, guards and jumps of the known-optimum OCPs (tests/test_ocp_*.py)
+# Lagrange integrands, guards and jumps of the known-optimum OCPs (tests/shooting/test_ocp_*.py)
 
 
 @njit(cache=True)

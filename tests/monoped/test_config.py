@@ -19,7 +19,7 @@ from monoped.config import (
     load_config,
 )
 
-CONFIGS = Path(__file__).resolve().parents[1] / "configs"
+CONFIGS = Path(__file__).resolve().parents[2] / "configs"
 
 
 def test_default_yaml_states_exactly_the_schema_defaults():

@@ -14,7 +14,7 @@ import pytest
 from shooting import _numba_compat as compat
 from shooting.contract import KERNEL_TYPE
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_another_numba_version_is_refused_with_what_to_install(monkeypatch):

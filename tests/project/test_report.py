@@ -6,7 +6,7 @@ the stored records generate (so it is never edited by hand or left stale)."""
 import importlib.util
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 spec = importlib.util.spec_from_file_location("report", ROOT / "benchmarks" / "report.py")
 report = importlib.util.module_from_spec(spec)
 spec.loader.exec_module(report)

@@ -1,5 +1,5 @@
 """Grid refinement and its error estimate (shooting.refinement) on problems whose
-continuous-time optimum is known (tests/problems.py and the bang-bang minimum time of
+continuous-time optimum is known (tests/helpers/problems.py and the bang-bang minimum time of
 test_regrid): the estimate of every accepted round bounds the true error, adaptive
 refinement reaches 1e-4 in fewer intervals than a uniform grid, and an unrefined solve
 says when its grid is too coarse.

@@ -1,6 +1,6 @@
 """Sensitivities of a solved stride's optimal COT (monoped.sensitivity) against central
 differences of re-solves, on the CI slice of the default problem (4/6/4 intervals, one
-start; tests/test_stride_solve.py): dCOT*/dv (the velocity sets the periodicity shift
+start; tests/monoped/test_stride_solve.py): dCOT*/dv (the velocity sets the periodicity shift
 and the COT's 1 / v) and dCOT*/dm3 (a Table I mass, in the dynamics), each re-solve warm
 from the optimum on its discretization. Slow: the homotopy to the optimum alone takes
 about a minute.

@@ -10,7 +10,7 @@ from pathlib import Path
 from monoped import studyfolder
 from monoped.studyfolder import PointFolder, StudyFolder
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 OWNER = ROOT / "monoped" / "studyfolder.py"
 # every file a study or a run writes (the owner's constants must name these and no more)
 FILE_NAMES = {"result.json", "motion.json", "attempts.json", "trajectory.npz", "index.csv",

@@ -1,10 +1,10 @@
 """A census of faults through the `monoped-opt` command line (issue 33): tracebacks, mixed
 folders and lost optima, counted.
 
-    python tests/fault_census.py [--quick] [--family NAME ...] [--kills N]
+    python tests/helpers/fault_census.py [--quick] [--family NAME ...] [--kills N]
 
 Each probe runs the command in a subprocess (with the solver replaced by a stand-in
-where it would take minutes: tests/faultshim.py) and checks what it left:
+where it would take minutes: tests/helpers/faultshim.py) and checks what it left:
 
 * ``run-signals``, ``study-signals``: SIGTERM, SIGINT or SIGKILL right after each write
   into the output folder, in turn (every write; ``--quick``: a slice). After a SIGTERM or
@@ -52,14 +52,14 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-SHIM = [sys.executable, str(ROOT / "tests" / "faultshim.py")]
+ROOT = Path(__file__).resolve().parents[2]
+SHIM = [sys.executable, str(ROOT / "tests" / "helpers" / "faultshim.py")]
 SCRIPT = Path(sys.executable).with_name("monoped-opt")
 CLI = [str(SCRIPT)] if SCRIPT.exists() else [sys.executable, "-m", "monoped.cli"]
 DEFAULT = str(ROOT / "configs" / "default.yaml")
 STATUS = {signal.SIGTERM: 143, signal.SIGINT: 130, signal.SIGKILL: -9}
 STAGED = (".new", ".tmp", ".monoped-opt.commit")
-# the TINY run of tests/test_cli_faults.py: a real solve that starts at once
+# the TINY run of tests/monoped/test_cli_faults.py: a real solve that starts at once
 TINY = ["--set", "solver.starts=[{flight_time: 0.6}]",
         "--set", "problem.intervals={descent: 2, stance: 2, ascent: 2}",
         "--set", "certificate.refinements=0"]
@@ -108,7 +108,7 @@ class Outcome:
 def shim(args: list[str], cwd: Path, watch: Path | None = None, fault: str | None = None,
          env: dict[str, str] | None = None, timeout: float = 300
          ) -> subprocess.CompletedProcess:
-    """monoped-opt ``args`` with the stand-in solver (tests/faultshim.py)."""
+    """monoped-opt ``args`` with the stand-in solver (tests/helpers/faultshim.py)."""
     e = {**os.environ, "FAULT_STAND_IN": "1", **(env or {})}
     if watch is not None:
         e["FAULT_WATCH"] = str(watch)

@@ -113,8 +113,9 @@ def test_cached_functions_carry_the_digest_of_their_package_and_its_imports():
     assert jitcache.digest_for(ROOT / "shooting" / "_rk.py") == d_shooting
     assert jitcache.digest_for(ROOT / "monoped" / "model.py") == d_monoped
     # a test helper calling monoped kernels depends on monoped (and so on shooting)
-    assert jitcache.digest_for(ROOT / "tests" / "test_stride.py") == d_monoped
-    assert jitcache.digest_for(ROOT / "tests" / "test_shooting_hybrid.py") == d_shooting
+    assert jitcache.digest_for(ROOT / "tests" / "monoped" / "test_stride.py") == d_monoped
+    hybrid_tests = ROOT / "tests" / "shooting" / "test_shooting_hybrid.py"
+    assert jitcache.digest_for(hybrid_tests) == d_shooting
     assert jitcache.digest_for(sys.modules["numba"].__file__) is None
     from shooting import _core
     for dispatcher, digest in ((_core.integrate_core, d_shooting), (kn.flight_rhs, d_monoped),

@@ -25,7 +25,7 @@ from monoped.config import PHASES, load_config
 from monoped.model import Monoped
 from shooting.guess import Guess
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 SCRIPT = Path(sys.executable).with_name("monoped-opt")
 COMMAND = [str(SCRIPT)] if SCRIPT.exists() else [sys.executable, "-m", "monoped.cli"]
 DEFAULT = str(ROOT / "configs" / "default.yaml")
@@ -412,7 +412,7 @@ def test_an_interrupted_run_exits_promptly_and_leaves_the_folder_as_it_was(tmp_p
 def test_an_interrupt_during_ipopt_stops_it_and_raises_interrupted():
     """SIGINT inside Ipopt's iterations (here sent from its own callback): the solve ends
     at once with `Interrupted`, not a KeyboardInterrupt traceback through the callback."""
-    from test_stride_ocp import stride_point
+    from stride_points import stride_point
 
     from monoped import signals
     from shooting.solve import SolverOptions, solve

@@ -7,7 +7,7 @@ quadrature, constrained stance) and for every scheme, with per-interval step cou
 
 import numpy as np
 import pytest
-from test_stride_ocp import stride_point
+from stride_points import stride_point
 
 from shooting.integrate import integrate_intervals, interval_gradients
 

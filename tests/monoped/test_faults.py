@@ -1,8 +1,8 @@
-"""The fault census (tests/fault_census.py, issue 33) in the suite: a slice of each family
+"""The fault census (tests/helpers/fault_census.py, issue 33) in the suite: a slice of each family
 by default, every probe with ``-m slow``.
 
 Each family runs the command line in subprocesses (the solver a stand-in where a solve
-would take minutes, tests/faultshim.py) and counts what went wrong: tracebacks, folders
+would take minutes, tests/helpers/faultshim.py) and counts what went wrong: tracebacks, folders
 holding files of two result sets, optima lost, exit statuses other than the expected
 one, folders touched that must not be, other faults (an interrupt's line that is not
 the truth about the folder, a damage not named). Every count must be zero.

@@ -12,7 +12,7 @@
 
 import numpy as np
 from finite_differences import central_fd
-from test_stride_ocp import SMALL, stride_point
+from stride_points import SMALL, stride_point
 
 from monoped import Monoped
 from monoped.ocp import StrideSpec, stride_ocp

@@ -19,7 +19,7 @@ from monoped import config as cfg
 from monoped.cli import _parser
 from monoped.parameters import FIXED_PARAMETER_NAMES, FREE_PARAMETER_NAMES
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 README = ROOT / "README.md"
 TEXT = README.read_text()
 SECTIONS = ("model", "problem", "solver", "certificate", "study", "output")

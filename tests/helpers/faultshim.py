@@ -1,6 +1,7 @@
-"""``monoped-opt`` with faults injected, for tests/fault_census.py and tests/test_faults.py.
+"""``monoped-opt`` with faults injected, for tests/helpers/fault_census.py and
+tests/monoped/test_faults.py.
 
-    python tests/faultshim.py ARGS...            (the arguments of monoped-opt)
+    python tests/helpers/faultshim.py ARGS...            (the arguments of monoped-opt)
 
 Environment:
 
@@ -39,7 +40,7 @@ from types import SimpleNamespace  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 MAIN = os.getpid()
 WATCH = os.environ.get("FAULT_WATCH")
 WATCH = os.path.abspath(WATCH) if WATCH else None

@@ -29,7 +29,7 @@ RTOL_JAC = 1e-12  # Jacobians: AD against hand derivation (seen: <= 1.3e-14)
 def _load(name):
     """A module of benchmarks/ (scripts, not a package) by file, registered by name."""
     if name not in sys.modules:
-        path = pathlib.Path(__file__).resolve().parents[1] / "benchmarks" / f"{name}.py"
+        path = pathlib.Path(__file__).resolve().parents[2] / "benchmarks" / f"{name}.py"
         spec = importlib.util.spec_from_file_location(name, path)
         module = importlib.util.module_from_spec(spec)
         sys.modules[name] = module

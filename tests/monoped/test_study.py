@@ -27,7 +27,7 @@ import yaml
 from monoped.config import config_from_dict, config_to_dict
 from monoped.continuation import origin_label
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 SCRIPT = Path(sys.executable).with_name("monoped-opt")
 
 

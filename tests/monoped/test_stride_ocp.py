@@ -15,32 +15,13 @@
 import numpy as np
 import pytest
 from finite_differences import central_fd
+from stride_points import SMALL, stride_point
 
 from monoped import Monoped
 from monoped import kernels as kn
 from monoped.guess import HopGuess, hop_guess
-from monoped.ocp import StrideSpec, stride_ocp
+from monoped.ocp import StrideSpec
 from shooting.hessian import BlockHessian
-from shooting.transcription import MultipleShooting, ShootingOptions
-
-SMALL = (3, 4, 3)
-
-
-def stride_point(hip, leg, friction=0.0, seed=0, n_steps=3, path_samples=None,
-                 path_stride=None):
-    model = Monoped(hip, leg)
-    spec = StrideSpec(velocity=0.8, intervals=SMALL, smoothing=0.05, friction=friction,
-                      objective="positive_electrical_work")
-    nlp = MultipleShooting(stride_ocp(model, spec),
-                           ShootingOptions("rk4", n_steps, path_samples=path_samples,
-                                           path_stride=path_stride))
-    guess = hop_guess(model, 0.8, SMALL, HopGuess(flight_time=0.5, k_alpha=3.0))
-    rng = np.random.default_rng(seed)
-    w = nlp.pack(guess)
-    w += 1e-3 * rng.normal(size=w.size) / nlp.x_scaling   # off the guess's symmetries
-    w[nlp.pcols] = np.maximum(w[nlp.pcols], 0.05)
-    w[nlp.pcols[[4, 5]]] = 0.01 * (model.hip == "PEA"), 0.02 * (model.leg == "PEA")
-    return model, nlp, w
 
 
 @pytest.mark.parametrize(("hip", "leg", "friction"), [("PEA", "SEA", 0.0), ("SEA", "PEA", 0.8)])

@@ -22,12 +22,12 @@ from monoped.solve import build_model, solve_stride
 from monoped.warmstart import load_warm_start, refined_once, warm_start_for
 from shooting.guess import Guess, resample
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 PAPER = ROOT / "results" / "paper"
 # results/paper's PEA/PEA optimum at v = 1.025 on the starting grid 8/12/8 as the study of
 # 2026-12-17 committed it (the tests below need a motion on a known uniform grid; the
 # committed study's own motions are on their refined grids)
-POINT = ROOT / "tests" / "data" / "pea_pea_v1.025_8-12-8"
+POINT = ROOT / "tests" / "monoped" / "data" / "pea_pea_v1.025_8-12-8"
 REFINED = PAPER / "pea_pea_positive_motor_work" / "v1.025"     # the example
 CONFIG = ROOT / "configs" / "pea_pea_positive_motor_work.yaml"
 SCRIPT = Path(sys.executable).with_name("monoped-opt")

@@ -27,7 +27,7 @@ from monoped.stride_plots import (  # noqa: E402
     trajectory_figure,
 )
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 SCRIPT = Path(sys.executable).with_name("monoped-opt")
 COMMAND = [str(SCRIPT)] if SCRIPT.exists() else [sys.executable, "-m", "monoped.cli"]
 VARIANT = ROOT / "results" / "paper-zeta_alpha0"        # a variant: zeta_alpha = 0
