@@ -244,11 +244,11 @@ def refine(nlp: MultipleShooting, result: OcpResult, build: Build, resolve: Reso
     reason = "no refinement asked"
     uniform = opt.tolerance is None
     restarts: list[str] = []
-    confirming = False           # the round to come is the stop's confirming bisection
     confirmation = None
     bar = math.nan               # a confirmed stop's error: the estimate or the bisection's gain
     for _ in range(opt.max_rounds if not uniform else 1):
         err = error_estimate(values, opt.ratio, opt.floor, opt.resolution)
+        confirming = False       # this round is the stop's confirming bisection
         if not uniform and err <= opt.tolerance and settled(values, opt.ratio):
             reason = f"the estimated error {err:.2g} is within the tolerance {opt.tolerance:g}"
             if not opt.confirm:
@@ -264,12 +264,11 @@ def refine(nlp: MultipleShooting, result: OcpResult, build: Build, resolve: Reso
             grids = bisected(cur_nlp)
             split = sum(lay.N for lay in cur_nlp.layouts)
             reasons = {"confirm": 1} if confirming else {"uniform": 1}
-            confirming = False
         else:
             grids, split, reasons = marked.grids, marked.n_split, marked.reasons
         if opt.max_intervals is not None and \
                 sum(g.shape[0] - 1 for g in grids) > opt.max_intervals:
-            if "confirm" in reasons:
+            if confirming:
                 confirmation = "beyond max_intervals"
                 reason += (f", not confirmed: the bisected grid would exceed max_intervals "
                            f"= {opt.max_intervals}")
@@ -306,7 +305,7 @@ def refine(nlp: MultipleShooting, result: OcpResult, build: Build, resolve: Reso
             values, history = [], []
         rec["accepted"] = True
         kept = (new_nlp, new_res, new_cert)
-        if "confirm" in reasons and not rec.get("restart"):
+        if confirming and not rec.get("restart"):
             # the bisected grid may gain what the marking's rounds never looked for: the
             # stop's error is the larger of the estimate and that gain (the kept optimum is
             # the bisected grid's, between the stopped one and the limit)
