@@ -346,12 +346,12 @@ def _continue(cfg: Config, donor: dict[str, Any], v: float, origin: Mapping[str,
 
 
 def _fitted(doc: dict[str, Any], cfg: Config, origin: Mapping[str, Any],
-            log: list[_Outcome]) -> dict[str, Any] | None:
+            log: list[_Outcome], own_grid: bool = False) -> dict[str, Any] | None:
     """A start document fitted to the point's config (`monoped.warmstart.warm_start_for`:
     a committed motion's nodes re-simulated, a solution with other interval counts, of
-    another study, interpolated onto this grid); None, with the attempt recorded as
-    failed, where it does not fit. A solution with this grid's interval counts (this
-    study's own) is handed on as it is."""
+    another study, interpolated onto this grid; with ``own_grid`` a motion stays on its
+    own grid); None, with the attempt recorded as failed, where it does not fit. A
+    solution with this grid's interval counts (this study's own) is handed on as it is."""
     from monoped.config import ConfigError
     from monoped.motion import is_motion
     from monoped.warmstart import warm_start_for
@@ -359,10 +359,10 @@ def _fitted(doc: dict[str, Any], cfg: Config, origin: Mapping[str, Any],
     iv = cfg.problem.intervals
     phases = (doc.get("solution") or {}).get("phases") or {}
     counts = tuple(len((phases.get(ph) or {}).get("states") or ()) - 1 for ph in PHASE_NAMES)
-    if not is_motion(doc) and counts == (iv.descent, iv.stance, iv.ascent):
+    if not is_motion(doc) and (own_grid or counts == (iv.descent, iv.stance, iv.ascent)):
         return doc
     try:
-        return warm_start_for(doc, cfg, lambda message: None)
+        return warm_start_for(doc, cfg, lambda message: None, own_grid=own_grid)
     except ConfigError as err:
         log.append(_Outcome({"label": origin_label(origin), "origin": dict(origin),
                              "status": "error", "certified": False,
@@ -396,14 +396,17 @@ def solve_task(task: dict[str, Any]) -> dict[str, Any]:
     log: list[_Outcome] = []
     finals: list[_Outcome] = []
     if task.get("refine") is not None:
-        # the point's certified optimum on the starting grid, its grid refined (a warm
-        # re-solve on its own grid first: a few iterations)
-        start = warm_document(task["refine"])
-        # a refined optimum refined again goes on with its sequence
-        start["discretization"] = task["refine"].get("discretization")
-        finals.append(_attempt(cfg, start, task.get("refine_origin", {"kind": "refine"}),
-                               None))
-        log.append(finals[-1])
+        # the point's certified optimum, its grid refined (a warm re-solve on its own grid
+        # first: a few iterations); a committed motion.json (a clean checkout's) is
+        # re-simulated on its own grid, primal only
+        origin = task.get("refine_origin", {"kind": "refine"})
+        start = _fitted(task["refine"], cfg, origin, log, own_grid=True)
+        if start is not None:
+            start = warm_document(start)
+            # a refined optimum refined again goes on with its sequence
+            start["discretization"] = task["refine"].get("discretization")
+            finals.append(_attempt(cfg, start, origin, None))
+            log.append(finals[-1])
     if task.get("committed"):
         origin, doc = task["committed"]
         start = _fitted(doc, cfg, origin, log)

@@ -37,8 +37,11 @@ small ``motion.json`` (the optimal motion and morphology, for re-simulation with
 model), written as one set the moment it is known; one row is appended to
 ``index.csv``. A killed study loses at most the solves in flight: the same command
 resumes (points with a ``result.json`` are not solved again). Only the motion.json
-files are committed: a point that has one but no result.json (a clean clone) is first
-started from it (its nodes re-simulated, onto this config's grid and model,
+and attempts.json files are committed. A point that has a motion.json but no result.json
+(a clean clone) is, when its grid was refined, its committed optimum: a resume solves it
+no more on the starting grid and goes on with its refinement from it on its own grid
+where that is not converged (:func:`committed_optimum`); an unrefined one is first
+started from (its nodes re-simulated, onto this config's grid and model,
 `monoped.warmstart`), then from the sweep's starts; ``study.basin_from`` reads another
 study's result.json or, without it, its motion.json. ``index.csv`` is
 rewritten at the end with one row per problem, ``summary.json`` and ``timing.json`` (the
@@ -264,6 +267,25 @@ def _converged(doc: dict[str, Any], tolerance: float, confirm: bool) -> bool:
         grid_converged(doc.get("discretization"), tolerance, confirm=confirm)
 
 
+def committed_optimum(folder: Path, config: Config) -> dict[str, Any] | None:
+    """The point's committed motion.json as its optimum, where it has no result.json (a
+    clean checkout's study folder), its grid refined and the study refining grids: the
+    motion was committed certified, on the grid its record ends on, so the sweeps and
+    basin passes take it as solved and the refinement goes on from it on its own grid
+    (a re-solve there and, if the stop is not confirmed, the confirmation), instead of
+    solving it again on the starting grid and refining all over. None otherwise (an
+    unrefined motion is a start of the point's solve: :meth:`StudyRun._committed`)."""
+    if config.problem.discretization.tolerance is None:
+        return None
+    motion = load_motion(folder)
+    return None if motion is None or not _refined(motion) else _as_optimum(motion)
+
+
+def _as_optimum(motion: dict[str, Any]) -> dict[str, Any]:
+    """A committed motion.json as the point's optimum (it was committed certified)."""
+    return {**motion, "certified": True, "success": True, "status": "committed"}
+
+
 def committed_origin(doc: dict[str, Any]) -> dict[str, Any]:
     """A start from a point's own committed motion.json ``doc`` (with its COT: a motion
     committed since is a new start)."""
@@ -311,7 +333,7 @@ class StudyRun:
         self.everywhere = True
         self.t0 = time.perf_counter()
         for p in self.points:        # sound, or set aside (and solved again), before all
-            self.docs[p] = open_point(point_dir(out, *p), p, say)
+            self.docs[p] = self._open(p)
         # points solved, with a result or having failed every start (no result.json)
         self.settled = {p for p in self.points if self._doc(p) is not None or any(
             at.get("status") != "not attempted" for at in _attempts(point_dir(out, *p)))}
@@ -329,9 +351,16 @@ class StudyRun:
                     "of launches starts again)")
 
     # -- state ------------------------------------------------------------------------
+    def _open(self, p: Point) -> dict[str, Any] | None:
+        """The point's result.json, else its committed optimum (:func:`committed_optimum`:
+        a clean checkout's refined motion.json), else None (to be solved)."""
+        folder = point_dir(self.out, *p)
+        doc = open_point(folder, p, self.say)
+        return doc if doc is not None else committed_optimum(folder, self.config)
+
     def _doc(self, p: Point) -> dict[str, Any] | None:
         if p not in self.docs:
-            self.docs[p] = open_point(point_dir(self.out, *p), p, self.say)
+            self.docs[p] = self._open(p)
         return self.docs[p]
 
     def _certified(self, p: Point) -> dict[str, Any] | None:
@@ -1066,11 +1095,12 @@ def index_text(out: Path, todo: Iterable[tuple[str, str, list[float]]],
     points = [(c, k, v) for c, k, vs in todo for v in vs]
     listed = set(points)
     try:
-        named = [(r["configuration"], r["cost"], float(r["velocity"]))
-                 for r in read_index(out)]
+        before = {(r["configuration"], r["cost"], float(r["velocity"])): r
+                  for r in read_index(out)}
     except ConfigError as err:
         (say or (lambda m: None))(f"{err}; rebuilt from the point folders")
-        named = []
+        before = {}
+    named = list(before)
     points += sorted({key for key in named + _point_folders(out) if key not in listed})
     rows = []
     for c, k, v in points:
@@ -1078,6 +1108,15 @@ def index_text(out: Path, todo: Iterable[tuple[str, str, list[float]]],
             doc = load_result(point_dir(out, c, k, v), (c, k, v))
         except ConfigError:
             doc = None          # a launch sets it aside; until then the point has none
+        motion = load_motion(point_dir(out, c, k, v)) if doc is None else None
+        if motion is not None:
+            # a committed optimum without its result.json (a clean checkout's): its row
+            # as the index had it (all columns), else what its motion.json holds
+            row = before.get((c, k, v)) or {}
+            rows.append(row if row.get("certified") == "1" and
+                        _same_cot(row.get("cot"), motion["cot"]) else index_row(
+                            _as_optimum(motion)))
+            continue
         if doc is None:
             tried = _attempts(point_dir(out, c, k, v))
             row = {"configuration": c, "cost": k, "velocity": v, "status": "not solved",
@@ -1090,6 +1129,14 @@ def index_text(out: Path, todo: Iterable[tuple[str, str, list[float]]],
         rows.append(row)
     text = ",".join(INDEX_FIELDS) + "\n" + "".join(_csv_line(r) for r in rows)
     return text, [{k: str(v) for k, v in r.items()} for r in rows]
+
+
+def _same_cot(text: str | None, cot: float) -> bool:
+    """Is the index's COT ``text`` the motion's ``cot`` (as the index writes it)?"""
+    try:
+        return text is not None and float(text) == float(cot)
+    except ValueError:
+        return False
 
 
 def read_index(out: Path) -> list[dict[str, str]]:

@@ -160,13 +160,17 @@ def _grid_text(guess: Guess) -> str:
         ("" if guess.grids is None else " (non-uniform)")
 
 
-def warm_start_for(doc: dict[str, Any], config: Config, log: Log) -> dict[str, Any]:
+def warm_start_for(doc: dict[str, Any], config: Config, log: Log,
+                   own_grid: bool = False) -> dict[str, Any]:
     """``doc`` (a result.json or motion.json document) checked against ``config`` and
     put on the config's grid (each step said through ``log``); raises a `ConfigError`
     when it does not fit (module docstring). A result on the config's grid is taken as
     it is (primal and dual); a motion, or a result on another grid, has its motion
     re-simulated at the config's nodes with the config's model (a result without its
-    motion, an older file, is interpolated instead)."""
+    motion, an older file, is interpolated instead). ``own_grid``: the start stays on
+    its own grid (a refined optimum's, uniform or not) with its step counts and samples,
+    its motion re-simulated at its own nodes (a study resuming the refinement of a
+    committed motion.json: a grid refined to convergence is not thrown away)."""
     import numpy as np
 
     from monoped.motion import motion_solution
@@ -185,7 +189,9 @@ def warm_start_for(doc: dict[str, Any], config: Config, log: Log) -> dict[str, A
     motion = _is_motion(doc)
     model = build_model(config) if motion or all(k in doc for k in MOTION_PARTS) else None
     old = motion_solution(doc, model, name) if motion else _guess(doc, name)
-    here = on_grid(old, grid)
+    if own_grid:
+        grid, shown = old.intervals, _grid_text(old)
+    here = own_grid or on_grid(old, grid)
     if motion or not here:
         if here:
             mine = old
@@ -197,8 +203,9 @@ def warm_start_for(doc: dict[str, Any], config: Config, log: Log) -> dict[str, A
         dropped = "" if old.multipliers is None else "; its multipliers dropped"
         how = "re-simulated with this config's model at the nodes of" if model is not None \
             else "interpolated in normalized time per phase onto"
-        log(f"warm start: {name} (on the grid {_grid_text(old)}): its motion {how} the "
-            f"config's grid {shown}, primal only{dropped}")
+        onto = "its own grid" if own_grid else "the config's grid"
+        log(f"warm start: {name} (on the grid {_grid_text(old)}): its motion {how} {onto} "
+            f"{shown}, primal only{dropped}")
         if old.intervals != grid:
             for key in OTHER_NLP:                       # those of the other grid's NLP
                 doc.pop(key, None)

@@ -54,9 +54,9 @@ def fake_result(root, configuration, cost, v, certified, cot=None, costs=None,
     return folder
 
 
-def committed_motion(root, configuration, cost, v, cot, basin):
+def committed_motion(root, configuration, cost, v, cot, basin, discretization=None):
     """A committed motion.json alone in a point folder (a clean clone's); ``basin``: what
-    the stand-in reads of it."""
+    the stand-in reads of it; ``discretization``: its grid refinement's record."""
     from monoped.study import point_dir
 
     folder = point_dir(root, configuration, cost, v)
@@ -69,7 +69,10 @@ def committed_motion(root, configuration, cost, v, cot, basin):
         "controls": {ph: {"times": [0.0, 0.3], "values": [[0.0, 0.0], [0.0, 0.0]]}
                      for ph in phases},
         "parameters": {}, "phase_durations": dict.fromkeys(phases, 0.3), "cot": cot,
-        "sensitivities": None, "basin": basin}))
+        "sensitivities": None, "basin": basin,
+        **({} if discretization is None else {
+            "discretization": discretization, "discretization_error": discretization["error"],
+            "intervals": {"descent": 24, "stance": 36, "ascent": 24}})}))
     return folder
 
 
@@ -222,7 +225,8 @@ def stand_in(outcome, calls):
             doc = {"configuration": {"hip": hip, "leg": leg}, "cost": task["cost"],
                    "velocity": v, "certified": True, "cot": 0.99 * task["refine"]["cot"],
                    "status": "Solve_Succeeded", "success": True, "start": "refine",
-                   "solution": task["refine"]["solution"], "discretization_error": 1e-4,
+                   "solution": task["refine"].get("solution") or
+                   {"basin": task["refine"].get("basin")}, "discretization_error": 1e-4,
                    "discretization": {"rounds": [{"value": task["refine"]["cot"],
                                                   "accepted": True}],
                                       "error": 1e-4, "converged": True,
@@ -529,6 +533,56 @@ def test_a_clean_clones_study_starts_each_point_from_its_committed_motion(tmp_pa
     assert summary["certified"] == 4
     again, _ = run_stand_in(tmp_path, monkeypatch, outcome, study)
     assert again == []
+
+
+def test_a_clean_clones_refined_study_resumes_its_refinement_not_its_sweeps(tmp_path,
+                                                                            monkeypatch):
+    """A clean clone's folder of refined motion.json files (grids converged, one stop not
+    confirmed) resumed with ``study.refine_unconverged``: the committed optima are the
+    points' optima (no re-solve on the starting grid, no basin start), a point without
+    one is solved from its neighbour's motion, and only the unconfirmed point is refined
+    again, from its own motion with its record handed on; a second launch does nothing."""
+    import monoped.study as st
+    from monoped.motion import is_motion
+
+    def record(v, confirmed):
+        # the rounds' first value is the coarse COT a warm start's origin names
+        return {"rounds": [{"value": v, "accepted": True}], "error": 1e-4,
+                "converged": True, "reason": "", "kept": 0,
+                "confirmation": "bisected grid" if confirmed else None}
+
+    for v in (0.1, 0.2):
+        committed_motion(tmp_path, "PEA/SEA", "positive_motor_work", v, v, "low",
+                         record(v, confirmed=v == 0.1))
+    refined = []
+    real = stand_in(lambda v, label, donor: (True, v, basin_of(donor) if donor else "high"),
+                    calls := [])
+
+    def spy(task):
+        if task.get("refine") is not None:
+            refined.append((task["velocity"], is_motion(task["refine"]),
+                            task["refine"].get("discretization")))
+        return real(task)
+
+    monkeypatch.setattr(st, "solve_task", spy)
+    monkeypatch.setattr(st, "warm_up", lambda config: 0.0)
+    cfg = config_from_dict({"study": {"configurations": ["PEA/SEA"],
+                                      "costs": ["positive_motor_work"],
+                                      "velocities": [0.1, 0.2, 0.3], "start_velocity": 0.2,
+                                      "refine_unconverged": True, "output": str(tmp_path)},
+                            "problem": {"discretization": {"tolerance": 1e-3,
+                                                           "confirm": True}}})
+    st.run_study(cfg, executor=st.InlineExecutor())
+    assert [c for c in calls if c[2] != "refine"] == [
+        ("positive_motor_work", 0.3, "warm from v = 0.2 (COT 0.2)")], calls
+    assert refined[0] == (0.2, True, record(0.2, confirmed=False)) and \
+        [v for v, *_ in refined] == [0.2, 0.3]
+    rows = {float(r["velocity"]): r for r in csv.DictReader((tmp_path / "index.csv").open())}
+    assert rows[0.1]["intervals"] == "24/36/24" and float(rows[0.1]["cot"]) == 0.1
+    assert float(rows[0.2]["cot"]) == pytest.approx(0.198)
+    calls.clear()
+    st.run_study(cfg, executor=st.InlineExecutor())
+    assert calls == []
 
 
 def test_basin_passes_start_from_another_studys_committed_motion(tmp_path, monkeypatch):
