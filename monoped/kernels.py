@@ -15,7 +15,7 @@ against a second, independent Lagrangian derivation in `tests/monoped/test_model
 
 All kernels are `@njit(cache=True)` (with numpy's error model: a division by zero gives
 inf or nan and never raises; the dynamics kernels also without numba's refcounting
-runtime, see `flight_rhs`), take flat contiguous float64 arrays and fully overwrite
+runtime, `allocation_free`: see `flight_rhs`), take flat contiguous float64 arrays and fully overwrite
 outputs the caller preallocates (`jac` only when want_jac). One code path serves the four
 actuator configurations: the configuration is read from `data` (flags `D_SEA`), and
 nq = 5 + number of SEA joints.
@@ -63,6 +63,7 @@ import numpy as np
 from numba import njit
 
 from monoped import track_cache
+from shooting.contract import allocation_free
 
 track_cache()      # before the first cached function below
 
@@ -599,27 +600,27 @@ def _phase_rhs(x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray, nc
 
 
 # The two dynamics kernels are compiled without numba's reference-counting runtime
-# (`_nrt=False`, numba's flag; everything they call is compiled under it too): they
-# allocate nothing, and the atomic incref/decref pairs numba otherwise puts around every
+# (`shooting.contract.allocation_free`; everything they call is compiled under it too):
+# they allocate nothing, and the atomic incref/decref pairs numba otherwise puts around every
 # array argument and view (its pruning pass left ~10 pairs in these functions) cost
 # ~100 ns per call, as much as the model itself. An allocation added to this call tree
 # fails to compile ("NRT required but not enabled"). `_phase_rhs`, `_dynamics` and the
 # Jacobian helpers are inlined at numba IR level (inline="always"): no call boundaries.
-@njit(cache=True, error_model="numpy", _nrt=False)
+@allocation_free(error_model="numpy")
 def flight_rhs(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray,
                out: np.ndarray, jac: np.ndarray, want_jac: bool) -> None:
     """Flight: xdot = [qd, M^{-1}(tau - h)] (section 3)."""
     _phase_rhs(x, u, p, data, 0, out, jac, want_jac)
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@allocation_free(error_model="numpy")
 def stance_rhs(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray,
                out: np.ndarray, jac: np.ndarray, want_jac: bool) -> None:
     """Stance: xdot = [qd, qdd] of [[M, -J^T], [J, 0]] [qdd; lam] = [tau - h; -Jdot qd]."""
     _phase_rhs(x, u, p, data, 2, out, jac, want_jac)
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@allocation_free(error_model="numpy")
 def _stance_force(x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray,
                   dummy: np.ndarray) -> tuple[float, float]:
     """Stance contact force lam, value only: no buffer, no refcounts (see flight_rhs)."""
@@ -870,7 +871,7 @@ def _motor_terms(x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray, 
     return fi, F, w, F * w, cl * F * F, 2.0 * cl * F, 2.0 * ub / data[D_PMAX + j] * F * F
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@allocation_free(error_model="numpy")
 def motor_quad(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray,
                out: np.ndarray, jac: np.ndarray, want_jac: bool) -> None:
     """[P_alpha, P_l, e_alpha, e_l]: motor power P = F w (w: SEA motor velocity, PEA joint
@@ -936,7 +937,7 @@ def _costs(x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray, eps: f
             jac[row, 2 * nq + NU + P_UBAR + 1] = ce[r] * eul
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@allocation_free(error_model="numpy")
 def cost_quad(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray,
               out: np.ndarray, jac: np.ndarray, want_jac: bool) -> None:
     """[positive motor work, electrical losses, positive electrical work] rates, max(., 0)
@@ -944,21 +945,21 @@ def cost_quad(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.nd
     _costs(x, u, p, data, data[D_SMOOTH], -1, out, jac, want_jac)
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@allocation_free(error_model="numpy")
 def cost_exact_quad(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray,
                     out: np.ndarray, jac: np.ndarray, want_jac: bool) -> None:
     """The three cost rates with the exact max(., 0): what a reported COT integrates."""
     _costs(x, u, p, data, 0.0, -1, out, jac, want_jac)
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@allocation_free(error_model="numpy")
 def objective_quad(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray,
                    out: np.ndarray, jac: np.ndarray, want_jac: bool) -> None:
     """The selected cost rate data[D_COST] (0, 1, 2) of cost_quad."""
     _costs(x, u, p, data, data[D_SMOOTH], int(data[D_COST]), out, jac, want_jac)
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@allocation_free(error_model="numpy")
 def loss_quad(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray,
               out: np.ndarray, jac: np.ndarray, want_jac: bool) -> None:
     """Loss breakdown rates (section 4): damping power b w_rel^2 of hip and leg, negative
@@ -986,7 +987,7 @@ def loss_quad(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.nd
             jac[2 + j, 2 * nq + j] = -dneg * w
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@allocation_free(error_model="numpy")
 def effort_quad(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, data: np.ndarray,
                 out: np.ndarray, jac: np.ndarray, want_jac: bool) -> None:
     """Motor effort F_alpha^2 + F_l^2: the smooth stand-in cost of a homotopy's first

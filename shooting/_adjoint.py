@@ -25,6 +25,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, types
 
+from shooting._numba_compat import allocation_free
 from shooting._rk import control, stage_state, z_columns
 from shooting._types import IVEC, MAT, TEN3, VEC
 from shooting.contract import as_kernel
@@ -40,7 +41,7 @@ _SIG = types.void(
 )
 
 
-@njit(cache=True, _nrt=False, inline="always")
+@allocation_free(inline="always")
 def _pull(Jrow, w, si, nx, nu, npar, yb, g):
     """Adjoint of one kernel output at a stage, weighted by w: its x-derivative into the
     stage state's adjoint yb, its u-derivative through u(s_i) = (1 - s_i) u0 + s_i u1 and
@@ -57,7 +58,7 @@ def _pull(Jrow, w, si, nx, nu, npar, yb, g):
     return Jrow[jt] * w
 
 
-@njit(cache=True, _nrt=False)
+@allocation_free()
 def sweep(rhs, quad, A, B, C, grid, t0, h, xs, u0, u1, p, data, lam_x, w_q, inj, g,
            Y, Fs, Js, stored, Fb, xb, yb, u, fq, Jq):
     """One interval's backward sweep; the work arrays are written before they are read.

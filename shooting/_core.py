@@ -14,7 +14,7 @@ import numpy as np
 from numba import njit, types
 
 from shooting._locate import crossed, event_correction, locate_event
-from shooting._numba_compat import NumbaExperimentalFeatureWarning
+from shooting._numba_compat import NumbaExperimentalFeatureWarning, allocation_free
 from shooting._rk import control, error_norm, rk_quadrature, rk_sensitivity, rk_step
 from shooting._types import BOOL, F64, I64, IMAT, IVEC, KERNEL, MAT, TEN3, TEN4, VEC
 from shooting.contract import as_kernel
@@ -24,14 +24,15 @@ _EPS = float(np.finfo(float).eps)
 # First-class function types are flagged experimental; they are what makes the cache work.
 warnings.filterwarnings("ignore", category=NumbaExperimentalFeatureWarning)
 
-def _core_jit(sig, **flags):
-    """``@njit(sig, cache=True)``, compiled (or loaded) eagerly for that one signature.
+def _core_jit(sig, allocates=True):
+    """``@njit(sig, cache=True)``, compiled (or loaded) eagerly for that one signature;
+    ``allocates=False``: :func:`~shooting._numba_compat.allocation_free`.
 
     The cache is keyed on all of ``shooting``'s sources (:mod:`shooting.jitcache`): the core
     compiles in the code of ``_rk.py``, ``_locate.py`` and ``contract.py``.
     """
     def wrap(fn):
-        disp = njit(cache=True, **flags)(fn)
+        disp = (njit(cache=True) if allocates else allocation_free())(fn)
         disp.compile(sig.args)
         disp.disable_compile()
         return disp
@@ -40,7 +41,7 @@ def _core_jit(sig, **flags):
 
 
 @_core_jit(F64(KERNEL, F64, F64, VEC, VEC, VEC, VEC, VEC, VEC, VEC, VEC, VEC, MAT, F64, F64,
-               F64), _nrt=False)
+               F64), allocates=False)
 def _initial_step(rhs, t0, h, x, f0, u0, u1, p, data, xs, f1, u, jac, rtol, atol, err_exp):
     """First step in s by Hairer's rule (as scipy's ``select_initial_step``), at most 1."""
     nx = x.shape[0]
@@ -83,7 +84,7 @@ _CORE_SIG = types.void(
 )
 
 
-@njit(cache=True, _nrt=False)
+@allocation_free()
 def march(rhs, quad, guard, A, B, C, E, P, adaptive, grid, rtol, atol, first_step, err_exp,
            direction, terminal, t0, h, x0, u0, u1, p, data, want_sens, x_out, q_out, S_out,
            SQ_out, s_steps, x_steps, S_steps, ev, dte, stats,

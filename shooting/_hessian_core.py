@@ -29,6 +29,7 @@ import numpy as np
 from numba import njit, types
 
 from shooting._adjoint import sweep
+from shooting._numba_compat import allocation_free
 from shooting._rk import control, rk_step
 from shooting._types import I64, IVEC, MAT, TEN3, VEC
 from shooting.contract import as_kernel
@@ -46,7 +47,7 @@ _SIG = types.void(
 )
 
 
-@njit(cache=True, _nrt=False)
+@allocation_free()
 def _interval_copy(rhs, quad, ckern, cnout, A, B, C, grid, z, data, lam_x, w_q, samp_lo,
                    samp_hi, samp_step, samp_kern, samp_w, nx, nu, npar, g, xs, inj, F, J, Y,
                    Fb, xb, yb, u, fq, Jq, xn, f, kout, kjac):

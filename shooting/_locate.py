@@ -12,14 +12,14 @@ derivative the sensitivity twin provides exactly.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
+from shooting._numba_compat import allocation_free
 from shooting._rk import control, dense_eval, rk_step
 
 _EPS = np.finfo(float).eps
 
 
-@njit(cache=True, _nrt=False)
+@allocation_free()
 def crossed(g_a, g_b, direction):
     """True when g went from g_a to g_b through zero in the declared direction."""
     if direction <= 0 and g_a > 0.0 and g_b <= 0.0:
@@ -29,7 +29,7 @@ def crossed(g_a, g_b, direction):
     return False
 
 
-@njit(cache=True, _nrt=False)
+@allocation_free()
 def _g_at(mode, rhs, guard, A, B, C, P, t0, h, s, ds, x, u0, u1, p, data, F, F2, J2,
           xs, u, f, gout, gjac, arg):
     """g on the dense output at theta = arg (mode 0) or after a real step of length arg (1)."""
@@ -46,7 +46,7 @@ def _g_at(mode, rhs, guard, A, B, C, P, t0, h, s, ds, x, u0, u1, p, data, F, F2,
     return gout[0]
 
 
-@njit(cache=True, _nrt=False)
+@allocation_free()
 def _illinois(mode, a, b, fa, fb, tol, rhs, guard, A, B, C, P, t0, h, s, ds, x, u0, u1, p,
               data, F, F2, J2, xs, u, f, gout, gjac):
     """Root of g in [a, b] (fa, fb of opposite sign or zero) by the Illinois method."""
@@ -73,7 +73,7 @@ def _illinois(mode, a, b, fa, fb, tol, rhs, guard, A, B, C, P, t0, h, s, ds, x, 
     return c
 
 
-@njit(cache=True, _nrt=False)
+@allocation_free()
 def locate_event(rhs, guard, A, B, C, P, t0, h, s, ds, x, g_a, g_b, u0, u1, p, data, F, F2,
                  J2, xs, u, f, gout, gjac):
     """Length tau in (0, ds] of the truncated real step from (s, x) that ends on g = 0."""
@@ -97,7 +97,7 @@ def locate_event(rhs, guard, A, B, C, P, t0, h, s, ds, x, g_a, g_b, u0, u1, p, d
                      u1, p, data, F, F2, J2, xs, u, f, gout, gjac)
 
 
-@njit(cache=True, _nrt=False)
+@allocation_free()
 def event_correction(guard, t0, h, s_e, x_e, u0, u1, p, data, S, SQ, dte, u, gout, gjac):
     """Turn derivatives at a fixed step length into total derivatives along g = 0.
 

@@ -12,9 +12,9 @@ against numba 0.68 (:data:`SUPPORTED`):
   ``caching.CacheImpl._locator_classes``), ``config`` and ``AppDirs``;
 * ``_core.py``: ``NumbaExperimentalFeatureWarning`` (first-class functions are an
   experimental feature);
-* the jitted helpers of the core pass ``_nrt=False`` to ``njit`` (no reference-counted
-  runtime: they allocate nothing), an undocumented option; it stays in their decorators,
-  whose sources are left alone (an edit recompiles every cached function).
+* the jitted helpers of the core and a model's dynamics kernels are compiled without the
+  reference-counted runtime (``_nrt=False`` to ``njit``, an undocumented option: they
+  allocate nothing), all through one decorator, :func:`allocation_free`.
 
 Another numba version may change any of these, and fail deep inside a compilation with
 a message about LLVM types or missing attributes. So importing ``shooting`` with a numba
@@ -42,6 +42,16 @@ ENV_VARIABLE = "SHOOTING_NUMBA_UNCHECKED"
 FUNCTION_FIELDS = ("c_addr", "py_addr", "jit_addr")
 """The members of numba's first-class function struct, in order, that ``contract.py``
 writes by name."""
+
+
+def allocation_free(*signature: Any, **options: Any) -> Any:
+    """``numba.njit(*signature, cache=True, **options)`` for a kernel that allocates
+    nothing, compiled without numba's reference-counting runtime (``_nrt=False``;
+    everything it calls is compiled under it too). The atomic incref/decref pairs numba
+    otherwise puts around every array argument, view (``J[i]``) and kernel call took
+    ~30 % of a plain RK step (measured with perf). ``options``: njit's others
+    (``inline``, ``error_model``, ``nogil``)."""
+    return numba.njit(*signature, cache=True, _nrt=False, **options)
 
 
 def check_version(version: str | None = None) -> None:
@@ -100,6 +110,7 @@ def check_function_struct(function_type: Any, fields: tuple[str, ...] = FUNCTION
 
 
 __all__ = ["ENV_VARIABLE", "FUNCTION_FIELDS", "SUPPORTED", "AppDirs", "CacheLocator",
-           "CompileResultWAP", "NumbaExperimentalFeatureWarning", "caching", "cgutils",
+           "CompileResultWAP", "NumbaExperimentalFeatureWarning", "allocation_free",
+           "caching", "cgutils",
            "check_function_struct", "check_version", "config", "intrinsic",
            "locator_classes", "typeof_impl"]

@@ -14,24 +14,24 @@ with respect to the length of the current step, used only for the step that ends
 # ruff: noqa: ANN001, ANN201
 # (numba kernels: argument types come from the callers' eager signatures, not annotations)
 #
-# Everything here is compiled without numba's reference-counting runtime (``_nrt=False``):
-# nothing allocates, and the atomic incref/decref pairs numba otherwise puts around every
-# array view (``J[i]``) and kernel call took ~30 % of a plain step (measured with perf).
+# Everything here is compiled without numba's reference-counting runtime
+# (:func:`shooting._numba_compat.allocation_free`): nothing allocates.
 
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from shooting._numba_compat import allocation_free
 
 
-@njit(cache=True, _nrt=False, inline="always")
+@allocation_free(inline="always")
 def control(u0, u1, s, out):
     """u(s) = (1 - s) u0 + s u1, the interval's piece of the continuous piecewise-linear control."""
     for k in range(u0.shape[0]):
         out[k] = (1.0 - s) * u0[k] + s * u1[k]
 
 
-@njit(cache=True, _nrt=False)
+@allocation_free()
 def weighted_sum(w, F, n, out):
     """``out[k] = 0.0 + w[0] F[0, k] + ... + w[n - 1] F[n - 1, k]``, summed left to right.
 
@@ -90,7 +90,7 @@ def weighted_sum(w, F, n, out):
             out[k] = 0.0
 
 
-@njit(cache=True, _nrt=False)
+@allocation_free()
 def rk_step(rhs, A, B, C, t0, h, s, ds, x, u0, u1, p, data, F, J, x_new, u, f,
             want_jac):
     """One step from (s, x) of length ds; ``F[0]``/``J[0]`` must already hold f at (s, x).
@@ -119,7 +119,7 @@ def rk_step(rhs, A, B, C, t0, h, s, ds, x, u0, u1, p, data, F, J, x_new, u, f,
     rhs(t0 + h * s1, x_new, u, p, data, F[ns], J[ns], want_jac)
 
 
-@njit(cache=True, _nrt=False)
+@allocation_free()
 def stage_state(A, h, ds, x, F, i, out):
     """State at stage i of the step just taken (for quadratures and the sensitivity twin)."""
     weighted_sum(A[i], F, i, out)
@@ -128,7 +128,7 @@ def stage_state(A, h, ds, x, F, i, out):
         out[k] = x[k] + dsh * out[k]
 
 
-@njit(cache=True, _nrt=False)
+@allocation_free()
 def error_norm(E, F, h, ds, x, x_new, rtol, atol, w):
     """RMS of the embedded local error estimate, scaled as in scipy's solve_ivp (w: scratch)."""
     nx = x.shape[0]
@@ -142,7 +142,7 @@ def error_norm(E, F, h, ds, x, x_new, rtol, atol, w):
     return np.sqrt(acc / max(nx, 1))
 
 
-@njit(cache=True, _nrt=False)
+@allocation_free()
 def dense_eval(P, F, h, ds, x, theta, out):
     """Dense output of the step just taken at s + theta ds."""
     for k in range(x.shape[0]):
@@ -157,7 +157,7 @@ def dense_eval(P, F, h, ds, x, theta, out):
         out[k] = x[k] + ds * h * acc
 
 
-@njit(cache=True, _nrt=False, inline="always")
+@allocation_free(inline="always")
 def z_columns(nx, nu, npar):
     """Column offsets of z = [x0 | u0 | u1 | p | h | t0 | tau] (iu0, iu1, ip, ih, it0,
     itau) and of a kernel Jacobian [d/dx | d/du | d/dp | d/dt] (ju, jp, jt)."""
@@ -166,7 +166,7 @@ def z_columns(nx, nu, npar):
     return nx, nx + nu, ip, ih, ih + 1, ih + 2, nx, nx + nu, nx + nu + npar
 
 
-@njit(cache=True, _nrt=False)
+@allocation_free()
 def linearized_stage(Jm, fm, dX, out, h, si, ci, u0, u1, nx, nu, npar, with_tau):
     """Derivative of the scaled stage value h*g(t_i, X_i, u(s_i), p) in every column.
 
@@ -203,7 +203,7 @@ def linearized_stage(Jm, fm, dX, out, h, si, ci, u0, u1, nx, nu, npar, with_tau)
             out[r, itau] += h * ci * (acc + h * gt)
 
 
-@njit(cache=True, _nrt=False)
+@allocation_free()
 def accumulate_rows(scale, w, K, n, out):
     """``out += (scale w[j]) K[j]`` (K[j] flattened) for j < n, skipping zero coefficients.
 
@@ -254,7 +254,7 @@ def accumulate_rows(scale, w, K, n, out):
                 out[e] = out[e] + a0 * k0[e]
 
 
-@njit(cache=True, _nrt=False)
+@allocation_free()
 def rk_sensitivity(quad, A, B, C, t0, h, s, ds, x, u0, u1, p, data, F, J, S, SQ, dK, dX,
                    xs, u, fq, Jq, dKq, Q, with_tau):
     """Sensitivity twin of :func:`rk_step`: the exact derivative of the step just taken.
@@ -305,7 +305,7 @@ def rk_sensitivity(quad, A, B, C, t0, h, s, ds, x, u0, u1, p, data, F, J, S, SQ,
             S[k, itau] += h * acc
 
 
-@njit(cache=True, _nrt=False)
+@allocation_free()
 def rk_quadrature(quad, A, B, C, t0, h, s, ds, x, u0, u1, p, data, F, xs, u, fq, Jq, Q):
     """Quadratures alone on the stages of the step just taken (no sensitivities wanted)."""
     ns = B.shape[0]

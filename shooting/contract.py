@@ -21,6 +21,7 @@ from shooting._numba_compat import (
     intrinsic,
     typeof_impl,
 )
+from shooting._numba_compat import allocation_free as allocation_free  # a model's kernels'
 
 _vec = types.float64[::1]
 _mat = types.float64[:, ::1]

@@ -30,7 +30,7 @@ docs/performance.md):
 * The price is an indirect call per kernel evaluation (no inlining across the model/core
   boundary), small against a kernel's own cost.
 * The stepping loop and its helpers are compiled without numba's reference counting
-  (``_nrt=False``; only :func:`shooting._core.integrate_core` allocates the workspace):
+  (``allocation_free``; only :func:`shooting._core.integrate_core` allocates the workspace):
   the atomic incref/decref pairs around every array view and kernel call were a large
   share of a plain step.
 * Everything that depends only on the configuration (schemes, grids, kernel addresses,
