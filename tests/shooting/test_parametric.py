@@ -289,3 +289,49 @@ def test_a_builder_that_changes_the_layout_is_refused():
     with pytest.raises(ValueError, match="layout"):
         parametric_sensitivity(nlp, r.w, r.solution.multipliers,
                                lambda t: cart([1.3, 0.7]) if t > 1.0 else nlp, 1.0)
+
+
+def _shooting_like_rows(rng, intervals=40, nx=4, nu=2):
+    """Rows of a held-constraint matrix of multiple shooting: matching conditions
+    x_{k+1} - A x_k - B u_k (identity in x_{k+1}: independent by construction), bound rows
+    on single variables (some held twice, as a control node shared by two phases'
+    bounds), an exact combination of two matching rows, and one off a combination by
+    1e-13 (dependent at the tolerance)."""
+    import scipy.sparse as sp
+
+    nw = nx + nu
+    n = (intervals + 1) * nw
+    rows = []
+    for k in range(intervals):
+        for i in range(nx):
+            r = np.zeros(n)
+            r[k * nw:(k + 1) * nw] = rng.normal(size=nw)
+            r[(k + 1) * nw + i] = 1.0
+            rows.append(r)
+    for j in rng.choice(n, size=25, replace=False):
+        r = np.zeros(n)
+        r[j] = 1.0
+        rows += [r, -2.0 * r] if j % 3 == 0 else [r]
+    rows.append(rows[5] - 3.0 * rows[6])
+    near = rows[10] + rows[11]
+    near[-1] += 1e-13
+    rows.append(near)
+    order = rng.permutation(len(rows))
+    return sp.csr_matrix(np.array(rows)[order])
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_independent_rows_are_a_basis_of_the_held_rows(seed):
+    """The held rows kept for the reduced KKT system: linearly independent and as many as
+    the rank of all of them (a dense SVD at the same tolerance), the one off a
+    combination by 1e-13 dropped too."""
+    from shooting.parametric import _independent_rows
+
+    C = _shooting_like_rows(np.random.default_rng(seed))
+    dense = C.toarray()
+    unit = dense / np.linalg.norm(dense, axis=1, keepdims=True)
+    rank = np.linalg.matrix_rank(unit, tol=1e-9)
+    keep = _independent_rows(C, 1e-9)
+    assert keep.size == rank < C.shape[0]
+    assert np.linalg.matrix_rank(unit[keep], tol=1e-9) == keep.size
+    assert np.all(np.diff(keep) > 0)
