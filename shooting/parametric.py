@@ -287,17 +287,62 @@ def _lagrange_hessian(nlp: Nlp, w: np.ndarray, lam: np.ndarray,
     return (L + L.T - sp.diags(L.diagonal())).tocsc()
 
 
-def _independent_rows(C: sp.csr_matrix, tol: float = 1e-9) -> np.ndarray:
+# rows with at most this many entries: bounds, and links of two variables (a control
+# node shared by two phases, a lifted parameter's copies); the rows a held bound repeats
+LIGHT_ROW = 2
+
+
+def _independent_rows(C: sp.csr_matrix, tol: float = 1e-9, exhaustive: bool = True
+                      ) -> np.ndarray:
     """Indices of a maximal set of linearly independent rows of C (rows normalized, pivoted
-    QR of C^T, rank at ``tol`` relative to the largest pivot), ascending."""
+    QR of C^T, rank at ``tol`` relative to the largest pivot), ascending.
+
+    ``exhaustive=False``: the QR of the light rows only (at most :data:`LIGHT_ROW`
+    entries, on the columns they touch), every other row kept. A held bound repeats a
+    bound or a link, and that is where dependent rows come from; the whole QR costs
+    O(n m^2), 15 s for the 3468 held rows of a stride on 264 intervals (both ways the
+    same two links dropped) and minutes on the finest grids. A dependency it misses
+    shows in the KKT solve (:func:`parametric_sensitivity` then asks for the whole)."""
     if C.shape[0] == 0:
         return np.zeros(0, dtype=np.int64)
-    norms = np.sqrt(np.asarray(C.multiply(C).sum(axis=1)).ravel())
-    M = (sp.diags(1.0 / np.maximum(norms, 1e-300)) @ C).T.toarray()
+    C = C.tocsr(copy=True)
+    C.eliminate_zeros()
+    rows = np.arange(C.shape[0]) if exhaustive else \
+        np.flatnonzero(np.diff(C.indptr) <= LIGHT_ROW)
+    sub = C[rows]
+    norms = np.sqrt(np.asarray(sub.multiply(sub).sum(axis=1)).ravel())
+    sub = (sp.diags(1.0 / np.maximum(norms, 1e-300)) @ sub).tocsr()
+    M = sub[:, np.unique(sub.indices)].T.toarray()
+    if M.size == 0:                       # no entries: the light rows are empty ones
+        return np.setdiff1d(np.arange(C.shape[0]), rows)
     _, R, piv = qr(M, mode="economic", pivoting=True)
     d = np.abs(np.diag(R))
     rank = int((d > tol * max(d[0], 1e-300)).sum()) if d.size else 0
-    return np.sort(piv[:rank])
+    dropped = np.setdiff1d(rows, rows[piv[:rank]])
+    return np.setdiff1d(np.arange(C.shape[0]), dropped)
+
+
+# a solve of the reduced KKT system with a component above this (relative to its right
+# side) ran along a null direction: held rows left dependent
+BLOWN_UP = 1e8
+
+
+def _reduced_kkt(W: sp.csc_matrix, Ck: sp.csr_matrix, shift: np.ndarray,
+                 top: np.ndarray, bottom: np.ndarray, n: int
+                 ) -> tuple[sp.csc_matrix, sp.csc_matrix, np.ndarray, Any, bool, np.ndarray]:
+    """The reduced KKT system [[W, Ck^T], [Ck, 0]] X = [top; bottom] solved with ``shift``
+    on W's diagonal (the regularization) and refined against the unshifted matrix K0;
+    returns K0, K, the right side, K's factors, whether K was singular, and X."""
+    K0 = sp.bmat([[W, Ck.T], [Ck, None]], format="csc")
+    K = sp.bmat([[W + sp.diags(shift), Ck.T], [Ck, None]], format="csc")
+    rhs = np.vstack([top, bottom])
+    lu, singular = _factor(K, n)
+    X = lu.solve(rhs)
+    # refined against the unregularized system: the regularization's bias shrinks by
+    # delta / eigenvalue per step in the determined directions, a flat one stays bounded
+    for _ in range(3 if singular else 2):
+        X = X + lu.solve(rhs - K0 @ X)
+    return K0, K, rhs, lu, singular, X
 
 
 def _factor(K: sp.csc_matrix, n: int) -> tuple[Any, bool]:
@@ -386,26 +431,23 @@ def parametric_sensitivity(nlp: Nlp, w: np.ndarray, multipliers: Multipliers,
     side_lo = (act.side <= 0)[:, None]
     c_rhs = -np.vstack([d_g[act.rows] - np.where(side_lo, d_cl[act.rows], d_cu[act.rows]),
                         -np.vstack([d_lo[act.lower], d_hi[act.upper]])])
-    # held rows that repeat others (a bound on a control node shared by two phases'
-    # node constraints, say) would make K singular: hold a basis of them; the others
-    # hold through it, their multipliers keep their values
-    keep = _independent_rows(C, dependency_tol)
-    dependent = np.setdiff1d(np.arange(C.shape[0]), keep)
-    Ck = C[keep]
     xs = np.asarray(nlp.x_scaling, float)
     Wc = W.tocoo()
     delta = regularization * float(np.abs(Wc.data / (xs[Wc.row] * xs[Wc.col])).max(
         initial=0.0))
-    K0 = sp.bmat([[W, Ck.T], [Ck, None]], format="csc")
-    K = sp.bmat([[W + sp.diags(delta * xs**2), Ck.T], [Ck, None]], format="csc")
-    rhs = np.vstack([-d_gradL, c_rhs[keep]])
-    lu, singular = _factor(K, n)
-    X = lu.solve(rhs)
-    # refined against the unregularized system: the regularization's bias shrinks by
-    # delta / eigenvalue per step in the determined directions, a flat one stays bounded
-    for _ in range(3 if singular else 2):
-        X = X + lu.solve(rhs - K0 @ X)
-    scale = max(1.0, float(np.abs(rhs).max(initial=0.0)))
+    # held rows that repeat others (a bound on a control node shared by two phases'
+    # node constraints, say) would make K singular: hold a basis of them; the others
+    # hold through it, their multipliers keep their values. The light rows' basis
+    # first; a solve that shows a dependency it missed (K singular, or multiplier rates
+    # blown up along the null space of the held rows) is made again with the whole
+    for exhaustive in (False, True):
+        keep = _independent_rows(C, dependency_tol, exhaustive)
+        K0, K, rhs, lu, singular, X = _reduced_kkt(W, C[keep], delta * xs**2, -d_gradL,
+                                                   c_rhs[keep], n)
+        scale = max(1.0, float(np.abs(rhs).max(initial=0.0)))
+        if not singular and np.abs(X).max(initial=0.0) <= BLOWN_UP * scale:
+            break
+    dependent = np.setdiff1d(np.arange(C.shape[0]), keep)
     # against the unregularized system: what the regularization left unsolved included
     kkt_residual = float(np.abs(K0 @ X - rhs).max(initial=0.0)) / scale
     op = LinearOperator(K.shape, matvec=lu.solve, rmatvec=lambda v: lu.solve(v, trans="T"),

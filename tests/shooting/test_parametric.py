@@ -335,3 +335,30 @@ def test_independent_rows_are_a_basis_of_the_held_rows(seed):
     assert keep.size == rank < C.shape[0]
     assert np.linalg.matrix_rank(unit[keep], tol=1e-9) == keep.size
     assert np.all(np.diff(keep) > 0)
+
+
+def test_light_rows_basis_and_the_solve_that_shows_a_dependency_it_missed():
+    """The light rows' basis (``exhaustive=False``) drops the repeated bounds but keeps
+    every heavier row, an exact combination of two matching rows included; the reduced
+    KKT solve with it then shows the dependency (K singular, or rates blown up along
+    the null space), which sends parametric_sensitivity to the whole QR, whose basis
+    solves cleanly."""
+    import scipy.sparse as sp
+
+    from shooting.parametric import BLOWN_UP, _independent_rows, _reduced_kkt
+
+    rng = np.random.default_rng(3)
+    C = _shooting_like_rows(rng)
+    light = _independent_rows(C, 1e-9, exhaustive=False)
+    whole = _independent_rows(C, 1e-9)
+    assert set(whole) < set(light) and light.size - whole.size == 2   # the two combinations
+    n = C.shape[1]
+    W = sp.identity(n, format="csc")
+    top, bottom = rng.normal(size=(n, 1)), rng.normal(size=(C.shape[0], 1))
+    bottom = C @ np.linalg.lstsq(C.toarray(), bottom, rcond=None)[0]    # consistent rows
+
+    def clean(keep):
+        _, _, rhs, _, singular, X = _reduced_kkt(W, C[keep], np.zeros(n), top, bottom[keep], n)
+        return not singular and np.abs(X).max() <= BLOWN_UP * max(1.0, np.abs(rhs).max())
+
+    assert not clean(light) and clean(whole)
