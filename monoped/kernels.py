@@ -15,10 +15,10 @@ against a second, independent Lagrangian derivation in `tests/monoped/test_model
 
 All kernels are `@njit(cache=True)` (with numpy's error model: a division by zero gives
 inf or nan and never raises; the dynamics kernels also without numba's refcounting
-runtime, `allocation_free`: see `flight_rhs`), take flat contiguous float64 arrays and fully overwrite
-outputs the caller preallocates (`jac` only when want_jac). One code path serves the four
-actuator configurations: the configuration is read from `data` (flags `D_SEA`), and
-nq = 5 + number of SEA joints.
+runtime, `allocation_free`: see `flight_rhs`), take flat contiguous float64 arrays and
+fully overwrite outputs the caller preallocates (`jac` only when want_jac). One code
+path serves the four actuator configurations: the configuration is read from `data`
+(flags `D_SEA`), and nq = 5 + number of SEA joints.
 
 Kernel signature of the contract (docs/kernel-contract.md):
     kernel(t, x, u, p, data, out, jac, want_jac) -> None
