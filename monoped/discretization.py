@@ -32,11 +32,12 @@ from monoped.stride import PHASE_NAMES
 from shooting.certificate import CertificateOptions, certify
 from shooting.condensing import transcribe
 from shooting.guess import Guess
+from shooting.layout import ShootingOptions, phase_step_counts
 from shooting.nlp import Nlp
 from shooting.refinement import Discretization, RefinementOptions, refine, with_steps
 from shooting.result import Result
 from shooting.solve import OcpResult, SolverOptions
-from shooting.transcription import MultipleShooting, ShootingOptions, phase_step_counts
+from shooting.transcription import MultipleShooting
 
 Physics = Callable[[Guess, Result], dict[str, Any]]
 

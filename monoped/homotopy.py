@@ -44,9 +44,9 @@ from monoped.ocp import EFFORT, StrideSpec, stride_ocp
 from shooting.accuracy import integration_error, largest, steps_for_tolerance
 from shooting.condensing import transcribe
 from shooting.guess import Guess, resample
+from shooting.layout import ShootingOptions
 from shooting.nlp import Nlp
 from shooting.solve import OcpResult, SolverOptions, solve
-from shooting.transcription import ShootingOptions
 
 
 @dataclass

@@ -39,6 +39,7 @@ from monoped.ocp import StrideSpec, stride_ocp
 from monoped.parameters import FIXED_PARAMETER_NAMES
 from shooting.condensing import transcribe
 from shooting.guess import Guess
+from shooting.layout import ShootingOptions
 from shooting.nlp import Nlp
 from shooting.parametric import (
     ParametricSensitivity,
@@ -46,7 +47,7 @@ from shooting.parametric import (
     parametric_sensitivity,
     predict,
 )
-from shooting.transcription import EvaluationError, ShootingOptions
+from shooting.transcription import EvaluationError
 
 VELOCITY = "velocity"
 

@@ -44,14 +44,12 @@ from monoped.studyfolder import RESULT_FILE, TRAJECTORY_FILE
 from shooting.certificate import CertificateOptions, certify
 from shooting.guess import Guess
 from shooting.hybrid import control_at
+from shooting.layout import ShootingOptions
 from shooting.nlp import Nlp
 from shooting.refinement import sequence
 from shooting.result import Result
 from shooting.solve import SolverOptions
-from shooting.transcription import (
-    EvaluationError,
-    ShootingOptions,
-)
+from shooting.transcription import EvaluationError
 
 Log = Callable[[str], None]
 

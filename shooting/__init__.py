@@ -72,7 +72,7 @@ _LAZY = {
     "Ocp": "shooting.ocp", "OcpPhase": "shooting.ocp", "PathConstraint": "shooting.ocp",
     "PointConstraint": "shooting.ocp", "TerminalCost": "shooting.ocp",
     "Guess": "shooting.guess", "MultipleShooting": "shooting.transcription",
-    "ShootingOptions": "shooting.transcription", "CondensedShooting": "shooting.condensing",
+    "ShootingOptions": "shooting.layout", "CondensedShooting": "shooting.condensing",
     "transcribe": "shooting.condensing", "SolverOptions": "shooting.solve",
     "solve_nlp": "shooting.solve", "CertificateOptions": "shooting.certificate",
     "certify": "shooting.certificate", "check_kernel": "shooting.check",

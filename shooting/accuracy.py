@@ -16,8 +16,10 @@ import numpy as np
 
 from shooting.guess import Guess
 from shooting.integrate import integrate_phase
+from shooting.layout import phase_step_counts
+from shooting.ocp import row_bound
 from shooting.tableaus import get_tableau
-from shooting.transcription import MultipleShooting, phase_step_counts, row_bound
+from shooting.transcription import MultipleShooting
 
 
 def integration_error(nlp: MultipleShooting, solution: Guess) -> list[np.ndarray]:

@@ -35,9 +35,9 @@ from shooting.check import HINT
 from shooting.guess import Guess
 from shooting.hybrid import ControlGrid, HybridSolution, control_at, simulate
 from shooting.nlp import Nlp
-from shooting.ocp import bound_at
+from shooting.ocp import bound_at, row_bound
 from shooting.result import Result
-from shooting.transcription import MultipleShooting, row_bound
+from shooting.transcription import MultipleShooting
 
 
 @dataclass(frozen=True)

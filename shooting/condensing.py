@@ -36,14 +36,10 @@ import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 
 from shooting.guess import Guess
+from shooting.layout import PhaseLayout, ShootingOptions
 from shooting.nlp import Nlp
 from shooting.ocp import Ocp
-from shooting.transcription import (
-    Evaluation,
-    MultipleShooting,
-    PhaseLayout,
-    ShootingOptions,
-)
+from shooting.transcription import Evaluation, MultipleShooting
 
 
 class CondensedShooting(Nlp):

@@ -40,7 +40,8 @@ from shooting.nlp import EvaluationError
 from shooting.ocp import row_bound
 
 if TYPE_CHECKING:
-    from shooting.transcription import MultipleShooting, PhaseLayout
+    from shooting.layout import PhaseLayout
+    from shooting.transcription import MultipleShooting
 
 
 class BlockHessian:

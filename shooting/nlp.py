@@ -26,8 +26,9 @@ import numpy as np
 from shooting.guess import Guess, Multipliers
 
 if TYPE_CHECKING:
+    from shooting.layout import PhaseLayout, ShootingOptions
     from shooting.ocp import Ocp
-    from shooting.transcription import Evaluation, MultipleShooting, PhaseLayout, ShootingOptions
+    from shooting.transcription import Evaluation, MultipleShooting
 
 
 class EvaluationError(ArithmeticError):

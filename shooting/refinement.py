@@ -57,11 +57,12 @@ import numpy as np
 from shooting.certificate import CertificateOptions, certify
 from shooting.condensing import transcribe
 from shooting.guess import Guess
+from shooting.layout import ShootingOptions
 from shooting.ocp import Ocp
 from shooting.regrid import RegridOptions, on_grids, refined_steps, regrid, split_grid
 from shooting.result import Result
 from shooting.solve import OcpResult, SolverOptions, solve
-from shooting.transcription import MultipleShooting, ShootingOptions
+from shooting.transcription import MultipleShooting
 from shooting.transfer import onto_grid
 
 

@@ -52,9 +52,9 @@ import numpy as np
 
 from shooting.guess import Guess, resample
 from shooting.hybrid import ControlGrid, HybridSolution, control_at
-from shooting.ocp import Ocp, bound_at
+from shooting.ocp import Ocp, bound_at, row_bound
 from shooting.result import Result
-from shooting.transcription import MultipleShooting, row_bound
+from shooting.transcription import MultipleShooting
 
 
 @dataclass(frozen=True)

@@ -19,12 +19,12 @@ from typing import Any
 
 from shooting.certificate import CertificateOptions
 from shooting.guess import Guess
+from shooting.layout import ShootingOptions
 from shooting.ocp import Ocp
 from shooting.refinement import solve_refined
 from shooting.regrid import RegridOptions
 from shooting.result import Result
 from shooting.solve import OcpResult, SolverOptions
-from shooting.transcription import ShootingOptions
 
 EXACT = SolverOptions(hessian_approximation="exact", warm_start_mu=1e-6)
 """Exact Hessian, warm starts at mu 1e-6 (the monoped application's settings)."""

@@ -8,7 +8,8 @@ import numpy as np
 from monoped import Monoped
 from monoped.guess import HopGuess, hop_guess
 from monoped.ocp import StrideSpec, stride_ocp
-from shooting.transcription import MultipleShooting, ShootingOptions
+from shooting.layout import ShootingOptions
+from shooting.transcription import MultipleShooting
 
 SMALL = (3, 4, 3)
 

@@ -18,8 +18,9 @@ from shooting import OdeSystem
 from shooting.accuracy import integration_error, largest, steps_for_tolerance
 from shooting.examples import effort_quad, riccati_rhs
 from shooting.guess import Guess
+from shooting.layout import ShootingOptions
 from shooting.ocp import Ocp, OcpPhase, PathConstraint
-from shooting.transcription import MultipleShooting, ShootingOptions
+from shooting.transcription import MultipleShooting
 
 X0, T, N = 0.8, 1.0, 5
 

@@ -16,8 +16,9 @@ from shooting.certificate import certify
 from shooting.check import HINT, DerivativeError, check_kernel, check_ocp
 from shooting.examples import ball_rhs, effort_quad, pendulum_rhs
 from shooting.guess import Guess
+from shooting.layout import ShootingOptions
 from shooting.ocp import Ocp, OcpPhase
-from shooting.transcription import MultipleShooting, ShootingOptions
+from shooting.transcription import MultipleShooting
 
 
 @njit(cache=True)

@@ -18,8 +18,8 @@ from monoped import Monoped
 from monoped.ocp import StrideSpec, stride_ocp
 from shooting.condensing import CondensedShooting, transcribe
 from shooting.guess import Multipliers
+from shooting.layout import ShootingOptions
 from shooting.nlp import Nlp
-from shooting.transcription import ShootingOptions
 
 STEPS = (3, (3, 5, 4, 7), 4)
 

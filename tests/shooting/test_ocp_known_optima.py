@@ -35,9 +35,9 @@ from shooting.examples import (
     velocity_scaling_jump,
 )
 from shooting.guess import Guess
+from shooting.layout import ShootingOptions
 from shooting.ocp import Ocp, OcpPhase
 from shooting.solve import SolverOptions, solve
-from shooting.transcription import ShootingOptions
 
 TIGHT = SolverOptions(tolerance=1e-11, constraint_tolerance=1e-11)
 TRANSCRIPTIONS = pytest.mark.parametrize("transcription", ["lifted", "condensed"])

@@ -26,9 +26,10 @@ from shooting.condensing import transcribe
 from shooting.examples import effort_quad, linear_data, linear_rhs, position_guard
 from shooting.guess import Guess
 from shooting.hessian import BlockHessian
+from shooting.layout import ShootingOptions
 from shooting.ocp import Ocp, OcpPhase, PointConstraint, TerminalCost
 from shooting.solve import SolverOptions, solve
-from shooting.transcription import MultipleShooting, ShootingOptions
+from shooting.transcription import MultipleShooting
 
 TIGHT = SolverOptions(tolerance=1e-11, constraint_tolerance=1e-11)
 TRANSCRIPTIONS = pytest.mark.parametrize("transcription", ["lifted", "condensed"])

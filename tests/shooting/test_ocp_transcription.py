@@ -32,9 +32,10 @@ from shooting.examples import (
     velocity_scaling_jump,
 )
 from shooting.guess import Guess, Multipliers
+from shooting.layout import ShootingOptions
 from shooting.ocp import Ocp, OcpPhase, PathConstraint, PointConstraint
 from shooting.solve import IpoptProblem, SolverOptions, solve
-from shooting.transcription import EvaluationError, MultipleShooting, ShootingOptions
+from shooting.transcription import EvaluationError, MultipleShooting
 
 
 @njit(cache=True)

@@ -22,10 +22,10 @@ from shooting import OdeSystem
 from shooting.condensing import transcribe
 from shooting.examples import effort_quad, linear_data, linear_rhs
 from shooting.guess import Guess
+from shooting.layout import ShootingOptions
 from shooting.ocp import Ocp, OcpPhase
 from shooting.parametric import envelope_derivatives, parametric_sensitivity, predict
 from shooting.solve import SolverOptions, solve
-from shooting.transcription import ShootingOptions
 
 TIGHT = SolverOptions(tolerance=1e-11, constraint_tolerance=1e-11,
                       hessian_approximation="exact")

@@ -16,10 +16,10 @@ import pytest
 from shooting import EXACT, OdeSystem, solve_ocp
 from shooting.examples import effort_quad, linear_data, linear_rhs
 from shooting.guess import Guess
+from shooting.layout import ShootingOptions
 from shooting.ocp import Ocp, OcpPhase
 from shooting.regrid import on_grids
 from shooting.solve import SolverOptions
-from shooting.transcription import ShootingOptions
 
 TIGHT = SolverOptions(tolerance=1e-10, constraint_tolerance=1e-10)
 RK4 = ShootingOptions("rk4", 2)   # exact for these piecewise-cubic states
