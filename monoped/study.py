@@ -87,6 +87,7 @@ from monoped.continuation import (
     start_key,
     warm_origin,
 )
+from monoped.discretization import REFINABLE
 from monoped.jsonio import dumps
 from monoped.motion import is_motion, load_motion
 from monoped.pointfiles import motion_document, open_point, set_aside
@@ -257,6 +258,17 @@ def coarse_config(config: Config) -> Config:
 def _refined(doc: dict[str, Any]) -> bool:
     """Was the point's optimum refined in its grid (it carries the refinement's record)?"""
     return doc.get("discretization") is not None
+
+
+def _refinable(doc: dict[str, Any]) -> bool:
+    """Is the point's optimum one a finer grid can certify: converged, with a COT, its
+    certificate failed only on checks more nodes can pass (a path constraint between the
+    samples, the nodes, the switching times: ``REFINABLE`` of `monoped.discretization`)?
+    The refinement phase takes such a point as it takes a certified one."""
+    checks = (doc.get("certificate") or {}).get("checks") or {}
+    failed = [k for k, c in checks.items() if not c.get("passed")]
+    return bool(doc.get("success")) and isinstance(doc.get("cot"), float | int) and \
+        bool(failed) and all(k in REFINABLE for k in failed)
 
 
 def _converged(doc: dict[str, Any], tolerance: float, confirm: bool) -> bool:
@@ -754,17 +766,20 @@ class StudyRun:
     def refine(self) -> None:
         """Every certified point's grid refined until its COT is converged in it
         (``problem.discretization``; `monoped.discretization`), warm from its optimum on
-        the starting grid; one task per point, all independent."""
+        the starting grid, and every point whose optimum failed its certificate only
+        where more nodes help (:func:`_refinable`); one task per point, all
+        independent."""
         tol = self.config.problem.discretization.tolerance
         if tol is None:
             return
         again = self.config.study.refine_unconverged
-        todo = [p for p in self.points if (doc := self._certified(p)) is not None and
+        todo = [p for p in self.points if (doc := self._doc(p)) is not None and
+                (doc.get("certified") or _refinable(doc)) and
                 (not _refined(doc) or again and
                  not _converged(doc, tol, self.config.problem.discretization.confirm))]
         if not todo:
             return
-        self.say(f"grids: refining {len(todo)} certified optima to a COT within {tol:g} of "
+        self.say(f"grids: refining {len(todo)} optima to a COT within {tol:g} of "
                  "the continuous-time optimum")
         self.refining = len(todo)
         for p in todo:

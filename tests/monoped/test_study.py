@@ -585,6 +585,41 @@ def test_a_clean_clones_refined_study_resumes_its_refinement_not_its_sweeps(tmp_
     assert calls == []
 
 
+def test_an_optimum_failing_only_between_the_nodes_is_refined_too(tmp_path, monkeypatch):
+    """A converged optimum whose certificate failed only where more nodes help (a path
+    constraint between the samples) goes to the refinement phase beside the certified
+    ones, and its refined, certified optimum replaces it; one that failed elsewhere (the
+    energy balance) does not."""
+    import monoped.study as st
+
+    def outcome(v, label, donor):
+        return v < 0.3, 1.0 + v, "a", True      # 0.3 and 0.4 converged, not certified
+
+    real = stand_in(outcome, calls := [])
+
+    def solve_task(task):
+        out = real(task)
+        doc = (out.get("best") or {}).get("result")
+        if doc is not None and task.get("refine") is None and not doc["certified"]:
+            failed = "path_constraints" if task["velocity"] == 0.3 else "energy_balance"
+            doc["certificate"] = {"checks": {"node_states": {"passed": True},
+                                             failed: {"passed": False}}}
+        return out
+
+    monkeypatch.setattr(st, "solve_task", solve_task)
+    monkeypatch.setattr(st, "warm_up", lambda config: 0.0)
+    cfg = config_from_dict({"study": {"configurations": ["PEA/SEA"],
+                                      "costs": ["positive_motor_work"],
+                                      "velocities": [0.1, 0.2, 0.3, 0.4],
+                                      "start_velocity": 0.1, "output": str(tmp_path)},
+                            "problem": {"discretization": {"tolerance": 1e-3}}})
+    st.run_study(cfg, executor=st.InlineExecutor())
+    assert sorted(v for _, v, label in calls if label == "refine") == [0.1, 0.2, 0.3]
+    rows = {float(r["velocity"]): r for r in csv.DictReader((tmp_path / "index.csv").open())}
+    assert rows[0.3]["certified"] == "1" and rows[0.3]["intervals"] == "24/36/24"
+    assert rows[0.4]["certified"] == "0"
+
+
 def test_basin_passes_start_from_another_studys_committed_motion(tmp_path, monkeypatch):
     """``study.basin_from`` a folder of motion.json files only (a clean clone's
     results/paper): its optimum at a point is a start there (the motion itself, for the
