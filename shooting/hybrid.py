@@ -79,6 +79,64 @@ class _Track:
     phase_dt0: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
 
+@dataclass
+class _Run:
+    """What a hybrid run accumulates: the steps of every phase (time, state, phase index),
+    the per-phase results and the events (time, state before and after, phase, saltation
+    matrix)."""
+
+    ts: list[np.ndarray] = field(default_factory=list)
+    xs: list[np.ndarray] = field(default_factory=list)
+    idx: list[np.ndarray] = field(default_factory=list)
+    phases: list[Result] = field(default_factory=list)
+    ev_t: list[float] = field(default_factory=list)
+    ev_minus: list[np.ndarray] = field(default_factory=list)
+    ev_plus: list[np.ndarray] = field(default_factory=list)
+    ev_phase: list[int] = field(default_factory=list)
+    salt: list[np.ndarray] = field(default_factory=list)
+
+    def add_phase(self, res: Result) -> None:
+        self.ts.append(res.t_steps)
+        self.xs.append(res.x_steps)
+        self.idx.append(np.full(res.t_steps.shape[0], len(self.phases)))
+        self.phases.append(res)
+
+    def add_event(self, phase: int, t: float, x_minus: np.ndarray, x_plus: np.ndarray,
+                  saltation: np.ndarray) -> None:
+        self.ev_t.append(t)
+        self.ev_minus.append(x_minus)
+        self.ev_plus.append(x_plus)
+        self.ev_phase.append(phase)
+        self.salt.append(saltation)
+
+
+@dataclass(frozen=True)
+class _Stepping:
+    """How each interval is integrated (:func:`simulate`'s keywords)."""
+
+    method: str | Tableau
+    n_steps: int | None
+    max_step: float | None
+    rtol: float
+    atol: float
+    sensitivities: bool
+    t_final: float | None
+    max_phase_duration: float
+
+
+@dataclass
+class _PhaseRun:
+    """One phase integrated: its result, whether its guard fired (with the control and its
+    derivative at the event), whether ``t_final`` ended it, or the failure that did."""
+
+    result: Result
+    fired: bool = False
+    ended: bool = False
+    failure: tuple[int, str] | None = None
+    u_e: np.ndarray | None = None
+    du_e: np.ndarray | None = None
+
+
 def simulate(phases: Sequence[Phase], x0: Any, p: Any, *, t0: float = 0.0,
              controls: Sequence[ControlGrid | None] | None = None,
              switching: str = "guard", t_final: float | None = None, cycle: bool = False,
@@ -109,22 +167,15 @@ def simulate(phases: Sequence[Phase], x0: Any, p: Any, *, t0: float = 0.0,
     x0_ = np.ascontiguousarray(x0, dtype=float).reshape(-1)
     npar = p_.shape[0]
     nx0 = x0_.shape[0]
-    nZ = nx0 + npar
     ctrl = list(controls) if controls is not None else [None] * len(phases)
     if len(ctrl) != len(phases):
         raise ValueError("one control grid (or None) per phase")
     dp_dZ = np.hstack([np.zeros((npar, nx0)), np.eye(npar)])
-    tr = _Track(float(t0), x0_.copy(), np.zeros(nZ), np.hstack([np.eye(nx0),
-                                                                np.zeros((nx0, npar))]))
-    ts: list[np.ndarray] = []
-    xs: list[np.ndarray] = []
-    idx: list[np.ndarray] = []
-    phase_out: list[Result] = []
-    ev_t: list[float] = []
-    ev_minus: list[np.ndarray] = []
-    ev_plus: list[np.ndarray] = []
-    ev_phase: list[int] = []
-    salt: list[np.ndarray] = []
+    tr = _Track(float(t0), x0_.copy(), np.zeros(nx0 + npar), np.hstack([np.eye(nx0),
+                                                                       np.zeros((nx0, npar))]))
+    how = _Stepping(method, n_steps, max_step, rtol, atol, sensitivities, t_final,
+                    max_phase_duration)
+    run = _Run()
     status, message = 0, "The phase sequence was completed."
     count = 0
     stop = False
@@ -139,112 +190,121 @@ def simulate(phases: Sequence[Phase], x0: Any, p: Any, *, t0: float = 0.0,
                 sys_ = replace(sys_, data=ph.entry_data(tr.t, tr.x.copy()))
             if tr.x.shape[0] != sys_.nx:
                 raise ValueError(f"phase {ip} expects nx={sys_.nx}, state has {tr.x.shape[0]}")
-            grid = ctrl[ip]
             watch = ph.guard if (switching == "guard" and ph.guard is not None) else None
-            tr.phase_t0, tr.phase_dt0 = tr.t, tr.dt.copy()
-            x_start = tr.x.copy()
-            q = np.zeros(sys_.nquad)
-            # Each phase's trajectory starts with its own entry point, so the state just
-            # after a jump appears next to the one just before it, at the same time.
-            steps_t: list[np.ndarray] = [np.array([tr.t])]
-            steps_x: list[np.ndarray] = [x_start[None, :]]
-            fired = False
-            ended = False
-            for t_a, h, u_a, u_b, end in _intervals(grid, sys_.nu, tr, watch, t_final,
-                                                          max_phase_duration):
-                n = n_steps
-                if n is not None and max_step is not None:
-                    n = max(n, int(np.ceil(h / max_step - 1e-9)))
-                r = integrate_interval(
-                    sys_, tr.x, u_a, u_b, p_, h, t_a, method=method, n_steps=n,
-                    rtol=rtol, atol=atol, sensitivities=sensitivities, event=watch)
-                if not r.success:
-                    status, message, stop = r.status, f"phase {ip}: {r.message}", True
-                    break
-                q += r.q
-                steps_t.append(r.t_steps[1:])
-                steps_x.append(r.x_steps[1:])
-                if sensitivities:
-                    # z of the interval: x0 <- state, p <- p, t0 <- start time; h is fixed
-                    # between two nodes, else its end is t_final or phase start + max.
-                    dt0 = tr.dt
-                    dh = {"node": np.zeros(nZ), "final": -tr.dt,
-                          "phase": tr.phase_dt0 - tr.dt}[end]
-                    dz = [tr.dx, dp_dZ, dh, dt0]
-                    tr.dx = _chain(r, dz)
-                    tr.dt = _chain_t(r, dz) if r.status == 1 else dt0 + dh
-                tr.x = r.x.copy()
-                tr.t = r.t
-                if r.status == 1:
-                    fired = True
-                    u_e = u_a + (u_b - u_a) * r.s
-                    du_e = np.outer(u_b - u_a, (tr.dt - dt0 - r.s * dh) / h) if sensitivities \
-                        else None
-                    break
-                if end == "final":
-                    tr.t = float(t_final)   # t_a + (t_final - t_a) may round below it
-                    ended = True
-                    break
-            # A failed phase is kept up to where it failed, for diagnosis.
-            t_steps = np.concatenate(steps_t)
-            x_steps = np.concatenate(steps_x)
-            ts.append(t_steps)
-            xs.append(x_steps)
-            idx.append(np.full(t_steps.shape[0], len(phase_out)))
-            f_steps = _rates(sys_, grid, tr.phase_t0, t_steps, x_steps, p_)
-            phase_out.append(Result(name=ph.name or f"phase{ip}", index=ip, t0=tr.phase_t0,
-                                    t1=tr.t, x0=x_start, x1=tr.x.copy(), q=q,
-                                    t_steps=t_steps, x_steps=x_steps, f_steps=f_steps,
-                                    event=fired))
-            if stop:
+            out = _run_phase(ph, ip, sys_, ctrl[ip], watch, tr, p_, dp_dZ, how)
+            run.add_phase(out.result)       # a failed phase is kept, for diagnosis
+            if out.failure is not None:
+                (status, message), stop = out.failure, True
                 break
-            if ended:
+            if out.ended:
                 status, message, stop = 1, "t_final was reached.", True
                 break
-            if watch is not None and not fired:
+            if watch is not None and not out.fired:
                 status, message, stop = -2, f"phase {ip}: its guard did not fire.", True
                 break
+            nxt = phases[(ip + 1) % len(phases)] if (cycle or ip + 1 < len(phases)) else None
             if ph.jump is not None:
-                if not fired:
-                    u_e = grid.values[-1] if grid is not None else np.zeros(sys_.nu)
-                    du_e = np.zeros((sys_.nu, nZ))
-                x_minus = tr.x.copy()
-                x_plus, dx_plus = jump_chain(
-                    ph.jump.kernel, tr.t, x_minus, np.ascontiguousarray(u_e), p_,
-                    sys_.data, tr.dx, du_e if sensitivities else np.zeros((sys_.nu, nZ)),
-                    dp_dZ, tr.dt, ph.jump.nx_plus)
-                nxt = phases[(ip + 1) % len(phases)] if (cycle or ip + 1 < len(phases)) \
-                    else None
-                salt.append(_saltation(ph, sys_, nxt, tr.t, x_minus, x_plus, u_e, p_))
-                tr.x = x_plus
-                if sensitivities:
-                    tr.dx = dx_plus
-                ev_t.append(tr.t)
-                ev_minus.append(x_minus)
-                ev_plus.append(x_plus.copy())
-                ev_phase.append(ip)
-            elif fired:
-                nxt = phases[(ip + 1) % len(phases)] if (cycle or ip + 1 < len(phases)) \
-                    else None
+                _jump(ph, ip, sys_, nxt, ctrl[ip], out, tr, p_, dp_dZ, sensitivities, run)
+            elif out.fired:
                 # no jump, but the dynamics switch: Sigma = I + (f+ - f-) g_x / (g_x f-)
-                salt.append(_saltation(ph, sys_, nxt, tr.t, tr.x, tr.x, u_e, p_))
-                ev_t.append(tr.t)
-                ev_minus.append(tr.x.copy())
-                ev_plus.append(tr.x.copy())
-                ev_phase.append(ip)
+                run.add_event(ip, tr.t, tr.x.copy(), tr.x.copy(),
+                              _saltation(ph, sys_, nxt, tr.t, tr.x, tr.x, out.u_e, p_))
         if not cycle:
             break
-    same = len({x.shape[1] for x in xs}) == 1
+    same = len({x.shape[1] for x in run.xs}) == 1
     return Result(
         status=status, message=message, success=status >= 0,
-        t=np.concatenate(ts), x=np.concatenate(xs) if same else xs, phase=np.concatenate(idx),
-        t_events=np.array(ev_t), x_minus=ev_minus, x_plus=ev_plus, event_phase=ev_phase,
-        saltation=salt, phases=phase_out, t1=tr.t, x1=tr.x, sol=HybridSolution(phase_out),
+        t=np.concatenate(run.ts), x=np.concatenate(run.xs) if same else run.xs,
+        phase=np.concatenate(run.idx), t_events=np.array(run.ev_t), x_minus=run.ev_minus,
+        x_plus=run.ev_plus, event_phase=run.ev_phase, saltation=run.salt, phases=run.phases,
+        t1=tr.t, x1=tr.x, sol=HybridSolution(run.phases),
         x1_dx0=tr.dx[:, :nx0] if sensitivities else None,
         x1_dp=tr.dx[:, nx0:] if sensitivities else None,
         t1_dx0=tr.dt[:nx0] if sensitivities else None,
         t1_dp=tr.dt[nx0:] if sensitivities else None,
     )
+
+
+def _run_phase(ph: Phase, ip: int, sys_: OdeSystem, grid: ControlGrid | None,
+               watch: Guard | None, tr: _Track, p_: np.ndarray, dp_dZ: np.ndarray,
+               how: _Stepping) -> _PhaseRun:
+    """Integrate phase ``ip`` interval by interval from ``tr`` (advanced in place, with its
+    derivatives) until its guard fires, its grid ends, ``t_final`` or a failure."""
+    nZ = tr.dt.shape[0]
+    tr.phase_t0, tr.phase_dt0 = tr.t, tr.dt.copy()
+    x_start = tr.x.copy()
+    q = np.zeros(sys_.nquad)
+    # Each phase's trajectory starts with its own entry point, so the state just after a
+    # jump appears next to the one just before it, at the same time.
+    steps_t: list[np.ndarray] = [np.array([tr.t])]
+    steps_x: list[np.ndarray] = [x_start[None, :]]
+    fired = ended = False
+    failure: tuple[int, str] | None = None
+    u_e = du_e = None
+    for t_a, h, u_a, u_b, end in _intervals(grid, sys_.nu, tr, watch, how.t_final,
+                                            how.max_phase_duration):
+        n = how.n_steps
+        if n is not None and how.max_step is not None:
+            n = max(n, int(np.ceil(h / how.max_step - 1e-9)))
+        r = integrate_interval(
+            sys_, tr.x, u_a, u_b, p_, h, t_a, method=how.method, n_steps=n,
+            rtol=how.rtol, atol=how.atol, sensitivities=how.sensitivities, event=watch)
+        if not r.success:
+            failure = (r.status, f"phase {ip}: {r.message}")
+            break
+        q += r.q
+        steps_t.append(r.t_steps[1:])
+        steps_x.append(r.x_steps[1:])
+        if how.sensitivities:
+            # z of the interval: x0 <- state, p <- p, t0 <- start time; h is fixed
+            # between two nodes, else its end is t_final or phase start + max.
+            dt0 = tr.dt
+            dh = {"node": np.zeros(nZ), "final": -tr.dt,
+                  "phase": tr.phase_dt0 - tr.dt}[end]
+            dz = [tr.dx, dp_dZ, dh, dt0]
+            tr.dx = _chain(r, dz)
+            tr.dt = _chain_t(r, dz) if r.status == 1 else dt0 + dh
+        tr.x = r.x.copy()
+        tr.t = r.t
+        if r.status == 1:
+            fired = True
+            u_e = u_a + (u_b - u_a) * r.s
+            du_e = np.outer(u_b - u_a, (tr.dt - dt0 - r.s * dh) / h) \
+                if how.sensitivities else None
+            break
+        if end == "final":
+            tr.t = float(how.t_final)   # t_a + (t_final - t_a) may round below it
+            ended = True
+            break
+    t_steps = np.concatenate(steps_t)
+    x_steps = np.concatenate(steps_x)
+    f_steps = _rates(sys_, grid, tr.phase_t0, t_steps, x_steps, p_)
+    result = Result(name=ph.name or f"phase{ip}", index=ip, t0=tr.phase_t0, t1=tr.t,
+                    x0=x_start, x1=tr.x.copy(), q=q, t_steps=t_steps, x_steps=x_steps,
+                    f_steps=f_steps, event=fired)
+    return _PhaseRun(result, fired, ended, failure, u_e, du_e)
+
+
+def _jump(ph: Phase, ip: int, sys_: OdeSystem, nxt: Phase | None, grid: ControlGrid | None,
+          out: _PhaseRun, tr: _Track, p_: np.ndarray, dp_dZ: np.ndarray,
+          sensitivities: bool, run: _Run) -> None:
+    """Apply phase ``ip``'s jump map to ``tr`` (with its derivatives) and record the event:
+    at the guard's event, or at the end of the phase's grid (``switching="time"``, or a
+    phase without a guard), where the control is its last value."""
+    nZ = tr.dt.shape[0]
+    u_e, du_e = out.u_e, out.du_e
+    if not out.fired:
+        u_e = grid.values[-1] if grid is not None else np.zeros(sys_.nu)
+        du_e = np.zeros((sys_.nu, nZ))
+    x_minus = tr.x.copy()
+    x_plus, dx_plus = jump_chain(
+        ph.jump.kernel, tr.t, x_minus, np.ascontiguousarray(u_e), p_, sys_.data, tr.dx,
+        du_e if sensitivities else np.zeros((sys_.nu, nZ)), dp_dZ, tr.dt, ph.jump.nx_plus)
+    saltation = _saltation(ph, sys_, nxt, tr.t, x_minus, x_plus, u_e, p_)
+    tr.x = x_plus
+    if sensitivities:
+        tr.dx = dx_plus
+    run.add_event(ip, tr.t, x_minus, x_plus.copy(), saltation)
 
 
 def control_at(grid: ControlGrid | None, tau: float | np.ndarray, nu: int) -> np.ndarray:
