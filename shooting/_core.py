@@ -85,15 +85,19 @@ _CORE_SIG = types.void(
 
 
 @allocation_free()
-def march(rhs, quad, guard, A, B, C, E, P, adaptive, grid, rtol, atol, first_step, err_exp,
-           direction, terminal, t0, h, x0, u0, u1, p, data, want_sens, x_out, q_out, S_out,
-           SQ_out, s_steps, x_steps, S_steps, ev, dte, stats,
-           F, J, F2, J2, x, xn, xs, u, f, S, SQ, Q, dK, dX, fq, Jq, dKq, gout, gjac, dte_w):
-    """The stepping loop of :func:`integrate_core` on its work arrays (:func:`workspace`).
+def march(rhs, quad, guard, tableau, adaptive, grid, rtol, atol, first_step, err_exp,
+          direction, terminal, t0, h, x0, u0, u1, p, data, want_sens, outputs, work):
+    """The stepping loop of :func:`integrate_core`: ``tableau`` (A, B, C, E, P),
+    ``outputs`` the interval's (x_out, q_out, S_out, SQ_out, s_steps, x_steps, S_steps,
+    ev, dte, stats: :func:`integrate_core`'s), ``work`` the work arrays of
+    :func:`workspace`.
 
     Sets S, SQ, Q and dte_w itself; everything else is written before it is read, so one
     workspace serves all intervals of a batch.
     """
+    A, B, C, E, P = tableau
+    x_out, q_out, S_out, SQ_out, s_steps, x_steps, S_steps, ev, dte, stats = outputs
+    F, J, F2, J2, x, xn, xs, u, f, S, SQ, Q, dK, dX, fq, Jq, dKq, gout, gjac, dte_w = work
     ns = B.shape[0]
     nx = x0.shape[0]
     nu = u0.shape[0]
@@ -314,12 +318,11 @@ def integrate_core(kernels, A, B, C, E, P, adaptive, grid, rtol, atol, first_ste
     nu = u0.shape[0]
     npar = p.shape[0]
     nq = q_out.shape[0]
-    w = workspace(ns, nx, nu, npar, nq, want_sens)
-    march(as_kernel(kernels[0]), as_kernel(kernels[1]), as_kernel(kernels[2]), A, B, C, E, P,
-           adaptive, grid, rtol, atol, first_step, err_exp, direction, terminal, t0, h, x0,
-           u0, u1, p, data, want_sens, x_out, q_out, S_out, SQ_out, s_steps, x_steps, S_steps,
-           ev, dte, stats, w[0], w[1], w[2], w[3], w[4], w[5], w[6], w[7], w[8], w[9], w[10],
-           w[11], w[12], w[13], w[14], w[15], w[16], w[17], w[18], w[19])
+    march(as_kernel(kernels[0]), as_kernel(kernels[1]), as_kernel(kernels[2]),
+          (A, B, C, E, P), adaptive, grid, rtol, atol, first_step, err_exp, direction,
+          terminal, t0, h, x0, u0, u1, p, data, want_sens,
+          (x_out, q_out, S_out, SQ_out, s_steps, x_steps, S_steps, ev, dte, stats),
+          workspace(ns, nx, nu, npar, nq, want_sens))
 
 
 _BATCH_SIG = types.void(
@@ -352,8 +355,7 @@ def integrate_batch_core(kernels, A, B, C, E, P, adaptive, grid_flat, grid_ptr, 
     for i in range(X0.shape[0]):
         grid = grid_flat[grid_ptr[i]:grid_ptr[i + 1]]
         x0 = X_out[i - 1] if chained and i > 0 else X0[i]
-        march(rhs, quad, guard, A, B, C, E, P, adaptive, grid, rtol, atol, first_step, err_exp,
-               direction, terminal, t0s[i], hs[i], x0, U[i], U[i + 1], p, data, want_sens,
-               X_out[i], Q_out[i], S_out[i], SQ_out[i], s_steps[i], x_steps[i], S_steps[i],
-               ev[i], dte[i], stats[i], w[0], w[1], w[2], w[3], w[4], w[5], w[6], w[7], w[8],
-               w[9], w[10], w[11], w[12], w[13], w[14], w[15], w[16], w[17], w[18], w[19])
+        march(rhs, quad, guard, (A, B, C, E, P), adaptive, grid, rtol, atol, first_step,
+              err_exp, direction, terminal, t0s[i], hs[i], x0, U[i], U[i + 1], p, data,
+              want_sens, (X_out[i], Q_out[i], S_out[i], SQ_out[i], s_steps[i], x_steps[i],
+                          S_steps[i], ev[i], dte[i], stats[i]), w)

@@ -43,8 +43,7 @@ def integrate_independent_core(kernels, A, B, C, E, P, adaptive, grid_flat, grid
                    want_sens)
     for i in range(X0.shape[0]):
         grid = grid_flat[grid_ptr[i]:grid_ptr[i + 1]]
-        march(rhs, quad, guard, A, B, C, E, P, adaptive, grid, rtol, atol, first_step, err_exp,
-               direction, terminal, t0s[i], hs[i], X0[i], U0[i], U1[i], Pm[i], data, want_sens,
-               X_out[i], Q_out[i], S_out[i], SQ_out[i], s_steps[i], x_steps[i], S_steps[i],
-               ev[i], dte[i], stats[i], w[0], w[1], w[2], w[3], w[4], w[5], w[6], w[7], w[8],
-               w[9], w[10], w[11], w[12], w[13], w[14], w[15], w[16], w[17], w[18], w[19])
+        march(rhs, quad, guard, (A, B, C, E, P), adaptive, grid, rtol, atol, first_step,
+              err_exp, direction, terminal, t0s[i], hs[i], X0[i], U0[i], U1[i], Pm[i], data,
+              want_sens, (X_out[i], Q_out[i], S_out[i], SQ_out[i], s_steps[i], x_steps[i],
+                          S_steps[i], ev[i], dte[i], stats[i]), w)
