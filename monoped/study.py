@@ -279,6 +279,11 @@ def _converged(doc: dict[str, Any], tolerance: float, confirm: bool) -> bool:
         grid_converged(doc.get("discretization"), tolerance, confirm=confirm)
 
 
+def _refine_origin(doc: dict[str, Any]) -> dict[str, Any]:
+    """The origin of a grid refinement from the optimum ``doc``."""
+    return {"kind": "refine", "cot": donor_cot(doc["cot"])}
+
+
 def committed_optimum(folder: Path, config: Config) -> dict[str, Any] | None:
     """The point's committed motion.json as its optimum, where it has no result.json (a
     clean checkout's study folder), its grid refined and the study refining grids: the
@@ -777,6 +782,15 @@ class StudyRun:
                 (doc.get("certified") or _refinable(doc)) and
                 (not _refined(doc) or again and
                  not _converged(doc, tol, self.config.problem.discretization.confirm))]
+        # a refinement that went on from this very optimum before and was not kept (it
+        # landed higher) would land there again: tried again only with retry_failed
+        tried = [p for p in todo if not self.config.study.retry_failed and
+                 _tried(point_dir(self.out, *p), _refine_origin(self._doc(p)))]
+        if tried:
+            self.say(f"grids: {len(tried)} optima not refined again: their refinement from "
+                     "the same optimum was tried before and not kept (study.retry_failed "
+                     "tries it again)")
+        todo = [p for p in todo if p not in tried]
         if not todo:
             return
         self.say(f"grids: refining {len(todo)} optima to a COT within {tol:g} of "
@@ -785,8 +799,7 @@ class StudyRun:
         for p in todo:
             doc = self._doc(p)
             self._submit("refine", p, {"refine": donor_payload(doc),
-                                       "refine_origin": {"kind": "refine",
-                                                         "cot": donor_cot(doc["cot"])}},
+                                       "refine_origin": _refine_origin(doc)},
                          self.produced.get(p))
         self._drain()
 

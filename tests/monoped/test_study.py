@@ -620,6 +620,47 @@ def test_an_optimum_failing_only_between_the_nodes_is_refined_too(tmp_path, monk
     assert rows[0.4]["certified"] == "0"
 
 
+def test_a_refinement_not_kept_is_not_tried_again_from_the_same_optimum(tmp_path,
+                                                                        monkeypatch):
+    """A point whose refinement landed higher than its optimum (not kept) is not refined
+    again by a resume from the same optimum, though its grid is unconverged; with
+    ``study.retry_failed`` it is."""
+    import monoped.study as st
+
+    real = stand_in(lambda v, label, donor: (True, 1.0 + v, "a"), calls := [])
+
+    def higher(task):
+        out = real(task)
+        if task.get("refine") is not None:
+            doc = out["best"]["result"]
+            doc["cot"] = 1.01 * task["refine"]["cot"]       # above the optimum it came from
+            doc["discretization"]["confirmation"] = None
+        return out
+
+    monkeypatch.setattr(st, "solve_task", higher)
+    monkeypatch.setattr(st, "warm_up", lambda config: 0.0)
+    study = {"configurations": ["PEA/SEA"], "costs": ["positive_motor_work"],
+             "velocities": [0.1], "output": str(tmp_path), "refine_unconverged": True}
+    problem = {"discretization": {"tolerance": 1e-3, "confirm": True}}
+    cfg = config_from_dict({"study": study, "problem": problem})
+    path = st.point_dir(tmp_path, "PEA/SEA", "positive_motor_work", 0.1) / "result.json"
+    st.run_study(cfg, executor=st.InlineExecutor())
+    # the first refinement is of an unrefined optimum: kept (a refined record), unconfirmed
+    doc = json.loads(path.read_text())
+    assert doc["discretization"]["confirmation"] is None
+    calls.clear()
+    st.run_study(cfg, executor=st.InlineExecutor())       # refined again: lands higher
+    assert [c[2] for c in calls] == ["refine"]
+    assert json.loads(path.read_text())["cot"] == doc["cot"]
+    calls.clear()
+    lines: list[str] = []
+    st.run_study(cfg, progress=lines.append, executor=st.InlineExecutor())
+    assert calls == [] and any("not refined again" in line for line in lines)
+    again = config_from_dict({"study": {**study, "retry_failed": True}, "problem": problem})
+    st.run_study(again, executor=st.InlineExecutor())
+    assert [c[2] for c in calls] == ["refine"]
+
+
 def test_basin_passes_start_from_another_studys_committed_motion(tmp_path, monkeypatch):
     """``study.basin_from`` a folder of motion.json files only (a clean clone's
     results/paper): its optimum at a point is a start there (the motion itself, for the
