@@ -1137,9 +1137,10 @@ def index_text(out: Path, todo: Iterable[tuple[str, str, list[float]]],
         except ConfigError:
             doc = None          # a launch sets it aside; until then the point has none
         motion = load_motion(point_dir(out, c, k, v)) if doc is None else None
-        if motion is not None:
-            # a committed optimum without its result.json (a clean checkout's): its row
-            # as the index had it (all columns), else what its motion.json holds
+        if motion is not None and _refined(motion):
+            # a committed optimum without its result.json (a clean checkout's: as
+            # committed_optimum takes it): its row as the index had it (all columns),
+            # else what its motion.json holds
             row = before.get((c, k, v)) or {}
             rows.append(row if row.get("certified") == "1" and
                         _same_cot(row.get("cot"), motion["cot"]) else index_row(

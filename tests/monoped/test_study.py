@@ -661,6 +661,17 @@ def test_a_refinement_not_kept_is_not_tried_again_from_the_same_optimum(tmp_path
     assert [c[2] for c in calls] == ["refine"]
 
 
+def test_an_unrefined_motion_that_fails_again_is_no_certified_row(tmp_path, monkeypatch):
+    """In a study that refines grids, a point whose committed motion.json is unrefined (an
+    older optimum, not the study's) and whose every start now fails has no certified row
+    in index.csv: the motion was a start, not its result."""
+    committed_motion(tmp_path, "PEA/SEA", "positive_motor_work", 0.1, 0.1, "low")
+    run_stand_in(tmp_path, monkeypatch, lambda v, label, donor: (False, None, "a"),
+                 {"velocities": [0.1]}, refine=1e-3)
+    rows = list(csv.DictReader((tmp_path / "index.csv").open()))
+    assert [r["certified"] for r in rows] == ["0"] and rows[0]["status"] == "not solved"
+
+
 def test_basin_passes_start_from_another_studys_committed_motion(tmp_path, monkeypatch):
     """``study.basin_from`` a folder of motion.json files only (a clean clone's
     results/paper): its optimum at a point is a start there (the motion itself, for the
