@@ -46,6 +46,17 @@ REFINABLE = ("node_states", "sections", "path_constraints", "state_bounds",
              "switching_times")
 
 
+def fails_only_where_nodes_help(report: dict[str, Any]) -> bool:
+    """Did the certificate of ``report`` (a result document) fail, only on checks a finer
+    grid can pass (``REFINABLE``: nodes, switching times, constraints between the
+    samples), with a finite COT? What a run refines in place of a certified optimum."""
+    checks = (report.get("certificate") or {}).get("checks") or {}
+    failed = [k for k, c in checks.items() if not c.get("passed")]
+    cot = report.get("cot")
+    return bool(failed) and all(k in REFINABLE for k in failed) and \
+        isinstance(cot, float | int) and math.isfinite(cot)
+
+
 def finer_discretization(nlp: Nlp, cert: Result | None) -> ShootingOptions | None:
     """The shooting options of a re-solve when the certificate failed only where a finer
     discretization can help, else None: twice the steps in a phase whose nodes, switching

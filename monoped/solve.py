@@ -33,7 +33,7 @@ import numpy as np
 
 from monoped import kernels as kn
 from monoped.config import Config, StageConfig, StartConfig
-from monoped.discretization import REFINABLE, finer_discretization
+from monoped.discretization import fails_only_where_nodes_help, finer_discretization
 from monoped.guess import HopGuess, hop_guess
 from monoped.homotopy import HomotopyResult, Stage, run_homotopy, steps_text
 from monoped.model import COST_NAMES, Monoped
@@ -251,12 +251,7 @@ def _refinable(cand: Candidate) -> bool:
     can pass (nodes, switching times, constraints between the samples), with a COT."""
     if cand.certificate is None or not cand.homotopy.result.success:
         return False
-    if cand.certified:
-        return True
-    checks = cand.report["certificate"]["checks"]
-    failed = [k for k, c in checks.items() if not c["passed"]]
-    return bool(failed) and all(k in REFINABLE for k in failed) and \
-        math.isfinite(cand.report.get("cot", math.nan))
+    return cand.certified or fails_only_where_nodes_help(cand.report)
 
 
 def refinement_history(warm_start: dict[str, Any] | None) -> list[float]:

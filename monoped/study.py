@@ -87,7 +87,7 @@ from monoped.continuation import (
     start_key,
     warm_origin,
 )
-from monoped.discretization import REFINABLE
+from monoped.discretization import fails_only_where_nodes_help
 from monoped.jsonio import dumps
 from monoped.motion import is_motion, load_motion
 from monoped.pointfiles import motion_document, open_point, set_aside
@@ -261,14 +261,10 @@ def _refined(doc: dict[str, Any]) -> bool:
 
 
 def _refinable(doc: dict[str, Any]) -> bool:
-    """Is the point's optimum one a finer grid can certify: converged, with a COT, its
-    certificate failed only on checks more nodes can pass (a path constraint between the
-    samples, the nodes, the switching times: ``REFINABLE`` of `monoped.discretization`)?
-    The refinement phase takes such a point as it takes a certified one."""
-    checks = (doc.get("certificate") or {}).get("checks") or {}
-    failed = [k for k, c in checks.items() if not c.get("passed")]
-    return bool(doc.get("success")) and isinstance(doc.get("cot"), float | int) and \
-        bool(failed) and all(k in REFINABLE for k in failed)
+    """Is the point's optimum one a finer grid can certify: converged, its certificate
+    failed only where more nodes help (`monoped.discretization`)? The refinement phase
+    takes such a point as it takes a certified one."""
+    return bool(doc.get("success")) and fails_only_where_nodes_help(doc)
 
 
 def _converged(doc: dict[str, Any], tolerance: float, confirm: bool) -> bool:
