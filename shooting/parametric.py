@@ -440,8 +440,12 @@ def parametric_sensitivity(nlp: Nlp, w: np.ndarray, multipliers: Multipliers,
     # hold through it, their multipliers keep their values. The light rows' basis
     # first; a solve that shows a dependency it missed (K singular, or multiplier rates
     # blown up along the null space of the held rows) is made again with the whole
+    keep = None
     for exhaustive in (False, True):
-        keep = _independent_rows(C, dependency_tol, exhaustive)
+        basis = _independent_rows(C, dependency_tol, exhaustive)
+        if keep is not None and np.array_equal(basis, keep):
+            break               # the whole QR holds the same rows: the solve stands
+        keep = basis
         K0, K, rhs, lu, singular, X = _reduced_kkt(W, C[keep], delta * xs**2, -d_gradL,
                                                    c_rhs[keep], n)
         scale = max(1.0, float(np.abs(rhs).max(initial=0.0)))
