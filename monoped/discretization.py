@@ -125,31 +125,46 @@ def spec_on(spec: StrideSpec, grids: list[np.ndarray]) -> StrideSpec:
 class StrideGrids:
     """The stride OCP of one optimum on other grids: build its NLP, solve it warm as the
     problem's own stage, measure its exact COT (the three callbacks of
-    :func:`shooting.refinement.refine`). ``records`` are the solves' stage records."""
+    :func:`shooting.refinement.refine`). ``records`` are the solves' stage records.
+
+    The specs and certificates are looked up by the identity of the NLP and result they
+    belong to, and hold that object: an ``id`` is unique only among live objects, and a
+    freed round's result handed its certificate to a later round at the same address."""
 
     def __init__(self, model: Monoped, hom: HomotopyResult, physics: Physics, stage: Stage,
                  solver: SolverOptions, certificate: CertificateOptions,
                  log: Callable[[str], None], refinements: int = 2) -> None:
         self.model, self.hom, self.physics = model, hom, physics
         self.stage = replace(stage, restart=False)
-        self.solver, self.certificate, self.log = solver, certificate, log
+        self.solver, self.options, self.log = solver, certificate, log
         self.refinements = refinements
-        self.specs: dict[int, StrideSpec] = {id(hom.nlp): hom.spec}
-        self.certs: dict[int, tuple[Result, dict[str, Any]]] = {}
+        self.specs: dict[int, tuple[Nlp, StrideSpec]] = {id(hom.nlp): (hom.nlp, hom.spec)}
+        self.certs: dict[int, tuple[OcpResult, Result, dict[str, Any]]] = {}
         self.records: list[StageRecord] = []
 
     def build(self, grids: list[np.ndarray], steps: tuple[Any, ...]) -> MultipleShooting:
         spec = spec_on(self.hom.spec, grids)
         nlp = transcribe(stride_ocp(self.model, spec), with_steps(self.hom.nlp.options, steps))
-        self.specs[id(nlp)] = spec
+        self.specs[id(nlp)] = (nlp, spec)
         return nlp
+
+    def spec(self, nlp: Nlp) -> StrideSpec | None:
+        """The stride spec ``nlp`` was built from (None: not built here)."""
+        hit = self.specs.get(id(nlp))
+        return hit[1] if hit is not None and hit[0] is nlp else None
+
+    def certificate(self, result: OcpResult) -> Result | None:
+        """The certificate measured of ``result`` here (None: not measured)."""
+        hit = self.certs.get(id(result))
+        return hit[1] if hit is not None and hit[0] is result else None
 
     def resolve(self, nlp: MultipleShooting, guess: Guess) -> tuple[MultipleShooting,
                                                                    OcpResult]:
         """Solve warm on ``nlp``'s grid; where the certificate then fails only on the
         discretization (nodes, switching times, constraints between the samples), again on
         more steps or samples (:func:`finer_discretization`), as a start's last stage."""
-        spec = self.specs[id(nlp)]
+        spec = self.spec(nlp)
+        assert spec is not None, "resolve takes an NLP built here"
         name = f"refine{len(self.records) + 1}"
         att = self._stage(spec, self.stage, guess, nlp.options, name, None)
         for _ in range(self.refinements):
@@ -172,7 +187,7 @@ class StrideGrids:
                           att.iterations, float(att.result.objective), att.seconds, n_steps,
                           att.error, att.resolves, stage.objective, **att.timing)
         self.records.append(rec)
-        self.specs[id(att.nlp)] = spec
+        self.specs[id(att.nlp)] = (att.nlp, spec)
         self.log(f"  stage {rec.name:<12} {rec.status:<28} {rec.iterations:5d} it  "
                  f"f = {rec.objective:.6g}  {rec.seconds:6.2f} s  intervals "
                  f"{'/'.join(str(lay.N) for lay in att.nlp.layouts)}  steps "
@@ -182,12 +197,12 @@ class StrideGrids:
     def _certify(self, nlp: MultipleShooting, result: OcpResult
                  ) -> tuple[Result, dict[str, Any]]:
         hit = self.certs.get(id(result))
-        if hit is None:
-            c = certify(nlp, result.solution, self.certificate, quad=kn.accounting_quad,
+        if hit is None or hit[0] is not result:
+            c = certify(nlp, result.solution, self.options, quad=kn.accounting_quad,
                         nquad=kn.N_ACCOUNTING)
-            hit = (c, self.physics(result.solution, c))
+            hit = (result, c, self.physics(result.solution, c))
             self.certs[id(result)] = hit
-        return hit
+        return hit[1], hit[2]
 
     def measure(self, nlp: MultipleShooting, result: OcpResult) -> tuple[float, Result]:
         c, phys = self._certify(nlp, result)
@@ -199,7 +214,7 @@ class StrideGrids:
              ) -> HomotopyResult:
         """The homotopy result of a solve made here (its stages followed by the rounds)."""
         out = self.hom if result is self.hom.result else HomotopyResult(
-            result, nlp, self.specs.get(id(nlp), self.hom.spec), self.hom.stages,
+            result, nlp, self.spec(nlp) or self.hom.spec, self.hom.stages,
             self.hom.seconds)
         out.stages = list(self.hom.stages) + self.records
         out.seconds = self.hom.seconds + seconds
@@ -231,7 +246,8 @@ def refine_stride(config: Config, model: Monoped, hom: HomotopyResult, cert: Res
     log(f"  grid {'/'.join(str(lay.N) for lay in nlp.layouts)}: estimated distance of the "
         f"COT from the continuous-time optimum "
         f"{'unknown' if not math.isfinite(err) else f'{err:.2g}'} ({record.reason})")
-    return kept, grids.certs.get(id(result), (cert, None))[0], record
+    measured = grids.certificate(result)
+    return kept, cert if measured is None else measured, record
 
 
 __all__ = ["REFINABLE", "StrideGrids", "finer_discretization", "refine_stride",
