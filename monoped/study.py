@@ -165,6 +165,17 @@ def _record_attempts(folder: Path, records: list[dict[str, Any]]) -> None:
     replace_file(folder / ATTEMPTS_FILE, _attempts_file(folder, records))
 
 
+def record_not_attempted(folder: Path, reason: str) -> None:
+    """Record in a point's attempts that its sweep did not reach it, for ``reason``; a
+    point whose last record says the same already keeps it (each resume would add one)."""
+    last = (_attempts(folder) or [{}])[-1]
+    if last.get("status") == "not attempted" and last.get("reasons") == [reason]:
+        return
+    _record_attempts(folder, [{"label": "not attempted", "status": "not attempted",
+                               "certified": False, "cot": None, "seconds": 0.0,
+                               "reasons": [reason]}])
+
+
 def segments(vs: list[float], seeds: list[float]) -> list[tuple[int, list[int], list[int]]]:
     """Per seed (grid index nearest each seed speed, duplicates merged): the seed, the
     indices it sweeps up and those it sweeps down, each up to halfway to the next seed."""
@@ -641,11 +652,9 @@ class StudyRun:
         for i in front.indices:
             p = (front.configuration, front.cost, front.vs[i])
             if self._doc(p) is None:
-                _record_attempts(point_dir(self.out, *p), [{
-                    "label": "not attempted", "status": "not attempted", "certified": False,
-                    "cot": None, "seconds": 0.0,
-                    "reasons": [f"sweep stopped: the {front.failures} speeds before failed "
-                                "in a row (study.give_up_after)"]}])
+                record_not_attempted(point_dir(self.out, *p),
+                                     f"sweep stopped: the {front.failures} speeds before "
+                                     "failed in a row (study.give_up_after)")
         front.indices = []
 
     def _other_costs(self, p: Point, promising: bool = False) -> list[list[Any]]:

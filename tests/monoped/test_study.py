@@ -1030,3 +1030,17 @@ def test_an_attempt_written_before_origins_is_read_by_its_label(label, origin):
     got = attempt_origin({"label": label})
     assert start_key(got) == start_key(origin)
 
+
+
+def test_a_point_past_give_up_is_recorded_not_attempted_once(tmp_path):
+    """Every launch that stops a sweep before a point says so in its attempts.json; a
+    resume that stops it for the same reason adds no second record (a committed folder
+    grew one per launch), another reason is recorded."""
+    from monoped.study import _attempts, record_not_attempted
+
+    folder = tmp_path / "pea_pea_positive_motor_work" / "v1.525"
+    record_not_attempted(folder, "sweep stopped: the 3 speeds before failed in a row")
+    record_not_attempted(folder, "sweep stopped: the 3 speeds before failed in a row")
+    assert [a["status"] for a in _attempts(folder)] == ["not attempted"]
+    record_not_attempted(folder, "sweep stopped: the 2 speeds before failed in a row")
+    assert len(_attempts(folder)) == 2
