@@ -222,7 +222,9 @@ def test_run_from_a_committed_motion_writes_its_sensitivities(tmp_path):
     from monoped.parameters import FIXED_PARAMETER_NAMES
 
     out = tmp_path / "run"
-    result = cli("run", str(CONFIG), "--warm-start", str(POINT), "--out", str(out))
+    # on the motion's own grid: the sensitivities are the same code on a refined one
+    result = cli("run", str(CONFIG), "--warm-start", str(POINT), "--out", str(out),
+                 "--set", "problem.discretization.tolerance=null")
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-2000:]
     assert "re-simulated" in result.stdout and "dCOT*/dv" in result.stdout
     sens = json.loads((out / "result.json").read_text())["sensitivities"]

@@ -106,7 +106,9 @@ def study(tmp_path_factory):
         # step and the retry from it too (80 s), then converged cold: the machinery
         # wants a step that works
         "study": {"velocities": [0.975, 1.025], "configurations": ["PEA/SEA", "PEA/PEA"],
-                  "costs": ["positive_motor_work"], "output": str(out), "workers": 2},
+                  "costs": ["positive_motor_work"], "output": str(out), "workers": 2,
+                  # the basin passes have their own tests (a stand-in solver)
+                  "neighbour_passes": 0},
     }))
     first = subprocess.Popen(command("study", str(cfg)), cwd=ROOT, stdout=subprocess.DEVNULL,
                              stderr=subprocess.DEVNULL, start_new_session=True)
@@ -194,7 +196,8 @@ def test_a_study_runs_on_a_local_dask_cluster(tmp_path):
         "solver": {"starts": [{"flight_time": 0.6, "k_alpha": 0.01}],
                    "homotopy": warm_last_stage()},
         "study": {"velocities": [0.925, 1.025], "configurations": ["PEA/SEA"],
-                  "costs": ["positive_motor_work"], "output": str(out)},
+                  "costs": ["positive_motor_work"], "output": str(out),
+                  "neighbour_passes": 0},
     })
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True) as cl, \
             distributed.Client(cl) as client:
