@@ -929,7 +929,10 @@ def workers(config: Config) -> int:
 def warm_up(config: Config) -> float:
     """Compile (or load) every kernel of every configuration of the study in this
     process, so that workers find a filled cache and never compile at the same time."""
+    from monoped.warmup import compile_all
+
     t = time.perf_counter()
+    compile_all()                      # the bulk of it, on every core (monoped.warmup)
     for configuration in config.study.configurations:
         tiny = point_config(config, configuration, config.study.costs[0], 0.5)
         tiny = dataclasses.replace(tiny, solver=dataclasses.replace(

@@ -12,6 +12,9 @@ against numba 0.68 (:data:`SUPPORTED`):
   ``caching.CacheImpl._locator_classes``), ``config`` and ``AppDirs``;
 * ``_core.py``: ``NumbaExperimentalFeatureWarning`` (first-class functions are an
   experimental feature);
+* ``warmup.py``: a dispatcher's on-disk cache read without compiling on a miss
+  (:func:`load_cached`: ``Dispatcher._cache.load_overload``, as ``Dispatcher.compile``
+  does it first);
 * the jitted helpers of the core and a model's dynamics kernels are compiled without the
   reference-counted runtime (``_nrt=False`` to ``njit``, an undocumented option: they
   allocate nothing), all through one decorator, :func:`allocation_free`.
@@ -98,6 +101,28 @@ def locator_classes() -> list[Any]:
     return caching.CacheImpl._locator_classes
 
 
+def load_cached(dispatcher: Any, signature: Any) -> bool:
+    """Load ``dispatcher``'s machine code for ``signature`` from numba's on-disk cache if
+    it is there (the first step of ``Dispatcher.compile``), never compiling: is it loaded?
+    A miss leaves the dispatcher as it was."""
+    from numba.core import sigutils
+    from numba.core.compiler_lock import global_compiler_lock
+
+    args, _ = sigutils.normalize_signature(signature)
+    if dispatcher.overloads.get(tuple(args)) is not None:
+        return True
+    with global_compiler_lock:
+        cres = dispatcher._cache.load_overload(signature, dispatcher.targetctx)
+        if cres is None:
+            return False
+        dispatcher._cache_hits[signature] += 1
+        if not cres.objectmode:
+            dispatcher.targetctx.insert_user_function(cres.entry_point, cres.fndesc,
+                                                      [cres.library])
+        dispatcher.add_overload(cres)
+    return True
+
+
 def check_function_struct(function_type: Any, fields: tuple[str, ...] = FUNCTION_FIELDS
                           ) -> None:
     """Raise :class:`ImportError` when numba's data model of ``function_type`` (a
@@ -113,4 +138,4 @@ __all__ = ["ENV_VARIABLE", "FUNCTION_FIELDS", "SUPPORTED", "AppDirs", "CacheLoca
            "CompileResultWAP", "NumbaExperimentalFeatureWarning", "allocation_free",
            "caching", "cgutils",
            "check_function_struct", "check_version", "config", "intrinsic",
-           "locator_classes", "typeof_impl"]
+           "load_cached", "locator_classes", "typeof_impl"]
