@@ -72,6 +72,7 @@ solver:                       # Ipopt, through a staged homotopy (docs/design.md
   - {name: cost, objective: cost, smoothing: null, parameters: free, durations: free, motor_limits: true, limit_scale: 1.0, limit_slack: 0.0, proximal_durations: 0.0, intervals: null, max_iterations: null, tolerance: null, integration_tolerance: 1.0e-7, restart: true}
   continue_on_iteration_limit: true  # a stage before the last that runs out of iterations hands its last iterate on (false: the start ends there)
   threads: 1                  # threads sharing the exact Hessian's intervals (2 made no iteration faster on 2 cores)
+  processes: null             # `run`: processes solving the starts that are not fallbacks side by side (null: one per core; 1: one after another)
 
 certificate:                  # re-simulation with events of every optimum (docs/design.md: Certificates)
   state_tolerance: 1.0e-6     # node states vs the re-simulation (state-scale units)

@@ -148,7 +148,9 @@ def _run(args: argparse.Namespace) -> int:
         print(describe_problem(config))
         for note in notes:
             print(note)
-        best, candidates = solve_stride(config, warm, log=lambda m: print(m, flush=True))
+        best, candidates = solve_stride(config, warm, log=lambda m: print(m, flush=True),
+                                        processes=config.solver.processes or
+                                        os.cpu_count() or 1)
         signals.raise_if_received()         # a solve stopped by it, nothing raised
         resolved = config_to_dict(config)
         extra = {"sensitivities": _sensitivities(config, best)} if best.certified else None

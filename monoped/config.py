@@ -279,6 +279,10 @@ class SolverConfig:
     # without the GIL). 1: on the 2-core machine two threads made no iteration faster
     # (docs/performance.md, iteration), and a study's workers use the cores already.
     threads: int = field(default=1, metadata=_bounds(1, 1024))
+    # `run`: processes solving the multi-start's starts that are not fallbacks side by
+    # side (null: one per core; 1: one after another). A study's workers solve their
+    # starts one after another: the workers use the cores.
+    processes: int | None = field(default=None, metadata=_bounds(1, 256))
 
 
 @dataclass(frozen=True)

@@ -21,10 +21,11 @@ Model checks added to the generic certificate (MODEL.md section 4):
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, fields, replace
 from pathlib import Path
 from typing import Any
@@ -32,23 +33,25 @@ from typing import Any
 import numpy as np
 
 from monoped import kernels as kn
+from monoped import signals
 from monoped.config import Config, StageConfig, StartConfig
 from monoped.discretization import fails_only_where_nodes_help, finer_discretization
 from monoped.guess import HopGuess, hop_guess
 from monoped.homotopy import HomotopyResult, Stage, run_homotopy, steps_text
 from monoped.model import COST_NAMES, Monoped
-from monoped.ocp import StrideSpec
+from monoped.ocp import StrideSpec, stride_ocp
 from monoped.parameters import FREE_PARAMETER_NAMES, active_free_parameters
 from monoped.stride import PHASE_NAMES
 from monoped.studyfolder import RESULT_FILE, TRAJECTORY_FILE
 from shooting.certificate import CertificateOptions, certify
+from shooting.condensing import transcribe
 from shooting.guess import Guess
 from shooting.hybrid import control_at
 from shooting.layout import ShootingOptions
 from shooting.nlp import Nlp
 from shooting.refinement import sequence
 from shooting.result import Result
-from shooting.solve import SolverOptions
+from shooting.solve import OcpResult, SolverOptions
 from shooting.transcription import EvaluationError
 
 Log = Callable[[str], None]
@@ -154,20 +157,47 @@ class Candidate:
         return bool(self.report.get("certified"))
 
 
+@dataclass
+class _Job:
+    """One start of the multi-start: its guess, discretization and stages."""
+
+    label: str
+    guess: Guess
+    shoot: ShootingOptions
+    stages: tuple[Stage, ...]
+    fallback: bool
+
+
+def _cold_jobs(config: Config, model: Monoped, spec: StrideSpec) -> list[_Job]:
+    """The config's starts from the built-in hop guess, each through every stage."""
+    stages = stages_of(config)
+    jobs = []
+    for i, start in enumerate(config.solver.starts):
+        guess = hop_guess(model, spec.velocity, spec.intervals,
+                          start_knobs(start, model, config))
+        jobs.append(_Job(f"start {i + 1}", guess, shooting_options(config), stages,
+                         start.fallback))
+    return jobs
+
+
 def solve_stride(config: Config, warm_start: dict[str, Any] | None = None,
                  log: Log = _silent, warm_iterations: int | None = None,
-                 first_certified: bool = False) -> tuple[Candidate, list[Candidate]]:
+                 first_certified: bool = False, processes: int = 1
+                 ) -> tuple[Candidate, list[Candidate]]:
     """Solve and certify (module docstring); returns the best candidate and all of them.
     ``warm_iterations`` caps Ipopt's iterations of a warm start's stage (a study's
     predictor-corrector step: a step that does not converge soon is better halved).
     ``first_certified`` stops the multi-start at its first certified start (a study's
     retry of a point its neighbour's optimum did not reach: any certified optimum will
-    do, the basin passes compare it with its neighbours)."""
+    do, the basin passes compare it with its neighbours). ``processes`` > 1: the starts
+    that are not fallbacks run side by side, the first in this process and the others in
+    worker processes (:func:`_side_by_side`); the outcome is the same as one after
+    another, their lines are logged in the same order."""
     model = build_model(config)
     spec = base_spec(config, model)
     stages = stages_of(config)
     solver = solver_options(config)
-    candidates = []
+    candidates: list[Candidate] = []
     if warm_start is not None:
         guess = Guess.from_dict(warm_start["solution"], PHASE_NAMES)
         # warm: the multipliers are the point of it, so the last stage does not restart
@@ -180,60 +210,21 @@ def solve_stride(config: Config, warm_start: dict[str, Any] | None = None,
             solver = replace(solver, stall=STALL)
         log(f"warm start from {warm_start.get('source', 'a result')} "
             f"(v = {warm_start.get('velocity')}), one stage")
-        jobs = [("warm start", guess, warm_shooting(config, warm_start), (final,), False)]
+        jobs = [_Job("warm start", guess, warm_shooting(config, warm_start), (final,), False)]
         # a start without multipliers may name Ipopt options (monoped.warmstart: the
         # barrier started small, next to the given point); the config's own options win
         if warm_start.get("ipopt"):
             solver = replace(solver, options={**warm_start["ipopt"], **solver.options})
     else:
-        jobs = []
-        for i, start in enumerate(config.solver.starts):
-            knobs = start_knobs(start, model, config)
-            guess = hop_guess(model, spec.velocity, spec.intervals, knobs)
-            jobs.append((f"start {i + 1}", guess, shooting_options(config), stages,
-                         start.fallback))
-    for label, guess, shoot, job_stages, fallback in jobs:
-        if (fallback or first_certified) and any(c.certified for c in candidates):
-            continue
-        log(f"{label}{' (fallback: no start so far is certified)' if fallback else ''}:")
-        hom = run_homotopy(model, spec, guess, job_stages, solver, shoot, log=log,
-                           continue_on_iteration_limit=config.solver.continue_on_iteration_limit)
-        cert = _certify(config, hom)
-        history = []
-        final = job_stages[-1]
-        # with a grid refinement to come, a failure between the samples is its to fix
-        # (more nodes are more samples); without, the discretization of this grid is
-        # refined in steps and samples
-        refinements = 0 if config.problem.discretization.tolerance is not None else \
-            config.certificate.refinements
-        for _ in range(refinements):
-            finer = finer_discretization(hom.nlp, cert)
-            if finer is None:
-                break
-            history.append(_plain({k: v for k, v in cert.items() if k != "simulation"}))
-            log(f"  certificate failed on the discretization ({'; '.join(cert.reasons)}):"
-                f" steps {steps_text(finer.n_steps)}, constraint samples "
-                f"{list(finer.path_samples or [])}, re-solving the last stage")
-            # a re-solve of the optimum on the finer discretization, warm (its barrier
-            # going on from the solution's, the samples' multipliers carried by position):
-            # the optimum only has to close what slipped between the samples; started
-            # afresh, Ipopt wandered off to other, worse optima
-            tighter = replace(final, integration_tolerance=final.integration_tolerance / 10,
-                              restart=False)
-            more = run_homotopy(model, spec, hom.result.solution, (tighter,), solver, finer,
-                                log=log, resolve_of=hom.nlp)
-            more.stages = hom.stages + more.stages
-            more.seconds += hom.seconds
-            hom = more
-            cert = _certify(config, hom)
-        report = stride_report(config, model, hom, cert)
-        report["certificate_history"] = history
-        cand = Candidate(label, hom, cert, report)
-        candidates.append(cand)
-        verdict = "certified" if cand.certified else \
-            "NOT certified: " + "; ".join(report["certificate"]["reasons"])
-        log(f"  -> {report['status']}, COT {report['cot']:.6g} ({verdict}), "
-            f"{hom.seconds:.1f} s")
+        jobs = _cold_jobs(config, model, spec)
+    elsewhere = [] if warm_start is not None or first_certified or processes < 2 else \
+        [i for i, job in enumerate(jobs) if not job.fallback][1:]
+    with _side_by_side(config, elsewhere, processes) as others:
+        for i, job in enumerate(jobs):
+            if (job.fallback or first_certified) and any(c.certified for c in candidates):
+                continue
+            candidates.append(others.pop(i)(model, log) if i in others else
+                              _solve_start(config, model, spec, job, solver, log))
     best = min(candidates, key=_rank)
     if config.problem.discretization.tolerance is not None:
         # the best optimum whose certificate passed, or failed only where more nodes help
@@ -244,6 +235,113 @@ def solve_stride(config: Config, warm_start: dict[str, Any] | None = None,
                              solver, log, refinement_history(warm_start))
         candidates = [best if c.label == best.label else c for c in candidates]
     return best, candidates
+
+
+def _solve_start(config: Config, model: Monoped, spec: StrideSpec, job: _Job,
+                 solver: SolverOptions, log: Log) -> Candidate:
+    """One start through its stages, certified (and re-solved on a finer discretization
+    where its certificate failed on it), with its report."""
+    log(f"{job.label}{' (fallback: no start so far is certified)' if job.fallback else ''}:")
+    hom = run_homotopy(model, spec, job.guess, job.stages, solver, job.shoot, log=log,
+                       continue_on_iteration_limit=config.solver.continue_on_iteration_limit)
+    cert = _certify(config, hom)
+    history = []
+    final = job.stages[-1]
+    # with a grid refinement to come, a failure between the samples is its to fix
+    # (more nodes are more samples); without, the discretization of this grid is
+    # refined in steps and samples
+    refinements = 0 if config.problem.discretization.tolerance is not None else \
+        config.certificate.refinements
+    for _ in range(refinements):
+        finer = finer_discretization(hom.nlp, cert)
+        if finer is None:
+            break
+        history.append(_plain({k: v for k, v in cert.items() if k != "simulation"}))
+        log(f"  certificate failed on the discretization ({'; '.join(cert.reasons)}):"
+            f" steps {steps_text(finer.n_steps)}, constraint samples "
+            f"{list(finer.path_samples or [])}, re-solving the last stage")
+        # a re-solve of the optimum on the finer discretization, warm (its barrier
+        # going on from the solution's, the samples' multipliers carried by position):
+        # the optimum only has to close what slipped between the samples; started
+        # afresh, Ipopt wandered off to other, worse optima
+        tighter = replace(final, integration_tolerance=final.integration_tolerance / 10,
+                          restart=False)
+        more = run_homotopy(model, spec, hom.result.solution, (tighter,), solver, finer,
+                            log=log, resolve_of=hom.nlp)
+        more.stages = hom.stages + more.stages
+        more.seconds += hom.seconds
+        hom = more
+        cert = _certify(config, hom)
+    report = stride_report(config, model, hom, cert)
+    report["certificate_history"] = history
+    cand = Candidate(job.label, hom, cert, report)
+    verdict = "certified" if cand.certified else \
+        "NOT certified: " + "; ".join(report["certificate"]["reasons"])
+    log(f"  -> {report['status']}, COT {report['cot']:.6g} ({verdict}), "
+        f"{hom.seconds:.1f} s")
+    return cand
+
+
+@contextlib.contextmanager
+def _side_by_side(config: Config, indices: list[int], processes: int
+                  ) -> Iterator[dict[int, Callable[[Monoped, Log], Candidate]]]:
+    """The cold starts ``indices`` submitted to up to ``processes - 1`` worker processes
+    (monoped.workers: they die with this one and leave signals to it); per index, the call
+    that waits for that start, logs its lines and makes its candidate here. A start whose
+    worker failed is solved here instead. The workers are shut down on leaving."""
+    if not indices:
+        yield {}
+        return
+    from monoped.workers import owned_pool
+
+    pool = owned_pool(min(processes - 1, len(indices)))
+    futures = {i: pool.submit(_start_elsewhere, config, i) for i in indices}
+
+    def collect(i: int) -> Callable[[Monoped, Log], Candidate]:
+        def wait(model: Monoped, log: Log) -> Candidate:
+            try:
+                lines, outcome = futures[i].result()
+            except Exception as err:           # noqa: BLE001 - the start is solved here
+                if isinstance(err, signals.Interrupted):
+                    raise
+                log(f"start {i + 1}: its worker process failed ({type(err).__name__}: "
+                    f"{err}); solving it here")
+                spec = base_spec(config, model)
+                return _solve_start(config, model, spec, _cold_jobs(config, model, spec)[i],
+                                    solver_options(config), log)
+            for line in lines:
+                log(line)
+            return _candidate_of(model, *outcome)
+        return wait
+
+    try:
+        yield {i: collect(i) for i in indices}
+    except BaseException:
+        pool.terminate()                 # no waiting for a start nobody will read
+        raise
+    pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _start_elsewhere(config: Config, index: int) -> tuple[list[str], tuple[Any, ...]]:
+    """A worker's side of :func:`_side_by_side`: cold start ``index`` solved as
+    :func:`_solve_start` does, its lines kept, its candidate as plain data (the NLP is
+    rebuilt by the caller from its spec and options: its kernels are this process's)."""
+    model = build_model(config)
+    spec = base_spec(config, model)
+    lines: list[str] = []
+    cand = _solve_start(config, model, spec, _cold_jobs(config, model, spec)[index],
+                        solver_options(config), lines.append)
+    hom = cand.homotopy
+    return lines, (cand.label, hom.result, hom.spec, hom.nlp.options, hom.stages,
+                   hom.seconds, cand.certificate, cand.report)
+
+
+def _candidate_of(model: Monoped, label: str, result: OcpResult, spec: StrideSpec,
+                  shoot: ShootingOptions, stages: list[Any], seconds: float,
+                  cert: Result | None, report: dict[str, Any]) -> Candidate:
+    """A start solved in a worker as a candidate of this process (its NLP rebuilt)."""
+    nlp = transcribe(stride_ocp(model, spec), shoot)
+    return Candidate(label, HomotopyResult(result, nlp, spec, stages, seconds), cert, report)
 
 
 def _refinable(cand: Candidate) -> bool:

@@ -69,7 +69,6 @@ from concurrent.futures import (
     CancelledError,
     Executor,
     Future,
-    ProcessPoolExecutor,
     wait,
 )
 from pathlib import Path
@@ -107,6 +106,7 @@ from monoped.studyfolder import (
     TRAJECTORY_FILE,
     StudyFolder,
 )
+from monoped.workers import owned_pool
 from shooting.refinement import converged as grid_converged
 
 Progress = Callable[[str], None]
@@ -876,50 +876,7 @@ def make_executor(config: Config) -> Executor:
         except (OSError, TimeoutError) as err:
             raise ConfigError(config.source, "study.scheduler", "the address of a Dask "
                               "scheduler that answers", f"<{scheduler}: {err}>") from None
-    return OwnedPool(workers(config), initializer=_worker_init, initargs=(os.getpid(),))
-
-
-def _worker_init(parent: int) -> None:
-    """A worker dies with its parent, whatever kills the parent: Linux sends it SIGKILL
-    when the parent goes (prctl PR_SET_PDEATHSIG), and a watchdog thread ends it when its
-    parent pid changes (other systems, or a parent gone before the prctl). Ctrl-C is the
-    parent's to handle (it ends the pool), not each worker's."""
-    import ctypes
-    import signal
-    import threading
-
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    # a SIGTERM of its own ends a worker (its parent, not it, writes the points: a solve
-    # cut short is not recorded as a failure of its point)
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
-    try:
-        ctypes.CDLL(None).prctl(1, signal.SIGKILL)        # PR_SET_PDEATHSIG = 1
-    except (OSError, AttributeError):
-        pass
-
-    def watch() -> None:
-        while os.getppid() == parent:
-            time.sleep(0.5)
-        os._exit(1)
-
-    if os.getppid() != parent:
-        os._exit(1)
-    threading.Thread(target=watch, name="parent-watchdog", daemon=True).start()
-
-
-class OwnedPool(ProcessPoolExecutor):
-    """The study's process pool: on a shutdown after an interrupt (monoped.signals) its
-    workers are killed at once, not waited for, and the queued chains dropped; the points
-    they finished are on disk already (each written as one set)."""
-
-    def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:
-        from monoped import signals
-
-        if signals.received() is not None:
-            for proc in list((self._processes or {}).values()):
-                proc.kill()
-            cancel_futures = True
-        super().shutdown(wait=wait, cancel_futures=cancel_futures)
+    return owned_pool(workers(config))
 
 
 def workers(config: Config) -> int:

@@ -154,3 +154,39 @@ def test_the_certificate_fails_a_node_the_re_simulation_does_not_reach(coarse_de
     assert check["value"] == pytest.approx(1e-3, rel=1e-2)
     assert cert.checks["phase_sequence"]["passed"]
     assert any("nodes" in r for r in cert.reasons)
+
+
+def test_starts_side_by_side_are_the_starts_one_after_another():
+    """``processes=2`` solves the second start in a worker process while this one solves
+    the first: the same candidates (labels, COTs and certificates to the last digit: the
+    same code on the same machine), their lines logged in the same order, and the
+    worker's NLP rebuilt here (a refinement and the sensitivities of it need one)."""
+    from monoped.config import config_to_dict
+
+    stages = config_to_dict(config_from_dict({}))["solver"]["homotopy"]
+    stages[-1]["restart"] = False
+    config = config_from_dict({
+        # a coarse grid on which both starts end infeasible in a few seconds: the
+        # outcome, its report and its reasons travel back as they are
+        "problem": {"intervals": {"descent": 3, "stance": 4, "ascent": 3},
+                    "discretization": {"tolerance": None}},
+        "solver": {"starts": [{"flight_time": 0.6, "k_alpha": 0.01},
+                              {"flight_time": 0.9, "k_l": 50.0, "k_alpha": 0.01}],
+                   "homotopy": stages},
+    })
+    runs = {}
+    for processes in (1, 2):
+        lines = []
+        best, cands = solve_stride(config, log=lines.append, processes=processes)
+        runs[processes] = (lines, [(c.label, repr(c.report["cot"]), c.certified,
+                                    c.report["certificate"]["reasons"]) for c in cands])
+        assert len(cands) == 2
+        other = cands[1]
+        nlp = other.homotopy.nlp
+        w = nlp.pack(other.homotopy.result.solution)
+        assert np.isfinite(nlp.objective(w))
+    assert runs[1][1] == runs[2][1]
+    timed = ("it  f =", " s  steps", "), ")          # lines with seconds in them
+    assert [ln for ln in runs[1][0] if not any(t in ln for t in timed)] == \
+        [ln for ln in runs[2][0] if not any(t in ln for t in timed)]
+    assert [ln.split()[:2] for ln in runs[1][0]] == [ln.split()[:2] for ln in runs[2][0]]
