@@ -5,6 +5,10 @@ is untouched) imports monoped and shooting and, for each configuration, integrat
 flight and a stance interval with sensitivities and simulates one stride with events.
 The same script then runs again on the now-filled cache (what every later run pays).
 
+Then what `monoped-opt run` and `study` pay on a fresh machine: on another empty cache,
+``monoped.warmup.compile_all`` (the shooting core and every kernel, this process and a
+child compiling at once), and what is left of the first use after it.
+
     python benchmarks/compile_time.py [--json PATH]
 """
 
@@ -43,9 +47,15 @@ print(time.perf_counter() - t)
 """
 
 
-def first_use_seconds(cache_dir: str) -> float:
+COMPILE_ALL = """
+from monoped.warmup import compile_all
+print(compile_all())
+"""
+
+
+def first_use_seconds(cache_dir: str, script: str = FIRST_USE) -> float:
     env = {**os.environ, "NUMBA_CACHE_DIR": cache_dir}
-    out = subprocess.run([sys.executable, "-c", FIRST_USE], env=env, cwd=ROOT, check=True,
+    out = subprocess.run([sys.executable, "-c", script], env=env, cwd=ROOT, check=True,
                          capture_output=True, text=True).stdout
     return float(out.strip().splitlines()[-1])
 
@@ -57,11 +67,22 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as cache:
         cold = first_use_seconds(cache)
         warm = first_use_seconds(cache)
+    with tempfile.TemporaryDirectory() as cache:
+        both = first_use_seconds(cache, COMPILE_ALL)
+        after = first_use_seconds(cache)
+        again = first_use_seconds(cache, COMPILE_ALL)
     print("all four configurations, flight + stance + one stride, fresh process:")
     print(f"  empty numba cache (compile): {cold:6.1f} s")
     print(f"  filled cache (load):         {warm:6.1f} s")
+    print("monoped.warmup.compile_all (every kernel, two processes), fresh process:")
+    print(f"  empty numba cache:           {both:6.1f} s")
+    print(f"  the first use after it:      {after:6.1f} s")
+    print(f"  compile_all on a filled one: {again:6.1f} s")
     if args.json:
-        args.json.write_text(json.dumps({"compile_s": cold, "cached_load_s": warm}, indent=2))
+        args.json.write_text(json.dumps({
+            "compile_s": cold, "cached_load_s": warm, "compile_all_s": both,
+            "first_use_after_compile_all_s": after, "compile_all_cached_s": again},
+            indent=2))
 
 
 if __name__ == "__main__":

@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from monoped import kernels as kn
+from monoped.config import ProblemConfig
 from monoped.model import COST_NAMES, Monoped
 from monoped.parameters import FREE_PARAMETERS
 from monoped.stride import PHASE_NAMES, apex_guard
@@ -42,6 +43,10 @@ from shooting.ocp import INF, Ocp, OcpPhase, PathConstraint, PointConstraint
 
 EFFORT = "effort"
 OBJECTIVES = (*COST_NAMES, EFFORT)
+
+# the YAML's problem defaults are the spec's (one definition: monoped.config)
+_PROBLEM = ProblemConfig()
+_IV, _C = _PROBLEM.intervals, _PROBLEM.constraints
 
 
 @dataclass(frozen=True)
@@ -58,21 +63,21 @@ class StrideSpec:
     at touchdown; ``friction`` is mu (0: no friction cone).
     """
 
-    objective: str = "positive_motor_work"
-    velocity: float = 1.025
-    intervals: tuple[int, int, int] = (10, 10, 10)
-    smoothing: float = 1e-3
-    leg_length: bool = True
-    motor_position: bool = True
-    motor_force: bool = True
-    motor_velocity: bool = True
+    objective: str = _PROBLEM.cost
+    velocity: float = _PROBLEM.velocity
+    intervals: tuple[int, int, int] = (_IV.descent, _IV.stance, _IV.ascent)
+    smoothing: float = _PROBLEM.smoothing
+    leg_length: bool = _C.leg_length
+    motor_position: bool = _C.motor_position
+    motor_force: bool = _C.motor_force
+    motor_velocity: bool = _C.motor_velocity
     motor_limits: bool = True
     limit_scale: float = 1.0
     limit_slack: float = 0.0
-    clearance: float = 0.01
+    clearance: float = _C.swing_clearance
     taper: float = 0.25
-    touchdown_speed: float = 0.05
-    friction: float = 0.0
+    touchdown_speed: float = _C.touchdown_speed
+    friction: float = _C.friction_coefficient if _C.friction_cone else 0.0
     parameter_lower: tuple[float, ...] = ()
     parameter_upper: tuple[float, ...] = ()
     durations: tuple[tuple[float, float], ...] = ((0.02, 2.0), (0.05, 2.0), (0.02, 2.0))
