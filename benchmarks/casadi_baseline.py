@@ -4,8 +4,9 @@
                                           --velocity 1.025] [--peer-hessian exact]
                                          [--json PATH]
 
-The default problem on the default grid (8/12/8). The initial guess is the project's
-built-in hop (the first of `solver.starts`), handed to both:
+The default problem on the default grid (8/12/8), ours not refined (the peer has no grid
+refinement: both solve the same grid). The initial guess is the project's built-in hop
+(the first of `solver.starts`), handed to both:
 
 * ours: `monoped.solve.solve_stride` with that one start (its homotopy, accuracy control,
   certificate), as `monoped-opt run` would;
@@ -14,8 +15,9 @@ built-in hop (the first of `solver.starts`), handed to both:
   effort, the cost) from the same guess.
 
 Printed and written (--json): ``ours_wall_s``, ``casadi_wall_s``, ``ratio`` (ours /
-CasADi), ``ours_cot`` (exact, re-simulated), ``casadi_cot`` (its transcription's exact
-quadrature), both statuses and iterations. CasADi is the optional `benchmark` extra.
+CasADi), the same per iteration, ``ours_cot`` (exact, re-simulated), ``casadi_cot`` (its
+transcription's exact quadrature), both statuses and iterations. CasADi is the optional
+`benchmark` extra.
 """
 
 from __future__ import annotations
@@ -60,7 +62,8 @@ def main() -> None:
     ap.add_argument("--json", type=pathlib.Path, default=None)
     a = ap.parse_args()
     base = config_from_dict({"model": {"hip": a.hip, "leg": a.leg},
-                             "problem": {"cost": a.cost, "velocity": a.velocity}})
+                             "problem": {"cost": a.cost, "velocity": a.velocity,
+                                         "discretization": {"tolerance": None}}})
     config = dataclasses.replace(base, solver=dataclasses.replace(
         base.solver, starts=base.solver.starts[:1]))
     guess = plain_guess(config)
@@ -95,6 +98,10 @@ def main() -> None:
     print(f"CasADi: {out['casadi_wall_s']:7.1f} s, {last['status']} (stage {last['stage']}), "
           f"COT {out['casadi_cot']}, {out['casadi_iterations']} iterations")
     out["ratio"] = out["ours_wall_s"] / out["casadi_wall_s"]
+    out["ours_per_iteration_ms"] = 1e3 * out["ours_wall_s"] / max(1, out["ours_iterations"])
+    out["casadi_per_iteration_ms"] = 1e3 * out["casadi_wall_s"] / max(
+        1, out["casadi_iterations"])
+    out["per_iteration_ratio"] = out["ours_per_iteration_ms"] / out["casadi_per_iteration_ms"]
     if out["casadi_cot"] and rep["cot"] == rep["cot"]:
         out["cot_difference"] = rep["cot"] / out["casadi_cot"] - 1.0
     print(f"ratio ours / CasADi {out['ratio']:.3f}; COT difference "
