@@ -156,16 +156,12 @@ def test_the_certificate_fails_a_node_the_re_simulation_does_not_reach(coarse_de
     assert any("nodes" in r for r in cert.reasons)
 
 
-def test_starts_side_by_side_are_the_starts_one_after_another():
-    """``processes=2`` solves the second start in a worker process while this one solves
-    the first: the same candidates (labels, COTs and certificates to the last digit: the
-    same code on the same machine), their lines logged in the same order, and the
-    worker's NLP rebuilt here (a refinement and the sensitivities of it need one)."""
+def _side_by_side_config():
     from monoped.config import config_to_dict
 
     stages = config_to_dict(config_from_dict({}))["solver"]["homotopy"]
     stages[-1]["restart"] = False
-    config = config_from_dict({
+    return config_from_dict({
         # a coarse grid on which both starts end infeasible in a few seconds: the
         # outcome, its report and its reasons travel back as they are
         "problem": {"intervals": {"descent": 3, "stance": 4, "ascent": 3},
@@ -174,6 +170,32 @@ def test_starts_side_by_side_are_the_starts_one_after_another():
                               {"flight_time": 0.9, "k_l": 50.0, "k_alpha": 0.01}],
                    "homotopy": stages},
     })
+
+
+def _worker_fails(config, index):
+    raise RuntimeError("a worker that cannot solve")
+
+
+def test_a_start_whose_worker_fails_is_solved_here(monkeypatch):
+    """A worker that raises (or dies) costs its start nothing but the time: the start is
+    solved in this process, and the log says why."""
+    from monoped import solve
+
+    monkeypatch.setattr(solve, "_start_elsewhere", _worker_fails)
+    lines = []
+    best, cands = solve_stride(_side_by_side_config(), log=lines.append, processes=2)
+    assert [c.label for c in cands] == ["start 1", "start 2"]
+    assert any(ln.startswith("start 2: its worker process failed (RuntimeError: a worker")
+               for ln in lines), lines
+    assert "start 2:" in lines and cands[1].report["status"]
+
+
+def test_starts_side_by_side_are_the_starts_one_after_another():
+    """``processes=2`` solves the second start in a worker process while this one solves
+    the first: the same candidates (labels, COTs and certificates to the last digit: the
+    same code on the same machine), their lines logged in the same order, and the
+    worker's NLP rebuilt here (a refinement and the sensitivities of it need one)."""
+    config = _side_by_side_config()
     runs = {}
     for processes in (1, 2):
         lines = []
