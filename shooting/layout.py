@@ -252,6 +252,61 @@ def _bad_node(ph: OcpPhase, c: PathConstraint, k: Any) -> int:
     raise ValueError(f"phase {ph.name!r}, path constraint {c.name!r}: node {k} outside "
                      f"0..{ph.intervals}")
 
+def _dense(n_items: int, m: int, item_cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Rows/cols of a stack of n_items dense (m x L) blocks, item_cols (n_items, L)."""
+    L = item_cols.shape[1]
+    r = np.broadcast_to(np.arange(n_items * m).reshape(n_items, m, 1), (n_items, m, L))
+    c = np.broadcast_to(item_cols[:, None, :], (n_items, m, L))
+    return r, c
+
+
+class _Rows:
+    """The constraint rows as they are laid out: each block's rows, Jacobian entries,
+    bounds, scales and names appended in order; ``const``: the Jacobian entries that are
+    constants (slice, values)."""
+
+    def __init__(self) -> None:
+        self.m = self.nnz = 0
+        self.blocks: list[Block] = []
+        self.names: list[str] = []
+        self.const: list[tuple[slice, np.ndarray]] = []
+        self._rows: list[np.ndarray] = []
+        self._cols: list[np.ndarray] = []
+        self._lo: list[np.ndarray] = []
+        self._hi: list[np.ndarray] = []
+        self._scale: list[np.ndarray] = []
+
+    def add(self, name: str, n_rows: int, r: np.ndarray, c: np.ndarray, lo: np.ndarray,
+            hi: np.ndarray, scale: np.ndarray, names: list[str],
+            shape: tuple[int, ...] = ()) -> Block:
+        """A block of ``n_rows`` rows with Jacobian entries at (r, c), r counted from the
+        block's first row."""
+        blk = Block(name, slice(self.m, self.m + n_rows), slice(self.nnz, self.nnz + r.size),
+                    shape)
+        self._rows.append(self.m + r.ravel())
+        self._cols.append(c.ravel())
+        self._lo.append(lo)
+        self._hi.append(hi)
+        self._scale.append(scale)
+        self.names.extend(names)
+        self.m += n_rows
+        self.nnz += r.size
+        self.blocks.append(blk)
+        return blk
+
+    def pattern(self) -> tuple[np.ndarray, np.ndarray]:
+        """The Jacobian's row and column indices (int64)."""
+        def cat(parts: list[np.ndarray]) -> np.ndarray:
+            return np.concatenate(parts).astype(np.int64) if parts else np.zeros(0, np.int64)
+        return cat(self._rows), cat(self._cols)
+
+    def stacked(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The rows' lower and upper bounds and scales."""
+        def cat(parts: list[np.ndarray]) -> np.ndarray:
+            return np.concatenate(parts) if parts else np.zeros(0)
+        return cat(self._lo), cat(self._hi), cat(self._scale)
+
+
 class ShootingLayout:
     """The variables, constraint rows, bounds, scales and Jacobian pattern of the
     multiple-shooting NLP of ``ocp`` under ``options`` (module docstring): sizes ``n``,
@@ -429,56 +484,52 @@ class ShootingLayout:
 
     # -- constraints ---------------------------------------------------------------------
     def _layout_constraints(self) -> None:
-        rows: list[np.ndarray] = []
-        cols: list[np.ndarray] = []
-        cl: list[np.ndarray] = []
-        cu: list[np.ndarray] = []
-        gscale: list[np.ndarray] = []
-        self.blocks: list[Block] = []
-        self.row_names: list[str] = []
-        state = {"m": 0, "nnz": 0}
+        """Every constraint row, in the order the NLP stacks them: the phases' matching
+        conditions, the linkages between phases, the switching conditions, the path
+        constraints (at the nodes, then between them), the point constraints and the
+        periodicity; then the stacked bounds, scales and Jacobian template."""
+        rows = _Rows()
+        self._const = rows.const
+        self._matching_rows(rows)
+        self._linkage_rows(rows)
+        self._switching_rows(rows)
+        self._path_rows(rows)
+        self._point_rows(rows)
+        self._periodic_rows(rows)
+        self.blocks, self.row_names = rows.blocks, rows.names
+        self.m, self.nnz = rows.m, rows.nnz
+        self._rows, self._cols = rows.pattern()
+        self.cl, self.cu, gscale = rows.stacked()
+        self.g_scaling = 1.0 / gscale if gscale.size else gscale
+        self.obj_scaling = 1.0 / self.ocp.objective_scale
+        self._jac_template = np.zeros(self.nnz)
+        for sl, vals in self._const:
+            self._jac_template[sl] = vals
+        self._addresses: dict[int, int] = {}
 
-        def add(name: str, n_rows: int, r: np.ndarray, c: np.ndarray, lo: np.ndarray,
-                hi: np.ndarray, scale: np.ndarray, names: list[str],
-                shape: tuple[int, ...] = ()) -> Block:
-            blk = Block(name, slice(state["m"], state["m"] + n_rows),
-                         slice(state["nnz"], state["nnz"] + r.size), shape)
-            rows.append(state["m"] + r.ravel())
-            cols.append(c.ravel())
-            cl.append(lo)
-            cu.append(hi)
-            gscale.append(scale)
-            self.row_names.extend(names)
-            state["m"] += n_rows
-            state["nnz"] += r.size
-            self.blocks.append(blk)
-            return blk
-
-        def dense(n_items: int, m: int, item_cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-            """Rows/cols of a stack of n_items dense (m x L) blocks, item_cols (n_items, L)."""
-            L = item_cols.shape[1]
-            r = np.broadcast_to(np.arange(n_items * m).reshape(n_items, m, 1), (n_items, m, L))
-            c = np.broadcast_to(item_cols[:, None, :], (n_items, m, L))
-            return r, c
-
-        self._const: list[tuple[slice, np.ndarray]] = []
+    def _matching_rows(self, rows: _Rows) -> None:
+        """Per phase x_end(node k) - node k+1 = 0: a dense block per interval, and the
+        next node's -1 (a constant of the Jacobian)."""
         for lay in self.layouts:
             ph, N, nx = lay.phase, lay.N, lay.nx
             sscale = row_bound(ph.state_scale, nx, "state_scale")
-            # matching: x_end(node k) - node k+1 = 0
-            r, c = dense(N, nx, lay.interval_cols)
+            r, c = _dense(N, nx, lay.interval_cols)
             ri = np.arange(N * nx)
             r_all = np.concatenate([r.ravel(), ri])
             c_all = np.concatenate([c.ravel(), lay.xcols[1:].ravel()])
             names = [f"{ph.name}.matching[{k}][{j}]" for k in range(N) for j in range(nx)]
-            blk = add(f"{ph.name}.matching", N * nx, r_all, c_all, np.zeros(N * nx),
-                      np.zeros(N * nx), np.tile(sscale, N), names, (N, nx,
-                                                                     lay.interval_cols.shape[1]))
+            blk = rows.add(f"{ph.name}.matching", N * nx, r_all, c_all, np.zeros(N * nx),
+                           np.zeros(N * nx), np.tile(sscale, N), names,
+                           (N, nx, lay.interval_cols.shape[1]))
             ndense = r.size
-            self._const.append((slice(blk.jac.start + ndense, blk.jac.stop),
-                                -np.ones(N * nx)))
+            rows.const.append((slice(blk.jac.start + ndense, blk.jac.stop),
+                               -np.ones(N * nx)))
             lay.matching = blk
             lay.matching_dense = ndense
+
+    def _linkage_rows(self, rows: _Rows) -> None:
+        """Each phase's last node to the next phase's first: the identity, or the phase's
+        jump map (a dense block of the node) minus the next start."""
         for lay in self.layouts[:-1]:
             nxt = self.layouts[lay.index + 1]
             nx1 = nxt.nx
@@ -488,51 +539,57 @@ class ShootingLayout:
             if lay.phase.jump is None:
                 r_all = np.concatenate([eye, eye])
                 c_all = np.concatenate([nxt.xcols[0], lay.xcols[-1]])
-                blk = add(f"{lay.phase.name}.linkage", nx1, r_all, c_all, np.zeros(nx1),
-                          np.zeros(nx1), sscale, names)
-                self._const.append((blk.jac, np.concatenate([np.ones(nx1), -np.ones(nx1)])))
+                blk = rows.add(f"{lay.phase.name}.linkage", nx1, r_all, c_all, np.zeros(nx1),
+                               np.zeros(nx1), sscale, names)
+                rows.const.append((blk.jac, np.concatenate([np.ones(nx1), -np.ones(nx1)])))
             else:
-                r, c = dense(1, nx1, lay.node_cols[-1:])
+                r, c = _dense(1, nx1, lay.node_cols[-1:])
                 r_all = np.concatenate([r.ravel(), eye])
                 c_all = np.concatenate([c.ravel(), nxt.xcols[0]])
-                blk = add(f"{lay.phase.name}.linkage", nx1, r_all, c_all, np.zeros(nx1),
-                          np.zeros(nx1), sscale, names, (1, nx1, lay.node_cols.shape[1]))
-                self._const.append((slice(blk.jac.start + r.size, blk.jac.stop),
-                                    np.ones(nx1)))
+                blk = rows.add(f"{lay.phase.name}.linkage", nx1, r_all, c_all, np.zeros(nx1),
+                               np.zeros(nx1), sscale, names, (1, nx1, lay.node_cols.shape[1]))
+                rows.const.append((slice(blk.jac.start + r.size, blk.jac.stop),
+                                   np.ones(nx1)))
             lay.linkage = blk
+
+    def _switching_rows(self, rows: _Rows) -> None:
+        """The guard at a switching phase's last node."""
         for lay in self.layouts:
             ph = lay.phase
             lay.switching = None
             if ph.switching:
-                r, c = dense(1, 1, lay.node_cols[-1:])
-                lay.switching = add(f"{ph.name}.switching", 1, r, c, np.zeros(1), np.zeros(1),
-                                    np.ones(1), [f"{ph.name}.switching({ph.guard.name})"],
-                                    (1, 1, lay.node_cols.shape[1]))
+                r, c = _dense(1, 1, lay.node_cols[-1:])
+                lay.switching = rows.add(f"{ph.name}.switching", 1, r, c, np.zeros(1),
+                                         np.zeros(1), np.ones(1),
+                                         [f"{ph.name}.switching({ph.guard.name})"],
+                                         (1, 1, lay.node_cols.shape[1]))
+
+    def _path_rows(self, rows: _Rows) -> None:
+        """Per phase and path constraint: its rows at the nodes that carry it, then at the
+        integrator's sampled steps (a constraint ``steps`` holds between the nodes)."""
         for lay in self.layouts:
-            ph, N = lay.phase, lay.N
+            ph = lay.phase
             lay.path_blocks = []
             for c, nodes in zip(ph.path, lay.path_nodes, strict=True):
                 m = c.m
                 rn = c.names()
                 scale = row_bound(c.scale, m, f"{c.name}.scale")
+                blk_n = None
                 if nodes.size:
-                    r, cc = dense(nodes.size, m, lay.node_cols[nodes])
-                    lo = np.concatenate([bound_at(c.lower, lay.node_times(1.0, 0.0, k), m, c.name)
-                                         for k in nodes])
-                    hi = np.concatenate([bound_at(c.upper, lay.node_times(1.0, 0.0, k), m, c.name)
-                                         for k in nodes])
+                    r, cc = _dense(nodes.size, m, lay.node_cols[nodes])
+                    times = [lay.node_times(1.0, 0.0, k) for k in nodes]
+                    lo = np.concatenate([bound_at(c.lower, t, m, c.name) for t in times])
+                    hi = np.concatenate([bound_at(c.upper, t, m, c.name) for t in times])
                     names = [f"{ph.name}.{n}@node{k}" for k in nodes for n in rn]
-                    blk_n = add(f"{ph.name}.{c.name}@nodes", nodes.size * m, r, cc, lo, hi,
-                                np.tile(scale, nodes.size), names,
-                                (nodes.size, m, lay.node_cols.shape[1]))
-                else:
-                    blk_n = None
+                    blk_n = rows.add(f"{ph.name}.{c.name}@nodes", nodes.size * m, r, cc, lo,
+                                     hi, np.tile(scale, nodes.size), names,
+                                     (nodes.size, m, lay.node_cols.shape[1]))
                 blk_s = None
                 sm = lay.samples
                 if c.steps and sm is not None and sm.size:
                     K = sm.size
                     items = lay.interval_cols[sm.interval]
-                    r, cc = dense(K, m, items)
+                    r, cc = _dense(K, m, items)
                     taus = lay.sample_taus(sm.interval, sm.step / lay.steps[sm.interval])
                     lo = np.concatenate([bound_at(c.lower, t, m, c.name) for t in taus])
                     hi = np.concatenate([bound_at(c.upper, t, m, c.name) for t in taus])
@@ -541,48 +598,45 @@ class ShootingLayout:
                     names = [f"{ph.name}.{n}@step{k}.{j}" for k, j in
                              zip(sm.interval.tolist(), sm.ordinal.tolist(), strict=True)
                              for n in rn]
-                    blk_s = add(f"{ph.name}.{c.name}@steps", K * m, r, cc, lo, hi,
-                                np.tile(scale, K), names, (K, m, items.shape[1]))
+                    blk_s = rows.add(f"{ph.name}.{c.name}@steps", K * m, r, cc, lo, hi,
+                                     np.tile(scale, K), names, (K, m, items.shape[1]))
                 lay.path_blocks.append((c, nodes, blk_n, blk_s))
+
+    def _point_rows(self, rows: _Rows) -> None:
+        """Each point constraint at its node."""
         self.point_blocks = []
         for pc in self.ocp.point:
             lay = self.layouts[self.ocp.phase_index(pc.phase)]
             node = pc.node % (lay.N + 1)
-            r, c = dense(1, pc.m, lay.node_cols[node:node + 1])
-            blk = add(f"point.{pc.name}", pc.m, r, c, row_bound(pc.lower, pc.m, pc.name),
-                      row_bound(pc.upper, pc.m, pc.name), row_bound(pc.scale, pc.m,
-                                                                       pc.name),
-                      [f"{pc.name}[{j}]" for j in pc.rows], (1, pc.m, lay.node_cols.shape[1]))
+            r, c = _dense(1, pc.m, lay.node_cols[node:node + 1])
+            blk = rows.add(f"point.{pc.name}", pc.m, r, c, row_bound(pc.lower, pc.m, pc.name),
+                           row_bound(pc.upper, pc.m, pc.name),
+                           row_bound(pc.scale, pc.m, pc.name),
+                           [f"{pc.name}[{j}]" for j in pc.rows],
+                           (1, pc.m, lay.node_cols.shape[1]))
             self.point_blocks.append((pc, lay, node, blk))
+
+    def _periodic_rows(self, rows: _Rows) -> None:
+        """last node - first node - shift x (sum of the durations) = 0 for the periodic
+        states: constants of the Jacobian."""
         self.periodic_block = None
-        if self.ocp.periodic:
-            first, last = self.layouts[0], self.layouts[-1]
-            idx = np.arange(first.nx) if self.ocp.periodic_states is None else \
-                np.asarray(self.ocp.periodic_states, dtype=np.int64)
-            d = row_bound(self.ocp.periodic_shift, first.nx, "periodic_shift")[idx]
-            k = idx.size
-            rr = np.arange(k)
-            r_all = np.concatenate([rr, rr, np.repeat(rr, self.nph)])
-            c_all = np.concatenate([last.xcols[-1][idx], first.xcols[0][idx],
-                                    np.tile(self.tcols, k)])
-            vals = np.concatenate([np.ones(k), -np.ones(k), np.repeat(-d, self.nph)])
-            sscale = row_bound(first.phase.state_scale, first.nx, "state_scale")[idx]
-            blk = add("periodicity", k, r_all, c_all, np.zeros(k), np.zeros(k), sscale,
-                      [f"periodicity[{j}]" for j in idx])
-            self._const.append((blk.jac, vals))
-            self.periodic_block = (blk, idx, d)
-        self.m = state["m"]
-        self.nnz = state["nnz"]
-        self._rows = np.concatenate(rows).astype(np.int64) if rows else np.zeros(0, np.int64)
-        self._cols = np.concatenate(cols).astype(np.int64) if cols else np.zeros(0, np.int64)
-        self.cl = np.concatenate(cl) if cl else np.zeros(0)
-        self.cu = np.concatenate(cu) if cu else np.zeros(0)
-        self.g_scaling = 1.0 / np.concatenate(gscale) if gscale else np.zeros(0)
-        self.obj_scaling = 1.0 / self.ocp.objective_scale
-        self._jac_template = np.zeros(self.nnz)
-        for sl, vals in self._const:
-            self._jac_template[sl] = vals
-        self._addresses: dict[int, int] = {}
+        if not self.ocp.periodic:
+            return
+        first, last = self.layouts[0], self.layouts[-1]
+        idx = np.arange(first.nx) if self.ocp.periodic_states is None else \
+            np.asarray(self.ocp.periodic_states, dtype=np.int64)
+        d = row_bound(self.ocp.periodic_shift, first.nx, "periodic_shift")[idx]
+        k = idx.size
+        rr = np.arange(k)
+        r_all = np.concatenate([rr, rr, np.repeat(rr, self.nph)])
+        c_all = np.concatenate([last.xcols[-1][idx], first.xcols[0][idx],
+                                np.tile(self.tcols, k)])
+        vals = np.concatenate([np.ones(k), -np.ones(k), np.repeat(-d, self.nph)])
+        sscale = row_bound(first.phase.state_scale, first.nx, "state_scale")[idx]
+        blk = rows.add("periodicity", k, r_all, c_all, np.zeros(k), np.zeros(k), sscale,
+                       [f"periodicity[{j}]" for j in idx])
+        rows.const.append((blk.jac, vals))
+        self.periodic_block = (blk, idx, d)
 
     # -- guesses ---------------------------------------------------------------------------
     def pack(self, guess: Guess) -> np.ndarray:
