@@ -135,7 +135,11 @@ def _run(args: argparse.Namespace) -> int:
     outdir.check_folder(out, key, RUN_FILES)
     outdir.check_run_place(out, key)
     check_options(config.solver.options, config.source)
-    _compile()
+    from monoped.warmup import compile_all
+
+    # the kernels compiled on every core before the first solve needs them (a fresh
+    # machine's cache: monoped.warmup), after the config's checks
+    compile_all(log=lambda m: print(m, flush=True))
     notes: list[str] = []
     warm = None if args.warm_start is None else \
         load_warm_start(_path("--warm-start", args.warm_start), config, notes.append)
@@ -222,14 +226,6 @@ def summary(report: dict) -> str:
     return "\n".join(lines)
 
 
-def _compile() -> None:
-    """The numba kernels compiled on every core before the first solve needs them (a
-    fresh machine's cache: monoped.warmup), after the config's checks."""
-    from monoped.warmup import compile_all
-
-    compile_all(log=lambda m: print(m, flush=True))
-
-
 def _study(args: argparse.Namespace) -> int:
     from monoped.config import ConfigError, load_config
     from monoped.ipoptcheck import check_options
@@ -249,7 +245,6 @@ def _study(args: argparse.Namespace) -> int:
                          else f"study.variants.{name}.study.basin_from")
     for options in {repr(c.solver.options): c.solver.options for _, c in runs}.values():
         check_options(options, config.source)
-    _compile()
     signals.attach_solver()
     status = 0
     for name, cfg in runs:                     # the base study, then each study.variants

@@ -223,8 +223,11 @@ def solve_stride(config: Config, warm_start: dict[str, Any] | None = None,
         for i, job in enumerate(jobs):
             if (job.fallback or first_certified) and any(c.certified for c in candidates):
                 continue
-            candidates.append(others.pop(i)(model, log) if i in others else
-                              _solve_start(config, model, spec, job, solver, log))
+
+            def here(job: _Job = job) -> Candidate:
+                return _solve_start(config, model, spec, job, solver, log)
+
+            candidates.append(others[i](model, log, here) if i in others else here())
     best = min(candidates, key=_rank)
     if config.problem.discretization.tolerance is not None:
         # the best optimum whose certificate passed, or failed only where more nodes help
@@ -284,11 +287,13 @@ def _solve_start(config: Config, model: Monoped, spec: StrideSpec, job: _Job,
 
 @contextlib.contextmanager
 def _side_by_side(config: Config, indices: list[int], processes: int
-                  ) -> Iterator[dict[int, Callable[[Monoped, Log], Candidate]]]:
+                  ) -> Iterator[dict[int, Callable[[Monoped, Log, Callable[[], Candidate]],
+                                                  Candidate]]]:
     """The cold starts ``indices`` submitted to up to ``processes - 1`` worker processes
     (monoped.workers: they die with this one and leave signals to it); per index, the call
-    that waits for that start, logs its lines and makes its candidate here. A start whose
-    worker failed is solved here instead. The workers are shut down on leaving."""
+    ``wait(model, log, here)`` that waits for that start, logs its lines and makes its
+    candidate here. A start whose worker failed is solved here instead (``here()``). The
+    workers are shut down on leaving."""
     if not indices:
         yield {}
         return
@@ -297,8 +302,8 @@ def _side_by_side(config: Config, indices: list[int], processes: int
     pool = owned_pool(min(processes - 1, len(indices)))
     futures = {i: pool.submit(_start_elsewhere, config, i) for i in indices}
 
-    def collect(i: int) -> Callable[[Monoped, Log], Candidate]:
-        def wait(model: Monoped, log: Log) -> Candidate:
+    def collect(i: int) -> Callable[[Monoped, Log, Callable[[], Candidate]], Candidate]:
+        def wait(model: Monoped, log: Log, here: Callable[[], Candidate]) -> Candidate:
             try:
                 lines, outcome = futures[i].result()
             except Exception as err:           # noqa: BLE001 - the start is solved here
@@ -306,9 +311,7 @@ def _side_by_side(config: Config, indices: list[int], processes: int
                     raise
                 log(f"start {i + 1}: its worker process failed ({type(err).__name__}: "
                     f"{err}); solving it here")
-                spec = base_spec(config, model)
-                return _solve_start(config, model, spec, _cold_jobs(config, model, spec)[i],
-                                    solver_options(config), log)
+                return here()
             for line in lines:
                 log(line)
             return _candidate_of(model, *outcome)

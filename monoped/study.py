@@ -883,13 +883,14 @@ def workers(config: Config) -> int:
     return config.study.workers or os.cpu_count() or 1
 
 
-def warm_up(config: Config) -> float:
+def warm_up(config: Config, log: Progress | None = None) -> float:
     """Compile (or load) every kernel of every configuration of the study in this
-    process, so that workers find a filled cache and never compile at the same time."""
+    process, so that workers find a filled cache and never compile at the same time.
+    ``log`` hears one line when the cache is cold."""
     from monoped.warmup import compile_all
 
     t = time.perf_counter()
-    compile_all()                      # the bulk of it, on every core (monoped.warmup)
+    compile_all(log)                   # the bulk of it, on every core (monoped.warmup)
     for configuration in config.study.configurations:
         tiny = point_config(config, configuration, config.study.costs[0], 0.5)
         tiny = dataclasses.replace(tiny, solver=dataclasses.replace(
@@ -959,7 +960,7 @@ def _launch(config: Config, out: Path, say: Progress, pool: Executor, own: bool
     total = sum(len(vs) for _, _, vs in todo)
     t0 = time.perf_counter()
     say(f"study: {len(todo)} chains, {total} problems, output {out}")
-    compile_s = warm_up(config)
+    compile_s = warm_up(config, say)
     say(f"kernels ready in {compile_s:.1f} s")
     run = StudyRun(config, out, pool, say)
     run.compile_s, run.workers = compile_s, workers(config) if own else None

@@ -296,15 +296,19 @@ class _Rows:
 
     def pattern(self) -> tuple[np.ndarray, np.ndarray]:
         """The Jacobian's row and column indices (int64)."""
-        def cat(parts: list[np.ndarray]) -> np.ndarray:
-            return np.concatenate(parts).astype(np.int64) if parts else np.zeros(0, np.int64)
-        return cat(self._rows), cat(self._cols)
+        return _stack(self._rows, np.int64), _stack(self._cols, np.int64)
 
     def stacked(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The rows' lower and upper bounds and scales."""
-        def cat(parts: list[np.ndarray]) -> np.ndarray:
-            return np.concatenate(parts) if parts else np.zeros(0)
-        return cat(self._lo), cat(self._hi), cat(self._scale)
+        return _stack(self._lo), _stack(self._hi), _stack(self._scale)
+
+
+def _stack(parts: list[np.ndarray], dtype: Any = None) -> np.ndarray:
+    """The parts one after another (empty: a float or ``dtype`` array of none)."""
+    if not parts:
+        return np.zeros(0, dtype or float)
+    out = np.concatenate(parts)
+    return out if dtype is None else out.astype(dtype)
 
 
 class ShootingLayout:
