@@ -195,7 +195,7 @@ def install_stand_in() -> None:
     monoped.point_sensitivities.optimum_sensitivities = \
         lambda config, best: ({"velocity": 0.1, "parameters": {"m1": 0.2}}, None)
     monoped.study.solve_task = stand_in_task
-    monoped.study.warm_up = lambda config: 0.0
+    monoped.study.warm_up = lambda config, log=None: 0.0
     monoped.study.make_executor = lambda config: monoped.study.InlineExecutor()
 
 

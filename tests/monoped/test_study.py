@@ -282,7 +282,7 @@ def run_stand_in(tmp_path, monkeypatch, outcome, study, lines=None, refine=None)
 
     calls = []
     monkeypatch.setattr(st, "solve_task", stand_in(outcome, calls))
-    monkeypatch.setattr(st, "warm_up", lambda config: 0.0)
+    monkeypatch.setattr(st, "warm_up", lambda config, log=None: 0.0)
     cfg = config_from_dict({"study": {"configurations": ["PEA/SEA"],
                                       "costs": ["positive_motor_work"],
                                       "output": str(tmp_path), **study},
@@ -568,7 +568,7 @@ def test_a_clean_clones_refined_study_resumes_its_refinement_not_its_sweeps(tmp_
         return real(task)
 
     monkeypatch.setattr(st, "solve_task", spy)
-    monkeypatch.setattr(st, "warm_up", lambda config: 0.0)
+    monkeypatch.setattr(st, "warm_up", lambda config, log=None: 0.0)
     cfg = config_from_dict({"study": {"configurations": ["PEA/SEA"],
                                       "costs": ["positive_motor_work"],
                                       "velocities": [0.1, 0.2, 0.3], "start_velocity": 0.2,
@@ -610,7 +610,7 @@ def test_an_optimum_failing_only_between_the_nodes_is_refined_too(tmp_path, monk
         return out
 
     monkeypatch.setattr(st, "solve_task", solve_task)
-    monkeypatch.setattr(st, "warm_up", lambda config: 0.0)
+    monkeypatch.setattr(st, "warm_up", lambda config, log=None: 0.0)
     cfg = config_from_dict({"study": {"configurations": ["PEA/SEA"],
                                       "costs": ["positive_motor_work"],
                                       "velocities": [0.1, 0.2, 0.3, 0.4],
@@ -641,7 +641,7 @@ def test_a_refinement_not_kept_is_not_tried_again_from_the_same_optimum(tmp_path
         return out
 
     monkeypatch.setattr(st, "solve_task", higher)
-    monkeypatch.setattr(st, "warm_up", lambda config: 0.0)
+    monkeypatch.setattr(st, "warm_up", lambda config, log=None: 0.0)
     study = {"configurations": ["PEA/SEA"], "costs": ["positive_motor_work"],
              "velocities": [0.1], "output": str(tmp_path), "refine_unconverged": True}
     problem = {"discretization": {"tolerance": 1e-3, "confirm": True}}
@@ -862,7 +862,7 @@ def test_each_certified_point_gets_its_grid_refined_after_the_basins(tmp_path, m
         return real(task)
 
     monkeypatch.setattr(st, "solve_task", spy)
-    monkeypatch.setattr(st, "warm_up", lambda config: 0.0)
+    monkeypatch.setattr(st, "warm_up", lambda config, log=None: 0.0)
     cfg = config_from_dict({"study": {"configurations": ["PEA/SEA"],
                                       "costs": ["positive_motor_work"],
                                       "velocities": [0.925, 1.025, 1.125, 1.225],
