@@ -22,7 +22,7 @@ from typing import Any, Literal
 
 import yaml
 
-from monoped.knobs import HopGuess, Stage
+from monoped.knobs import PhaseIntervals, Stage, Start, bounds
 from monoped.parameters import (
     FIXED_BOUNDS,
     FREE_PARAMETER_NAMES,
@@ -65,9 +65,7 @@ def printable(text: str) -> str:
     return "".join(c if c.isprintable() else repr(c)[1:-1] for c in str(text))
 
 
-def _bounds(lo: float = -math.inf, hi: float = math.inf, *, open_lo: bool = False,
-            doc: str = "") -> dict[str, Any]:
-    return {"bounds": (lo, hi, open_lo), "doc": doc}
+_bounds = bounds
 
 
 @dataclass(frozen=True)
@@ -89,15 +87,6 @@ class ModelConfig:
     free_parameters: dict[str, FreeParameterConfig] = field(default_factory=dict)
     # What each damping ratio refers to (monoped.parameters.DampingReference).
     damping: DampingReference = field(default_factory=DampingReference)
-
-
-@dataclass(frozen=True)
-class IntervalsConfig:
-    """Shooting intervals per phase of the stride (flight, stance, flight)."""
-
-    descent: int = field(default=8, metadata=_bounds(1, 1000))
-    stance: int = field(default=12, metadata=_bounds(1, 1000))
-    ascent: int = field(default=8, metadata=_bounds(1, 1000))
 
 
 @dataclass(frozen=True)
@@ -156,7 +145,7 @@ class DiscretizationConfig:
 class ProblemConfig:
     cost: Cost = "positive_motor_work"
     velocity: float = field(default=1.025, metadata=_bounds(0.0, 10.0, open_lo=True))
-    intervals: IntervalsConfig = field(default_factory=IntervalsConfig)
+    intervals: PhaseIntervals = field(default_factory=PhaseIntervals)
     discretization: DiscretizationConfig = field(default_factory=DiscretizationConfig)
     constraints: ConstraintsConfig = field(default_factory=ConstraintsConfig)
     # Width of the smooth max(., 0) used by the solver; reported COTs use the exact max.
@@ -167,91 +156,35 @@ class ProblemConfig:
     transcription: Transcription = "lifted"
 
 
-# the library's knobs, whose defaults the YAML's are (one definition, monoped.knobs)
-_STAGE, _START = Stage("stage"), HopGuess()
-
-
-@dataclass(frozen=True)
-class StageConfig:
-    """One homotopy stage (monoped.knobs.Stage, whose defaults these are); null keeps the
-    problem's value."""
-
-    name: str = _STAGE.name
-    objective: Literal["cost", "effort"] = _STAGE.objective  # type: ignore[assignment]
-    smoothing: float | None = field(default=_STAGE.smoothing,
-                                    metadata=_bounds(0.0, 100.0, open_lo=True))
-    parameters: Literal["free", "fixed"] = _STAGE.parameters  # type: ignore[assignment]
-    durations: Literal["free", "fixed"] = _STAGE.durations  # type: ignore[assignment]
-    motor_limits: bool = _STAGE.motor_limits
-    limit_scale: float = field(default=_STAGE.limit_scale, metadata=_bounds(1.0, 1e6))
-    limit_slack: float = field(default=_STAGE.limit_slack, metadata=_bounds(0.0, 1e6))
-    proximal_durations: float = field(default=_STAGE.proximal_durations,
-                                      metadata=_bounds(0.0, 1e9))
-    intervals: IntervalsConfig | None = None
-    max_iterations: int | None = field(default=_STAGE.max_iterations,
-                                       metadata=_bounds(0, 1_000_000))
-    # Ipopt's tol for this stage (null: solver.tolerance); a stage that only finds the way
-    # needs no tight optimum
-    tolerance: float | None = field(default=_STAGE.tolerance,
-                                    metadata=_bounds(0.0, 1.0, open_lo=True))
-    # the integration error its solution must meet (state-scale units); .inf (the
-    # default): unchecked
-    integration_tolerance: float = field(default=_STAGE.integration_tolerance,
-                                         metadata=_bounds(0.0, math.inf, open_lo=True))
-    # also solved afresh (Ipopt's default barrier, no multipliers) beside the warm solve;
-    # the homotopy goes on from the better of the two
-    restart: bool = _STAGE.restart
-
-
-@dataclass(frozen=True)
-class StartConfig:
-    """Knobs of the built-in hop guess (monoped.knobs.HopGuess, whose defaults these are);
-    null: derived."""
-
-    k_l: float = field(default=_START.k_l, metadata=_bounds(1e-4, 1000.0))
-    flight_time: float = field(default=_START.flight_time,
-                               metadata=_bounds(0.0, 10.0, open_lo=True))
-    stance_fraction: float = field(default=_START.stance_fraction,
-                                   metadata=_bounds(0.0, 10.0, open_lo=True))
-    leg_length: float = field(default=_START.leg_length,
-                              metadata=_bounds(0.0, 10.0, open_lo=True))
-    speed_margin: float = field(default=_START.speed_margin, metadata=_bounds(1.0, 100.0))
-    k_alpha: float | None = field(default=_START.k_alpha, metadata=_bounds(1e-4, 1000.0))
-    ubar_alpha: float | None = field(default=_START.ubar_alpha, metadata=_bounds(1e-4, 10.0))
-    ubar_l: float | None = field(default=_START.ubar_l, metadata=_bounds(1e-4, 10.0))
-    # tried only when no start before it returned a certified optimum
-    fallback: bool = False
-
-
-def _default_starts() -> list[StartConfig]:
+def _default_starts() -> list[Start]:
     # A weak hip spring (k_alpha 0.01) is the better basin for most configurations; with
     # a series hip it can leave the first stage infeasible (the motor holds still, so the
     # swing must come from the spring): then the spring tuned to the flight time, with a
     # soft and a stiff leg (SEA/SEA with electrical losses at v = 1.025: the soft one
     # ended infeasible in limits5, the stiff one was certified).
-    return [StartConfig(flight_time=0.6, k_alpha=0.01),
-            StartConfig(flight_time=0.9, k_l=50.0, k_alpha=0.01),
-            StartConfig(flight_time=0.6, fallback=True),
-            StartConfig(flight_time=0.6, k_l=100.0, fallback=True)]
+    return [Start(flight_time=0.6, k_alpha=0.01),
+            Start(flight_time=0.9, k_l=50.0, k_alpha=0.01),
+            Start(flight_time=0.6, fallback=True),
+            Start(flight_time=0.6, k_l=100.0, fallback=True)]
 
 
-def _default_homotopy() -> list[StageConfig]:
+def _default_homotopy() -> list[Stage]:
     """The built-in stages (why these: docs/design.md, Homotopy)."""
     way = 1e-3     # the integration error of a stage that only finds the way
-    stages = [StageConfig("settle", objective="effort", parameters="fixed", motor_limits=False,
+    stages = [Stage("settle", objective="effort", parameters="fixed", motor_limits=False,
                           proximal_durations=10.0, integration_tolerance=way)]
     # limits10 frees the morphology: a weak proximal term on the durations keeps Ipopt
     # from wandering through restoration phases on the way to the same optimum
-    stages += [StageConfig(f"limits{r:g}", smoothing=1.0, limit_scale=r,
+    stages += [Stage(f"limits{r:g}", smoothing=1.0, limit_scale=r,
                            proximal_durations=0.1 if r == 10.0 else 0.0,
                            integration_tolerance=way)
                for r in (10.0, 5.0, 3.0, 2.0, 1.5, 1.2, 1.0)]
-    stages += [StageConfig("cost0.1", smoothing=0.1, integration_tolerance=way),
-               StageConfig("cost0.01", smoothing=0.01, integration_tolerance=1e-6),
+    stages += [Stage("cost0.1", smoothing=0.1, integration_tolerance=way),
+               Stage("cost0.01", smoothing=0.01, integration_tolerance=1e-6),
                # warm from eps = 0.01, Ipopt stays in the basin it was in; afresh it can
                # reach a lower one (on the default problem the stiff-leg optimum the CasADi
                # peer finds), elsewhere a worse one: both, the better kept
-               StageConfig("cost", smoothing=None, integration_tolerance=1e-7, restart=True)]
+               Stage("cost", smoothing=None, integration_tolerance=1e-7, restart=True)]
     return stages
 
 
@@ -270,8 +203,8 @@ class SolverConfig:
     options: dict[str, int | float | str] = field(default_factory=dict)
     # Multi-start: the built-in guess with each of these knobs; the best certified optimum
     # is kept.
-    starts: list[StartConfig] = field(default_factory=_default_starts)
-    homotopy: list[StageConfig] = field(default_factory=_default_homotopy)
+    starts: list[Start] = field(default_factory=_default_starts)
+    homotopy: list[Stage] = field(default_factory=_default_homotopy)
     # A stage before the last that runs out of iterations hands its last iterate on
     # (monoped.homotopy); false: it ends the start.
     continue_on_iteration_limit: bool = True

@@ -220,7 +220,7 @@ def run_homotopy(model: Monoped, base: StrideSpec, guess: Guess, stages: Sequenc
     result = nlp = spec = None
     for k, stage in enumerate(stages):
         if stage.intervals is not None and tuple(stage.intervals) != guess.intervals:
-            guess = resample(guess, stage.intervals)
+            guess = resample(guess, tuple(stage.intervals))
         spec = stage_spec(base, stage, guess)
         attempts = [solve_stage(model, spec, stage, guess, solver, shoot, max_resolves,
                                  "warm", previous=resolve_of if k == 0 else None)]

@@ -26,7 +26,7 @@ import json
 import math
 import time
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -34,10 +34,11 @@ import numpy as np
 
 from monoped import kernels as kn
 from monoped import signals
-from monoped.config import Config, StageConfig, StartConfig
+from monoped.config import Config
 from monoped.discretization import fails_only_where_nodes_help, finer_discretization
 from monoped.guess import HopGuess, hop_guess
 from monoped.homotopy import HomotopyResult, Stage, run_homotopy, steps_text
+from monoped.knobs import Start
 from monoped.model import COST_NAMES, Monoped
 from monoped.ocp import StrideSpec, stride_ocp
 from monoped.parameters import FREE_PARAMETER_NAMES, active_free_parameters
@@ -97,13 +98,9 @@ def base_spec(config: Config, model: Monoped) -> StrideSpec:
 
 
 def stages_of(config: Config) -> tuple[Stage, ...]:
-    def one(s: StageConfig) -> Stage:
-        iv = None if s.intervals is None else (s.intervals.descent, s.intervals.stance,
-                                               s.intervals.ascent)
-        return Stage(**{f.name: getattr(s, f.name) for f in fields(Stage)
-                        if f.name != "intervals"}, intervals=iv)
-
-    return tuple(one(s) for s in config.solver.homotopy)
+    """The homotopy's stages: the config's ``solver.homotopy`` entries are
+    :class:`~monoped.knobs.Stage` objects themselves."""
+    return tuple(config.solver.homotopy)
 
 
 def solver_options(config: Config) -> SolverOptions:
@@ -132,9 +129,9 @@ def certificate_options(config: Config) -> CertificateOptions:
                               constraint_tolerance=c.constraint_tolerance)
 
 
-def start_knobs(start: StartConfig, model: Monoped, config: Config) -> HopGuess:
+def start_knobs(start: Start, model: Monoped, config: Config) -> HopGuess:
     """The guess knobs of one start; an ``initial`` of the config's free parameters wins."""
-    knobs = HopGuess(**{k: getattr(start, k) for k in HopGuess.__dataclass_fields__})
+    knobs: HopGuess = start
     fp = config.model.free_parameters
     for name, attr in (("k_l", "k_l"), ("k_alpha", "k_alpha"), ("ubar_alpha", "ubar_alpha"),
                        ("ubar_l", "ubar_l")):

@@ -30,20 +30,34 @@ def test_default_yaml_states_exactly_the_schema_defaults():
     assert raw == config_to_dict(Config())
 
 
-def test_a_stage_or_start_entry_left_out_takes_the_librarys_default():
-    """One definition of each knob's default (monoped.knobs): a YAML stage or start that
-    omits a key gets what `Stage` / `HopGuess` give a library user, and the config turns
-    into exactly those objects."""
-    from monoped.knobs import HopGuess, Stage
+def test_a_stage_or_start_entry_is_the_librarys_own_object():
+    """Each knob is defined once (monoped.knobs): a YAML stage or start that omits a key
+    gets what `Stage` / `HopGuess` give a library user, because the config's entries are
+    those objects, not copies converted field by field."""
+    from monoped.knobs import HopGuess, PhaseIntervals, Stage, Start
     from monoped.solve import stages_of
 
-    cfg = config_from_dict({"solver": {"homotopy": [{"name": "only"}], "starts": [{}]}})
-    assert stages_of(cfg) == (Stage("only"),)
-    start = {f.name: getattr(cfg.solver.starts[0], f.name)
-             for f in dataclasses.fields(HopGuess)}
-    assert HopGuess(**start) == HopGuess()
+    cfg = config_from_dict({"solver": {"homotopy": [{"name": "only"},
+                                                    {"intervals": {"stance": 20}}],
+                                       "starts": [{}, {"k_l": 40.0, "fallback": True}]}})
+    assert stages_of(cfg) == (Stage("only"), Stage(intervals=PhaseIntervals(stance=20)))
+    assert tuple(cfg.solver.homotopy[1].intervals) == (8, 20, 8)
+    assert all(type(s) is Start for s in cfg.solver.starts)
+    assert cfg.solver.starts[0] == Start() and isinstance(Start(), HopGuess)
+    base = {f: getattr(cfg.solver.starts[1], f) for f in HopGuess.__dataclass_fields__}
+    assert HopGuess(**base) == HopGuess(k_l=40.0)
     shipped = stages_of(load_config(CONFIGS / "default.yaml"))
     assert [s.integration_tolerance for s in shipped][-3:] == [1e-3, 1e-6, 1e-7]
+
+
+def test_knob_bounds_are_the_schemas():
+    """The bounds a knob carries are what the YAML reader enforces."""
+    with pytest.raises(ConfigError, match=r"solver.homotopy\[0\].limit_scale"):
+        config_from_dict({"solver": {"homotopy": [{"limit_scale": 0.5}]}})
+    with pytest.raises(ConfigError, match=r"solver.starts\[0\].k_l"):
+        config_from_dict({"solver": {"starts": [{"k_l": -1.0}]}})
+    with pytest.raises(ConfigError, match=r"solver.homotopy\[0\].intervals.stance"):
+        config_from_dict({"solver": {"homotopy": [{"intervals": {"stance": 0}}]}})
 
 
 def test_default_run_is_the_papers_headline_case():
