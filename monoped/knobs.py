@@ -41,7 +41,9 @@ class Stage:
     ``integration_tolerance`` is what the stage's solution must meet (the integration
     error estimate of :mod:`shooting.accuracy`, state-scale units), strict only where an
     optimum is handed out, loose where a stage only finds the way (inf: unchecked);
-    ``tolerance`` is Ipopt's ``tol`` for the stage (None: the solver's); ``restart`` also
+    ``tolerance`` and ``constraint_tolerance`` are Ipopt's ``tol`` and ``constr_viol_tol``
+    for the stage (None: the solver's): a stage that only finds the way can stop once it is
+    close, rather than polish an optimum the next stage moves away from; ``restart`` also
     solves the stage afresh (default barrier, no multipliers) beside the warm solve and goes
     on from the better (the warm solve tends to stay in the previous stage's basin). A
     ``solver.homotopy`` entry of the YAML is one of these."""
@@ -58,6 +60,8 @@ class Stage:
     intervals: PhaseIntervals | None = None
     max_iterations: int | None = field(default=None, metadata=bounds(0, 1_000_000))
     tolerance: float | None = field(default=None, metadata=bounds(0.0, 1.0, open_lo=True))
+    constraint_tolerance: float | None = field(default=None,
+                                               metadata=bounds(0.0, 1.0, open_lo=True))
     integration_tolerance: float = field(default=math.inf,
                                          metadata=bounds(0.0, math.inf, open_lo=True))
     restart: bool = False
