@@ -28,7 +28,8 @@ from pathlib import Path
 from typing import Any
 
 from monoped.config import config_from_dict, config_to_dict
-from monoped.study import load_result, run_study
+from monoped.pointfiles import load_result
+from monoped.study import run_study
 
 
 def attempt_times(out: Path) -> dict[str, Any]:

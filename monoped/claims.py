@@ -51,8 +51,8 @@ from monoped.config import Config, ConfigError, config_to_dict
 from monoped.figures import CONFIG_ORDER, COST_LABEL, save_figure
 from monoped.parameters import FixedParameters
 from monoped.readers import read_motion, read_resolved, read_result, read_text, sensitivity
-from monoped.study import read_index
 from monoped.studyfolder import StudyFolder
+from monoped.studyindex import read_index
 
 PMW, EL, PEW = "positive_motor_work", "electrical_losses", "positive_electrical_work"
 SECTION = "## Claims"

@@ -25,8 +25,9 @@ from typing import Any
 import numpy as np
 
 from monoped.commit import replace_file
-from monoped.study import SPIKE, read_index
+from monoped.study import SPIKE
 from monoped.studyfolder import StudyFolder
+from monoped.studyindex import read_index
 
 CONFIG_ORDER = ("PEA/PEA", "PEA/SEA", "SEA/PEA", "SEA/SEA")
 COST_ORDER = ("positive_motor_work", "electrical_losses", "positive_electrical_work")

@@ -22,7 +22,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from monoped.commit import commit, settle
+from monoped.commit import commit, replace_file, settle
 from monoped.config import ConfigError
 from monoped.jsonio import dumps
 from monoped.readers import MOTION_KEYS, read_attempts, read_motion, read_result
@@ -106,4 +106,59 @@ def open_point(folder: Path, point: Point, say: Callable[[str], None]
     return doc
 
 
-__all__ = ["SET", "motion_document", "open_point", "result_attempt", "set_aside"]
+
+# -- a point's files read and appended (by the study that owns the folder) ------------
+
+
+def load_result(folder: Path, point: Point | None = None) -> dict[str, Any] | None:
+    """A point's result.json, checked (monoped.readers; a damaged one is a
+    `ConfigError`), None where the point has none."""
+    path = folder / RESULT_FILE
+    return read_result(path, point) if path.exists() else None
+
+
+def point_attempts(folder: Path) -> list[dict[str, Any]]:
+    """A point's attempts.json records, [] where it has none (or a damaged one: set aside
+    when the point was opened, :func:`open_point`)."""
+    path = folder / ATTEMPTS_FILE
+    try:
+        return read_attempts(path) if path.exists() else []
+    except ConfigError:
+        return []            # set aside when the point was opened (monoped.pointfiles)
+
+
+def attempts_with(folder: Path, records: list[dict[str, Any]]) -> bytes:
+    """attempts.json with ``records`` after those the point has."""
+    return dumps(point_attempts(folder) + records).encode()
+
+
+def record_attempts(folder: Path, records: list[dict[str, Any]]) -> None:
+    folder.mkdir(parents=True, exist_ok=True)
+    replace_file(folder / ATTEMPTS_FILE, attempts_with(folder, records))
+
+
+def record_not_attempted(folder: Path, reason: str) -> None:
+    """Record in a point's attempts that its sweep did not reach it, for ``reason``; a
+    point whose last record says the same already keeps it (each resume would add one)."""
+    last = (point_attempts(folder) or [{}])[-1]
+    if last.get("status") == "not attempted" and last.get("reasons") == [reason]:
+        return
+    record_attempts(folder, [{"label": "not attempted", "status": "not attempted",
+                               "certified": False, "cot": None, "seconds": 0.0,
+                               "reasons": [reason]}])
+
+
+def is_refined(doc: dict[str, Any]) -> bool:
+    """Was the point's optimum refined in its grid (it carries the refinement's record)?"""
+    return doc.get("discretization") is not None
+
+
+def as_optimum(motion: dict[str, Any]) -> dict[str, Any]:
+    """A committed motion.json as the point's optimum (it was committed certified)."""
+    return {**motion, "certified": True, "success": True, "status": "committed"}
+
+
+
+__all__ = ["SET", "as_optimum", "attempts_with", "is_refined", "load_result", "motion_document",
+           "open_point", "point_attempts", "record_attempts", "record_not_attempted",
+           "result_attempt", "set_aside"]

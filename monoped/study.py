@@ -55,9 +55,7 @@ converge.
 
 from __future__ import annotations
 
-import csv
 import dataclasses
-import io
 import os
 import statistics
 import sys
@@ -89,9 +87,19 @@ from monoped.continuation import (
 from monoped.discretization import fails_only_where_nodes_help
 from monoped.jsonio import dumps
 from monoped.motion import is_motion, load_motion
-from monoped.pointfiles import motion_document, open_point, set_aside
-from monoped.readers import MOTION_KEYS, read_attempts, read_result, read_timing
-from monoped.readers import read_index as _read_index
+from monoped.pointfiles import (
+    as_optimum,
+    attempts_with,
+    is_refined,
+    load_result,
+    motion_document,
+    open_point,
+    point_attempts,
+    record_attempts,
+    record_not_attempted,
+    set_aside,
+)
+from monoped.readers import MOTION_KEYS, read_timing
 from monoped.remote import stoppable
 from monoped.solve import lower_basin, report_rank, solve_stride
 from monoped.studyfolder import (
@@ -106,24 +114,20 @@ from monoped.studyfolder import (
     TRAJECTORY_FILE,
     StudyFolder,
 )
+from monoped.studyindex import (
+    INDEX_FIELDS,
+    append_index,
+    index_row,
+    index_text,
+    read_index,
+    write_index,
+)
 from monoped.workers import owned_pool
 from shooting.refinement import converged as grid_converged
 
 Progress = Callable[[str], None]
 Point = tuple[str, str, float]
 
-INDEX_FIELDS = (
-    "configuration", "cost", "velocity", "status", "certified", "cot", "cot_smoothed",
-    "start", "attempts", "reason",
-    "cost_positive_motor_work", "cost_electrical_losses", "cost_positive_electrical_work",
-    "k_alpha", "k_l", "ubar_alpha", "ubar_l", "u_off_alpha", "u_off_l", "apex_height",
-    "T_descent", "T_stance", "T_ascent", "stride_time",
-    "damping_hip", "damping_leg", "negative_work_hip", "negative_work_leg", "collision",
-    "positive_work_hip", "positive_work_leg", "electrical_losses_hip",
-    "electrical_losses_leg", "energy_balance_residual", "resimulation_max_error",
-    "contact_drift", "peak_friction_ratio", "iterations", "seconds", "binding",
-    "dcot_dv", "intervals", "discretization_error",
-)
 SPIKE = 1.25   # a COT this many times both neighbours' is worth another start
 COLD = {"kind": "cold"}          # a seed's start (a sweep's: with retry)
 WAKE_S = 1.0    # how often a wait for the next finished task looks for a signal
@@ -138,42 +142,6 @@ def chains(config: Config) -> list[tuple[str, str, list[float]]]:
     s = config.study
     vs = sorted(s.velocity_values())
     return [(c, k, vs) for c in s.configurations for k in s.costs]
-
-
-def load_result(folder: Path, point: Point | None = None) -> dict[str, Any] | None:
-    """A point's result.json, checked (monoped.readers; a damaged one is a
-    `ConfigError`), None where the point has none."""
-    path = folder / RESULT_FILE
-    return read_result(path, point) if path.exists() else None
-
-
-def _attempts(folder: Path) -> list[dict[str, Any]]:
-    path = folder / ATTEMPTS_FILE
-    try:
-        return read_attempts(path) if path.exists() else []
-    except ConfigError:
-        return []            # set aside when the point was opened (monoped.pointfiles)
-
-
-def _attempts_file(folder: Path, records: list[dict[str, Any]]) -> bytes:
-    """attempts.json with ``records`` after those the point has."""
-    return dumps(_attempts(folder) + records).encode()
-
-
-def _record_attempts(folder: Path, records: list[dict[str, Any]]) -> None:
-    folder.mkdir(parents=True, exist_ok=True)
-    replace_file(folder / ATTEMPTS_FILE, _attempts_file(folder, records))
-
-
-def record_not_attempted(folder: Path, reason: str) -> None:
-    """Record in a point's attempts that its sweep did not reach it, for ``reason``; a
-    point whose last record says the same already keeps it (each resume would add one)."""
-    last = (_attempts(folder) or [{}])[-1]
-    if last.get("status") == "not attempted" and last.get("reasons") == [reason]:
-        return
-    _record_attempts(folder, [{"label": "not attempted", "status": "not attempted",
-                               "certified": False, "cot": None, "seconds": 0.0,
-                               "reasons": [reason]}])
 
 
 def segments(vs: list[float], seeds: list[float]) -> list[tuple[int, list[int], list[int]]]:
@@ -266,11 +234,6 @@ def coarse_config(config: Config) -> Config:
                                                            tolerance=None)))
 
 
-def _refined(doc: dict[str, Any]) -> bool:
-    """Was the point's optimum refined in its grid (it carries the refinement's record)?"""
-    return doc.get("discretization") is not None
-
-
 def _refinable(doc: dict[str, Any]) -> bool:
     """Is the point's optimum one a finer grid can certify: converged, its certificate
     failed only where more nodes help (`monoped.discretization`)? The refinement phase
@@ -302,12 +265,7 @@ def committed_optimum(folder: Path, config: Config) -> dict[str, Any] | None:
     if config.problem.discretization.tolerance is None:
         return None
     motion = load_motion(folder)
-    return None if motion is None or not _refined(motion) else _as_optimum(motion)
-
-
-def _as_optimum(motion: dict[str, Any]) -> dict[str, Any]:
-    """A committed motion.json as the point's optimum (it was committed certified)."""
-    return {**motion, "certified": True, "success": True, "status": "committed"}
+    return None if motion is None or not is_refined(motion) else as_optimum(motion)
 
 
 def committed_origin(doc: dict[str, Any]) -> dict[str, Any]:
@@ -325,7 +283,7 @@ def _tried(folder: Path, origin: dict[str, Any]) -> bool:
     """Was the point started from this start before (by a sweep or a pass, on the way of
     half steps or not)? Origins compared, not labels (`monoped.continuation`)."""
     key = start_key(origin)
-    return any(start_key(attempt_origin(at)) == key for at in _attempts(folder))
+    return any(start_key(attempt_origin(at)) == key for at in point_attempts(folder))
 
 
 class StudyRun:
@@ -360,7 +318,7 @@ class StudyRun:
             self.docs[p] = self._open(p)
         # points solved, with a result or having failed every start (no result.json)
         self.settled = {p for p in self.points if self._doc(p) is not None or any(
-            at.get("status") != "not attempted" for at in _attempts(point_dir(out, *p)))}
+            at.get("status") != "not attempted" for at in point_attempts(point_dir(out, *p)))}
         self.done_before = len(self.settled)
         self._dask = hasattr(pool, "scheduler_info")
         self.compile_s = 0.0
@@ -475,7 +433,7 @@ class StudyRun:
         best = res.get("best")
         with signals.deferred():   # the point's record whole, then the signal
             if best is None or not self._keep(p, folder, best, task, records):
-                _record_attempts(folder, records)
+                record_attempts(folder, records)
         self.settled.add(p)
         self.records += records
         for record in records:
@@ -501,19 +459,19 @@ class StudyRun:
         refinement that went on (its estimate, settled or not, is the newer one)."""
         doc = best["result"]
         old = self._doc(p)
-        regrid = task.kind == "refine" and _refined(doc) and (
-            old is None or not _refined(old) or
+        regrid = task.kind == "refine" and is_refined(doc) and (
+            old is None or not is_refined(old) or
             not lower_basin(report_rank(old), report_rank(doc)))
         if old is not None and not lower_basin(report_rank(doc), report_rank(old)) and \
                 not regrid:
             return False
-        doc["attempts"] = len(_attempts(folder)) + len(records)
+        doc["attempts"] = len(point_attempts(folder)) + len(records)
         certified = bool(doc.get("certified"))
         commit(folder, {
             TRAJECTORY_FILE: best.get("trajectory"),
             MOTION_FILE: dumps(motion_document(doc)).encode() if certified else None,
             RESULT_FILE: dumps(doc).encode(),
-            ATTEMPTS_FILE: _attempts_file(folder, records)})
+            ATTEMPTS_FILE: attempts_with(folder, records)})
         self.docs[p] = doc
         self.produced[p] = task.id
         append_index(self.out, index_row(doc))
@@ -743,7 +701,7 @@ class StudyRun:
             c, k, v = p
             vs, i = self._chain_position(p)
             here = self._doc(p) or {}
-            if _refined(here):
+            if is_refined(here):
                 continue        # past the basin passes: its grid refined (a resume's)
             spike = self._spike(vs, p, i)
             if not self.everywhere and here.get("certified") and not spike:
@@ -785,7 +743,7 @@ class StudyRun:
         again = self.config.study.refine_unconverged
         todo = [p for p in self.points if (doc := self._doc(p)) is not None and
                 (doc.get("certified") or _refinable(doc)) and
-                (not _refined(doc) or again and
+                (not is_refined(doc) or again and
                  not _converged(doc, tol, self.config.problem.discretization.confirm))]
         # a refinement that went on from this very optimum before and was not kept (it
         # landed higher) would land there again: tried again only with retry_failed
@@ -948,7 +906,7 @@ def _launch(config: Config, out: Path, say: Progress, pool: Executor, own: bool
     index_file = StudyFolder(out).index
     if index_file.exists():
         try:
-            _read_index(index_file)
+            read_index(out)
             # an index of an older version's columns: rows appended to it now would have
             # more fields than its header (unreadable until the launch's last rewrite)
             with index_file.open() as fh:
@@ -1006,142 +964,6 @@ def attempt_line(point: tuple[str, str, float], record: dict[str, Any]) -> str:
             f"{record.get('seconds', 0.0):.0f} s" + (f", {its} it" if its else ""))
 
 
-def index_row(doc: dict[str, Any]) -> dict[str, Any]:
-    conf = doc.get("configuration", {})
-    par = doc.get("parameters", {})
-    dur = doc.get("phase_durations", {})
-    losses = doc.get("losses", {})
-    costs = doc.get("costs", {})
-    reasons = doc.get("certificate", {}).get("reasons", [])
-    row = {
-        "configuration": f"{conf.get('hip')}/{conf.get('leg')}", "cost": doc.get("cost"),
-        "velocity": doc.get("velocity"), "status": doc.get("status"),
-        "certified": int(bool(doc.get("certified"))), "cot": doc.get("cot"),
-        "cot_smoothed": doc.get("cot_smoothed"), "start": doc.get("start"),
-        "attempts": doc.get("attempts"), "reason": " | ".join(reasons),
-        "apex_height": doc.get("apex_height"), "T_descent": dur.get("descent"),
-        "T_stance": dur.get("stance"), "T_ascent": dur.get("ascent"),
-        "stride_time": doc.get("stride_time"),
-        "iterations": doc.get("iterations"), "seconds": doc.get("timing", {}).get("total"),
-        "binding": " ".join(doc.get("binding", [])[:5]),
-        "dcot_dv": (doc.get("sensitivities") or {}).get("velocity"),
-        # the final grid (descent/stance/ascent intervals) and the COT's estimated
-        # relative distance from the continuous-time optimum on it
-        "intervals": "/".join(str(n) for n in (doc.get("intervals") or {}).values()) or None,
-        "discretization_error": doc.get("discretization_error"),
-    }
-    for k in ("positive_motor_work", "electrical_losses", "positive_electrical_work"):
-        row[f"cost_{k}"] = costs.get(k)
-    for k in ("k_alpha", "k_l", "ubar_alpha", "ubar_l", "u_off_alpha", "u_off_l"):
-        row[k] = par.get(k)
-    for k in ("damping_hip", "damping_leg", "negative_work_hip", "negative_work_leg",
-              "collision"):
-        row[k] = losses.get(k)
-    for part in ("hip", "leg"):
-        row[f"positive_work_{part}"] = doc.get("positive_work", {}).get(part)
-        row[f"electrical_losses_{part}"] = doc.get("electrical_losses", {}).get(part)
-    for k in ("energy_balance_residual", "resimulation_max_error", "contact_drift",
-              "peak_friction_ratio"):
-        row[k] = doc.get(k)
-    return row
-
-
-def _csv_line(row: dict[str, Any]) -> str:
-    buf = io.StringIO()
-    csv.DictWriter(buf, INDEX_FIELDS, extrasaction="ignore", lineterminator="\n").writerow(
-        {k: ("" if row.get(k) is None else row.get(k)) for k in INDEX_FIELDS})
-    return buf.getvalue()
-
-
-def append_index(out: Path, row: dict[str, Any]) -> None:
-    """One row appended with a single write (O_APPEND: whole lines, also from several
-    processes); the header when the file is new."""
-    path = StudyFolder(out).index
-    line = _csv_line(row)
-    fd = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
-    try:
-        if os.fstat(fd).st_size == 0:
-            line = ",".join(INDEX_FIELDS) + "\n" + line
-        os.write(fd, line.encode())
-    finally:
-        os.close(fd)
-
-
-def write_index(out: Path, todo: Iterable[tuple[str, str, list[float]]],
-                say: Progress | None = None) -> list[dict]:
-    """index.csv (:func:`index_text`) written."""
-    text, rows = index_text(out, todo, say)
-    replace_file(StudyFolder(out).index, text)
-    return rows
-
-
-def _point_folders(out: Path) -> list[Point]:
-    """The points whose folders lie in ``out`` (``<hip>_<leg>_<cost>/v<speed>``)."""
-    return [folder.point for folder in StudyFolder(out).points()]
-
-
-def index_text(out: Path, todo: Iterable[tuple[str, str, list[float]]],
-               say: Progress | None = None) -> tuple[str, list[dict]]:
-    """index.csv with exactly one row per problem (never-solved points say so) and its
-    rows. A launch on a subset of the chains (``--set study.configurations=...``) keeps
-    the rows of the other problems, re-read from their folders: those the index names
-    and those with a folder (a damaged index is rebuilt from the folders alone)."""
-    points = [(c, k, v) for c, k, vs in todo for v in vs]
-    listed = set(points)
-    try:
-        before = {(r["configuration"], r["cost"], float(r["velocity"])): r
-                  for r in read_index(out)}
-    except ConfigError as err:
-        (say or (lambda m: None))(f"{err}; rebuilt from the point folders")
-        before = {}
-    named = list(before)
-    points += sorted({key for key in named + _point_folders(out) if key not in listed})
-    rows = []
-    for c, k, v in points:
-        try:
-            doc = load_result(point_dir(out, c, k, v), (c, k, v))
-        except ConfigError:
-            doc = None          # a launch sets it aside; until then the point has none
-        motion = load_motion(point_dir(out, c, k, v)) if doc is None else None
-        if motion is not None and _refined(motion):
-            # a committed optimum without its result.json (a clean checkout's: as
-            # committed_optimum takes it): its row as the index had it (all columns),
-            # else what its motion.json holds
-            row = before.get((c, k, v)) or {}
-            rows.append(row if row.get("certified") == "1" and
-                        _same_cot(row.get("cot"), motion["cot"]) else index_row(
-                            _as_optimum(motion)))
-            continue
-        if doc is None:
-            tried = _attempts(point_dir(out, c, k, v))
-            row = {"configuration": c, "cost": k, "velocity": v, "status": "not solved",
-                   "certified": 0, "attempts": len(tried),
-                   "reason": "; ".join(tried[-1]["reasons"]) if tried else ""}
-        else:
-            row = index_row(doc)
-            if not doc.get("certified"):
-                row["status"] = f"infeasible or failed ({doc.get('status')})"
-        rows.append(row)
-    text = ",".join(INDEX_FIELDS) + "\n" + "".join(_csv_line(r) for r in rows)
-    return text, [{k: str(v) for k, v in r.items()} for r in rows]
-
-
-def _same_cot(text: str | None, cot: float) -> bool:
-    """Is the index's COT ``text`` the motion's ``cot`` (as the index writes it)?"""
-    try:
-        return text is not None and float(text) == float(cot)
-    except ValueError:
-        return False
-
-
-def read_index(out: Path) -> list[dict[str, str]]:
-    """index.csv rows, the last one per problem (the file may hold appended duplicates),
-    checked (monoped.readers: a damaged index is a `ConfigError`); [] without one."""
-    path = StudyFolder(out).index
-    return _read_index(path) if path.exists() else []
-
-
-__all__ = ["INDEX_FIELDS", "MOTION_KEYS", "InlineExecutor", "StudyRun", "chains",
-           "check_basin_from", "committed_origin", "index_text", "motion_document",
-           "point_dir", "read_index", "run_study", "segments", "solve_task", "warm_up",
-           "write_index"]
+__all__ = ["MOTION_KEYS", "InlineExecutor", "StudyRun", "chains", "check_basin_from",
+           "committed_origin", "motion_document", "point_dir", "run_study", "segments",
+           "solve_task", "warm_up"]

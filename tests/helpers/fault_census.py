@@ -543,7 +543,7 @@ def _run_folder_readers(cwd: Path, run_folder: Path, quick: bool) -> Iterator[Ou
 
 
 def _index_readers(cwd: Path, quick: bool) -> Iterator[Outcome]:
-    from monoped.study import INDEX_FIELDS
+    from monoped.studyindex import INDEX_FIELDS
 
     header = ",".join(INDEX_FIELDS)
     row = {k: "" for k in INDEX_FIELDS}

@@ -22,7 +22,8 @@ from monoped.claims import (
     variant_groups,
 )
 from monoped.config import Config, config_from_dict, config_to_dict
-from monoped.study import INDEX_FIELDS, point_dir
+from monoped.study import point_dir
+from monoped.studyindex import INDEX_FIELDS
 
 PMW, EL, PEW = "positive_motor_work", "electrical_losses", "positive_electrical_work"
 SPEEDS = [0.625, 0.825, 0.925, 1.025, 1.425, 1.825]

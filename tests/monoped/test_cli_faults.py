@@ -251,7 +251,7 @@ def test_warm_start_on_another_grid_is_resampled_onto_the_configs_and_said(tmp_p
 
 
 def _index_header() -> str:
-    from monoped.study import INDEX_FIELDS
+    from monoped.studyindex import INDEX_FIELDS
 
     return ",".join(INDEX_FIELDS)
 
@@ -599,7 +599,7 @@ def test_plot_and_compare_refuse_a_folder_they_cannot_write_to(tmp_path, monkeyp
     """A study folder this user cannot write to (os.access: root writes anywhere, so the
     check is what is tested): exit 2 naming the folder, nothing drawn or written."""
     import monoped.cli as cli
-    from monoped.study import INDEX_FIELDS
+    from monoped.studyindex import INDEX_FIELDS
 
     row = dict.fromkeys(INDEX_FIELDS, "")
     row.update({"configuration": "PEA/SEA", "cost": "positive_motor_work", "velocity": "0.5",

@@ -13,7 +13,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 from figure_checks import overlapping_texts  # noqa: E402
 
 from monoped import figures  # noqa: E402
-from monoped.study import SPIKE, append_index, read_index  # noqa: E402
+from monoped.study import SPIKE  # noqa: E402
+from monoped.studyindex import append_index, read_index  # noqa: E402
 
 SPEEDS = (0.025, 0.325, 0.625, 0.925, 1.225)
 FAILED = ("PEA/PEA", "positive_motor_work", 1.225)

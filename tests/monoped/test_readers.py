@@ -96,7 +96,7 @@ def test_unknown_keys_and_an_older_writers_nan_are_read(tmp_path):
 
 
 def index_text(*rows, extra=""):
-    from monoped.study import INDEX_FIELDS
+    from monoped.studyindex import INDEX_FIELDS
 
     head = ",".join(INDEX_FIELDS) + ("," + extra if extra else "")
     lines = []

@@ -293,7 +293,8 @@ def run_stand_in(tmp_path, monkeypatch, outcome, study, lines=None, refine=None)
 
 
 def cot_of(root, v, cost="positive_motor_work"):
-    from monoped.study import load_result, point_dir
+    from monoped.pointfiles import load_result
+    from monoped.study import point_dir
 
     doc = load_result(point_dir(root, "PEA/SEA", cost, v))
     return None if doc is None else doc["cot"]
@@ -1039,11 +1040,11 @@ def test_a_point_past_give_up_is_recorded_not_attempted_once(tmp_path):
     """Every launch that stops a sweep before a point says so in its attempts.json; a
     resume that stops it for the same reason adds no second record (a committed folder
     grew one per launch), another reason is recorded."""
-    from monoped.study import _attempts, record_not_attempted
+    from monoped.pointfiles import point_attempts, record_not_attempted
 
     folder = tmp_path / "pea_pea_positive_motor_work" / "v1.525"
     record_not_attempted(folder, "sweep stopped: the 3 speeds before failed in a row")
     record_not_attempted(folder, "sweep stopped: the 3 speeds before failed in a row")
-    assert [a["status"] for a in _attempts(folder)] == ["not attempted"]
+    assert [a["status"] for a in point_attempts(folder)] == ["not attempted"]
     record_not_attempted(folder, "sweep stopped: the 2 speeds before failed in a row")
-    assert len(_attempts(folder)) == 2
+    assert len(point_attempts(folder)) == 2
