@@ -723,8 +723,11 @@ def _check_usable(config: Config, file: str) -> None:
         twice = next((i for i, x in enumerate(seen) if x in seen[:i]), None)
         if twice is not None:
             raise ConfigError(file, f"{key}[{twice}]", "each value once", items[twice])
-    for key, value in s.options.items():
-        if not key or not key.isprintable() or (isinstance(value, str) and
-                                                not value.isprintable()):
-            raise ConfigError(file, f"solver.options.{key}", "an Ipopt option name and "
-                              "value (printable)", value)
+    named = [("solver.options", s.options)] + [(f"solver.homotopy[{i}].options", st.options)
+                                               for i, st in enumerate(s.homotopy)]
+    for where, options in named:
+        for key, value in options.items():
+            if not key or not key.isprintable() or (isinstance(value, str) and
+                                                    not value.isprintable()):
+                raise ConfigError(file, f"{where}.{key}", "an Ipopt option name and "
+                                  "value (printable)", value)

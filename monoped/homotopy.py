@@ -174,7 +174,8 @@ def solve_stage(model: Monoped, spec: StrideSpec, stage: Stage, guess: Guess,
                        tolerance=solver.tolerance if stage.tolerance is None
                        else stage.tolerance,
                        constraint_tolerance=solver.constraint_tolerance
-                       if stage.constraint_tolerance is None else stage.constraint_tolerance)
+                       if stage.constraint_tolerance is None else stage.constraint_tolerance,
+                       options={**solver.options, **stage.options})
         if (previous is not None or continue_barrier) and guess.multipliers is not None \
                 and guess.multipliers.mu is not None:
             # the same stage on more steps: its optimum moves by the integration error,

@@ -43,7 +43,8 @@ class Stage:
     optimum is handed out, loose where a stage only finds the way (inf: unchecked);
     ``tolerance`` and ``constraint_tolerance`` are Ipopt's ``tol`` and ``constr_viol_tol``
     for the stage (None: the solver's): a stage that only finds the way can stop once it is
-    close, rather than polish an optimum the next stage moves away from; ``restart`` also
+    close, rather than polish an optimum the next stage moves away from; ``options``: any
+    further Ipopt option for the stage, over ``solver.options``; ``restart`` also
     solves the stage afresh (default barrier, no multipliers) beside the warm solve and goes
     on from the better (the warm solve tends to stay in the previous stage's basin). A
     ``solver.homotopy`` entry of the YAML is one of these."""
@@ -62,6 +63,7 @@ class Stage:
     tolerance: float | None = field(default=None, metadata=bounds(0.0, 1.0, open_lo=True))
     constraint_tolerance: float | None = field(default=None,
                                                metadata=bounds(0.0, 1.0, open_lo=True))
+    options: dict[str, int | float | str] = field(default_factory=dict, hash=False)
     integration_tolerance: float = field(default=math.inf,
                                          metadata=bounds(0.0, math.inf, open_lo=True))
     restart: bool = False
