@@ -168,16 +168,23 @@ def _default_starts() -> list[Start]:
             Start(flight_time=0.6, k_l=100.0, fallback=True)]
 
 
+# the Ipopt tolerances of a stage that only finds the way
+_FINDS_THE_WAY: dict[str, Any] = {"tolerance": 1e-2, "constraint_tolerance": 1e-3}
+
+
 def _default_homotopy() -> list[Stage]:
     """The built-in stages (why these: docs/design.md, Homotopy)."""
     way = 1e-3     # the integration error of a stage that only finds the way
     stages = [Stage("settle", objective="effort", parameters="fixed", motor_limits=False,
-                          proximal_durations=10.0, integration_tolerance=way)]
+                    proximal_durations=10.0, integration_tolerance=way)]
     # limits10 frees the morphology: a weak proximal term on the durations keeps Ipopt
-    # from wandering through restoration phases on the way to the same optimum
+    # from wandering through restoration phases on the way to the same optimum. Each
+    # limits stage stops once close (_FINDS_THE_WAY): polishing an optimum the next stage
+    # moves away from costs iterations, and on the default problem limits10 walked away
+    # from a point feasible to 1e-4 and spent 445 more iterations at violations of 0.01-0.4
     stages += [Stage(f"limits{r:g}", smoothing=1.0, limit_scale=r,
-                           proximal_durations=0.1 if r == 10.0 else 0.0,
-                           integration_tolerance=way)
+                     proximal_durations=0.1 if r == 10.0 else 0.0,
+                     integration_tolerance=way, **_FINDS_THE_WAY)
                for r in (10.0, 5.0, 3.0, 2.0, 1.5, 1.2, 1.0)]
     stages += [Stage("cost0.1", smoothing=0.1, integration_tolerance=way),
                Stage("cost0.01", smoothing=0.01, integration_tolerance=1e-6),
