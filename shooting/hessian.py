@@ -119,7 +119,25 @@ class BlockHessian:
             items.append(dict(lay=lay, kernel=tc.kernel, n_out=1, rows=(0,),
                               nodes=np.array([node]), mult=None, sign=tc.weight,
                               cols=lay.node_cols[[node]]))
+        for item in items:
+            item.update(self._node_item_data(item))
         return items
+
+    def _node_item_data(self, item: dict[str, Any]) -> dict[str, Any]:
+        """What a node item's Hessian needs of w and the scales, fixed with the layout:
+        the columns of w its points [x | u] read, its finite-difference steps, its time
+        coefficients and the output rows its multipliers weight."""
+        nlp = self.nlp
+        lay: PhaseLayout = item["lay"]
+        nodes = item["nodes"]
+        nx, nu, npar = lay.nx, nlp.nu, nlp.np
+        ucols = nlp.uoff + lay.gidx[nodes][:, None] * nu + np.arange(nu)[None, :]
+        d = self._deltas(lay)
+        delta = np.ascontiguousarray(np.concatenate([
+            d[:nx + nu], d[nx + 2 * nu:nx + 2 * nu + npar],
+            [nlp.ocp.duration_scale * self.step]]))
+        return {"xucols": np.hstack([lay.xcols[nodes], ucols]), "delta": delta,
+                "coef": lay.node_tcoef[nodes], "out_rows": list(item["rows"])}
 
     # -- values ----------------------------------------------------------------------------
     def values(self, w: np.ndarray, lam: np.ndarray, sigma: float) -> np.ndarray:
@@ -135,17 +153,14 @@ class BlockHessian:
         if not nlp.ocp.lagrange_only:
             sigma = nlp.ocp.sign * sigma        # the objective's factor, sign * J
         omega = sigma * wgt / total if nlp.ocp.per_duration else sigma * wgt
-        for j, lay in enumerate(nlp.layouts):
-            Hl = self._interval_blocks(lay, w, lam, omega)
-            mask = self._tri_local[j]
-            H += np.bincount(self._block_index[j], weights=Hl[:, mask[0], mask[1]].ravel(),
+        # block by block: one bincount over all blocks sums a shared entry in another
+        # order, and that rounding alone sent the default problem's start 1 on another
+        # path through limits10 (500 iterations instead of 86)
+        parts = [self._interval_blocks(lay, w, lam, omega) for lay in nlp.layouts]
+        parts += [self._node_blocks(item, w, lam, sigma) for item in self._node_items]
+        for part, mask, index in zip(parts, self._tri_local, self._block_index, strict=True):
+            H += np.bincount(index, weights=part[:, mask[0], mask[1]].ravel(),
                              minlength=self.nnz)
-        off = len(nlp.layouts)
-        for j, item in enumerate(self._node_items):
-            Hn = self._node_blocks(item, w, lam, sigma)
-            mask = self._tri_local[off + j]
-            H += np.bincount(self._block_index[off + j],
-                             weights=Hn[:, mask[0], mask[1]].ravel(), minlength=self.nnz)
         if nlp.ocp.per_duration:
             a = ev.grad_lagrange
             c1 = sigma * wgt / total**2
@@ -290,25 +305,23 @@ class BlockHessian:
         ncol = nx + nu + npar + 1
         n = nodes.size
         T = w[nlp.tcols]
-        Ug = w[nlp.uoff:nlp.uoff + nlp.n_controls * nu].reshape(-1, nu)
         t = lay.node_times(T[lay.index], float(T[:lay.index].sum()), nodes)
-        Y = np.hstack([w[lay.xcols[nodes]], Ug[lay.gidx[nodes]],
-                       np.tile(w[nlp.pcols], (n, 1)), t[:, None]])           # (n, ncol)
-        d = self._deltas(lay)
-        delta = np.concatenate([d[:nx + nu], d[nx + 2 * nu:nx + 2 * nu + npar],
-                                [nlp.ocp.duration_scale * self.step]])
+        Y = np.empty((n, ncol))
+        Y[:, :nx + nu] = w[item["xucols"]]
+        Y[:, nx + nu:ncol - 1] = w[nlp.pcols]
+        Y[:, -1] = t
         m = len(item["rows"])
         lam_i = item["sign"] * (lam[item["mult"]].reshape(n, m) if item["mult"] is not None
                                 else np.full((n, m), sigma))
         W = np.zeros((n, item["n_out"]))
-        W[:, list(item["rows"])] = lam_i
+        W[:, item["out_rows"]] = lam_i
         Hy = np.empty((n, ncol, ncol))
-        node_hessians_core(nlp._address(item["kernel"]), np.ascontiguousarray(Y),
-                           lay.system.data, W, np.ascontiguousarray(delta), nx, nu, Hy)
+        node_hessians_core(nlp._address(item["kernel"]), Y, lay.system.data, W,
+                           item["delta"], nx, nu, Hy)
         # t = start + tau T_i: its row/column spread over the durations (node_tcoef)
-        coef = lay.node_tcoef[nodes]                                         # (n, i + 1)
+        coef = item["coef"]                                                 # (n, i + 1)
         k = ncol - 1
-        out = np.zeros((n, k + coef.shape[1], k + coef.shape[1]))
+        out = np.empty((n, k + coef.shape[1], k + coef.shape[1]))
         out[:, :k, :k] = Hy[:, :k, :k]
         out[:, :k, k:] = Hy[:, :k, k:] * coef[:, None, :]
         out[:, k:, :k] = np.transpose(out[:, :k, k:], (0, 2, 1))
