@@ -62,12 +62,9 @@ import sys
 import time
 from collections.abc import Callable, Iterable
 from concurrent.futures import (
-    FIRST_COMPLETED,
     BrokenExecutor,
     CancelledError,
     Executor,
-    Future,
-    wait,
 )
 from pathlib import Path
 from typing import Any
@@ -100,7 +97,6 @@ from monoped.pointfiles import (
     set_aside,
 )
 from monoped.readers import MOTION_KEYS, read_timing
-from monoped.remote import stoppable
 from monoped.solve import lower_basin, report_rank, solve_stride
 from monoped.studyfolder import (
     ATTEMPTS_FILE,
@@ -122,6 +118,7 @@ from monoped.studyindex import (
     read_index,
     write_index,
 )
+from monoped.taskqueue import InlineExecutor, Task, TaskQueue
 from monoped.workers import owned_pool
 from shooting.refinement import converged as grid_converged
 
@@ -156,32 +153,7 @@ def segments(vs: list[float], seeds: list[float]) -> list[tuple[int, list[int], 
     return out
 
 
-class InlineExecutor(Executor):
-    """Runs each task at ``submit`` in this process (tests, debugging, one core)."""
-
-    def submit(self, fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> Future:
-        f: Future = Future()
-        try:
-            f.set_result(fn(*args, **kwargs))
-        except BaseException as err:  # noqa: BLE001 - handed to the caller as a result
-            f.set_exception(err)
-        return f
-
-
 # -- the launch ---------------------------------------------------------------------------
-
-
-@dataclasses.dataclass
-class _Task:
-    """A submitted point task: what it is, which task's optimum it starts from (for the
-    timing projection), and what to do once its result is written."""
-
-    id: int
-    kind: str                       # seed | step | basin | refine
-    point: Point
-    after: int | None
-    then: Callable[[], None] | None
-    started: float
 
 
 @dataclasses.dataclass
@@ -291,7 +263,7 @@ class StudyRun:
     ``pool``, and writes every result that comes back."""
 
     def __init__(self, config: Config, out: Path, pool: Executor, say: Progress) -> None:
-        self.config, self.out, self.pool, self.say = config, out, pool, say
+        self.config, self.out, self.say = config, out, say
         self.source = config.source
         # the sweeps and basin passes run on the starting grid (a continuation step on a
         # refined grid made for the speed before it converged in 150 iterations or not at
@@ -301,14 +273,13 @@ class StudyRun:
         self.todo = chains(config)
         self.points = [(c, k, v) for c, k, vs in self.todo for v in vs]
         self.docs: dict[Point, dict[str, Any] | None] = {}
-        self.pending: dict[Any, _Task] = {}
+        self.queue = TaskQueue(pool)
         self.tasks: list[dict[str, Any]] = []
         self.produced: dict[Point, int] = {}
         self.gains: list[dict[str, Any]] = []
         self.records: list[dict[str, Any]] = []
         self.basin_starts = 0
         self.refining = 0
-        self.submitted = 0
         self.inflight: set[tuple[Point, str]] = set()
         self.skipped_cross = 0
         self.foreign: dict[tuple[str, Point], dict[str, Any] | None] = {}
@@ -320,7 +291,6 @@ class StudyRun:
         self.settled = {p for p in self.points if self._doc(p) is not None or any(
             at.get("status") != "not attempted" for at in point_attempts(point_dir(out, *p)))}
         self.done_before = len(self.settled)
-        self._dask = hasattr(pool, "scheduler_info")
         self.compile_s = 0.0
         self.workers: int | None = None        # local pool's size (None: another executor)
         self.launches = 1
@@ -390,35 +360,16 @@ class StudyRun:
                 "velocity": v, "incumbent": None if old is None else list(report_rank(old)),
                 **fields}
         fn = sys.modules[__name__].solve_task      # looked up late: a test's stand-in
-        # a Dask worker's solve stops when this client is gone (monoped.remote)
-        fut = self.pool.submit(stoppable, fn, task, pure=False) if self._dask else \
-            self.pool.submit(fn, task)
-        self.pending[fut] = _Task(self.submitted, kind, p, after, then, time.perf_counter())
-        self.submitted += 1
+        self.queue.submit(fn, task, kind, p, after, then)
 
     def _drain(self) -> None:
         """Handle the tasks as they finish (each may submit more) until none is left."""
-        while self.pending:
+        while self.queue:
             signals.raise_if_received()         # one an `except Exception` took for another
-            for fut in self._completed(WAKE_S):
-                self._handle(fut, self.pending.pop(fut))
+            for fut, task in self.queue.finished(WAKE_S):
+                self._handle(fut, task)
 
-    def _completed(self, timeout: float) -> list[Any]:
-        """The pending futures done within ``timeout`` s, in submission order (a wait
-        for the first, not a poll; the timeout only bounds how late a signal is seen)."""
-        futures = list(self.pending)
-        if self._dask:
-            from distributed import wait as dask_wait
-
-            try:
-                dask_wait(futures, timeout=timeout, return_when="FIRST_COMPLETED")
-            except TimeoutError:
-                return []
-        else:
-            wait(futures, timeout=timeout, return_when=FIRST_COMPLETED)
-        return [f for f in futures if f.done()]
-
-    def _handle(self, fut: Any, task: _Task) -> None:
+    def _handle(self, fut: Any, task: Task) -> None:
         try:
             res = fut.result()
         except (signals.Interrupted, BrokenExecutor, CancelledError):
@@ -449,7 +400,7 @@ class StudyRun:
         if task.then is not None:
             task.then()
 
-    def _keep(self, p: Point, folder: Path, best: dict[str, Any], task: _Task,
+    def _keep(self, p: Point, folder: Path, best: dict[str, Any], task: Task,
               records: list[dict[str, Any]]) -> bool:
         """Write the task's optimum if it beats the point's (certified first, then a COT
         lower by more than ``monoped.solve.SAME_OPTIMUM``: the same optimum again changes
@@ -485,12 +436,12 @@ class StudyRun:
         done = len(self.settled)
         el = time.perf_counter() - self.t0
         if self.refining:
-            left = sum(1 for t in self.pending.values() if t.kind == "refine")
+            left = self.queue.count("refine")
             self.say(f"{done}/{len(self.points)} points, {el:.0f} s, grids refined: "
                      f"{self.refining - left} of {self.refining}")
             return
         if self.basin_starts:   # in the basin passes the points left are past every reach
-            left = sum(1 for t in self.pending.values() if t.kind == "basin")
+            left = self.queue.count("basin")
             self.say(f"{done}/{len(self.points)} points, {el:.0f} s, basin starts: "
                      f"{self.basin_starts - left} of {self.basin_starts} done")
             return
@@ -510,10 +461,9 @@ class StudyRun:
         if not med:
             return f"~{elapsed / done_now * points_left:.0f} s left" if done_now > 0 \
                 else "estimating time left"
-        seeds = sum(1 for t in self.pending.values() if t.kind == "seed")
+        seeds = self.queue.count("seed")
         per = med.get("step", med.get("seed", 0.0))
-        n = self.workers or (len(self.pool.scheduler_info().get("workers", ()))
-                             if self._dask else 1)
+        n = self.workers or self.queue.dask_workers() or 1
         est = (seeds * med.get("seed", per) + max(points_left - seeds, 0) * per) / max(n, 1)
         return f"~{est:.0f} s left in the sweeps"
 
