@@ -277,3 +277,41 @@ def test_solver_threads_reach_the_shooting_options():
     assert shooting_options(config_from_dict({"solver": {"threads": 2}})).threads == 2
     with pytest.raises(ConfigError, match="solver.threads"):
         config_from_dict({"solver": {"threads": 0}})
+
+
+def test_a_stages_ipopt_tolerances_and_options_reach_ipopt(monkeypatch):
+    """A stage's ``tolerance``, ``constraint_tolerance`` and ``options`` are what its Ipopt
+    solve gets (over the solver's), and a stage without them gets the solver's."""
+    from types import SimpleNamespace
+
+    import monoped.homotopy as hm
+    from monoped.knobs import Stage
+    from shooting.solve import SolverOptions
+
+    seen: list[SolverOptions] = []
+
+    class Nlp:
+        def set_proximal(self, *args: object, **kwargs: object) -> None:
+            pass
+
+    def solve(nlp: object, guess: object, opts: SolverOptions) -> SimpleNamespace:
+        seen.append(opts)
+        return SimpleNamespace(success=False, iterations=1,
+                               timing={"first_evaluation": 0.0, "evaluation": 0.0,
+                                       "ipopt": 0.0})
+
+    monkeypatch.setattr(hm, "stride_ocp", lambda model, spec: None)
+    monkeypatch.setattr(hm, "transcribe", lambda ocp, shoot: Nlp())
+    monkeypatch.setattr(hm, "solve", solve)
+    solver = SolverOptions(tolerance=1e-6, constraint_tolerance=1e-8,
+                           options={"mu_strategy": "adaptive", "bound_push": 0.1})
+    loose = Stage("way", tolerance=1e-2, constraint_tolerance=1e-3,
+                  options={"bound_push": 0.01, "compl_inf_tol": 1e-3})
+    for stage in (loose, Stage("strict")):
+        hm.solve_stage(None, None, stage, SimpleNamespace(multipliers=None), solver, None,
+                       0, "warm")
+    assert (seen[0].tolerance, seen[0].constraint_tolerance) == (1e-2, 1e-3)
+    assert seen[0].options == {"mu_strategy": "adaptive", "bound_push": 0.01,
+                               "compl_inf_tol": 1e-3}
+    assert (seen[1].tolerance, seen[1].constraint_tolerance) == (1e-6, 1e-8)
+    assert seen[1].options == solver.options
