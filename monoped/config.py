@@ -65,9 +65,6 @@ def printable(text: str) -> str:
     return "".join(c if c.isprintable() else repr(c)[1:-1] for c in str(text))
 
 
-_bounds = bounds
-
-
 @dataclass(frozen=True)
 class FreeParameterConfig:
     """Initial guess and bounds of one free parameter; lower == upper fixes it."""
@@ -97,17 +94,17 @@ class ConstraintsConfig:
     motor_position: bool = True  # SEA |u_l| <= 0.15, |u_alpha| <= pi/4
     motor_force: bool = True  # |F| <= c_lim P_max / ubar
     motor_velocity: bool = True  # |w| <= ubar (1 - c_lim)
-    swing_clearance: float = field(default=0.01, metadata=_bounds(0.0, 1.0))
+    swing_clearance: float = field(default=0.01, metadata=bounds(0.0, 1.0))
     # the foot's downward speed at touchdown, at least (section 4: "foot descending"; a
     # margin makes touchdown an event the re-simulation can locate, README: Departures)
-    touchdown_speed: float = field(default=0.05, metadata=_bounds(0.0, 10.0))
+    touchdown_speed: float = field(default=0.05, metadata=bounds(0.0, 10.0))
     friction_cone: bool = False
-    friction_coefficient: float = field(default=1.0, metadata=_bounds(0.0, open_lo=True))
+    friction_coefficient: float = field(default=1.0, metadata=bounds(0.0, open_lo=True))
     # Interior integrator steps per interval where the bounds, clearance and lambda_y >= 0
     # hold between nodes: at least samples_per_interval (null: every step) and at least
     # one every sample_stride steps (null: no such floor).
-    samples_per_interval: int | None = field(default=3, metadata=_bounds(1, 10000))
-    sample_stride: int | None = field(default=2, metadata=_bounds(1, 10000))
+    samples_per_interval: int | None = field(default=3, metadata=bounds(1, 10000))
+    sample_stride: int | None = field(default=2, metadata=bounds(1, 10000))
 
 
 @dataclass(frozen=True)
@@ -116,12 +113,12 @@ class IntegratorConfig:
     # far fewer steps of a high-order scheme, and the exact Hessian pays for every step
     # (docs/design.md, Accuracy control)
     scheme: Scheme = "rk8"
-    steps_per_interval: int = field(default=2, metadata=_bounds(1, 10000))  # fixed-step schemes
+    steps_per_interval: int = field(default=2, metadata=bounds(1, 10000))  # fixed-step schemes
     # raised where the integration error exceeds a stage's tolerance: per interval, or the
     # same for every interval of a phase
     refine: Literal["interval", "phase"] = "phase"
-    rtol: float = field(default=1e-8, metadata=_bounds(0.0, 1.0, open_lo=True))
-    atol: float = field(default=1e-10, metadata=_bounds(0.0, 1.0, open_lo=True))
+    rtol: float = field(default=1e-8, metadata=bounds(0.0, 1.0, open_lo=True))
+    atol: float = field(default=1e-10, metadata=bounds(0.0, 1.0, open_lo=True))
 
 
 @dataclass(frozen=True)
@@ -131,10 +128,10 @@ class DiscretizationConfig:
     the continuous-time optimum is within ``tolerance``."""
 
     # relative; null: the grid of `intervals` as it is, and no estimate
-    tolerance: float | None = field(default=1e-3, metadata=_bounds(0.0, 1.0, open_lo=True))
-    max_rounds: int = field(default=6, metadata=_bounds(1, 50))
+    tolerance: float | None = field(default=1e-3, metadata=bounds(0.0, 1.0, open_lo=True))
+    max_rounds: int = field(default=6, metadata=bounds(1, 50))
     # all phases together: a round that would exceed it is not made
-    max_intervals: int = field(default=600, metadata=_bounds(3, 100_000))
+    max_intervals: int = field(default=600, metadata=bounds(3, 100_000))
     # a stop confirmed by a re-solve on the grid bisected everywhere: the error is then
     # at least what that grid gains (the marking looks where it expects error; the
     # bisection looks everywhere: docs/design.md, "Converged grids")
@@ -144,12 +141,12 @@ class DiscretizationConfig:
 @dataclass(frozen=True)
 class ProblemConfig:
     cost: Cost = "positive_motor_work"
-    velocity: float = field(default=1.025, metadata=_bounds(0.0, 10.0, open_lo=True))
+    velocity: float = field(default=1.025, metadata=bounds(0.0, 10.0, open_lo=True))
     intervals: PhaseIntervals = field(default_factory=PhaseIntervals)
     discretization: DiscretizationConfig = field(default_factory=DiscretizationConfig)
     constraints: ConstraintsConfig = field(default_factory=ConstraintsConfig)
     # Width of the smooth max(., 0) used by the solver; reported COTs use the exact max.
-    smoothing: float = field(default=1e-3, metadata=_bounds(0.0, 1.0, open_lo=True))
+    smoothing: float = field(default=1e-3, metadata=bounds(0.0, 1.0, open_lo=True))
     integrator: IntegratorConfig = field(default_factory=IntegratorConfig)
     # lifted: every node state an NLP variable (block-sparse); condensed: the node states
     # inside a phase eliminated by forward simulation (README: Solving)
@@ -197,15 +194,15 @@ def _default_homotopy() -> list[Stage]:
 
 @dataclass(frozen=True)
 class SolverConfig:
-    tolerance: float = field(default=1e-6, metadata=_bounds(0.0, 1.0, open_lo=True))
+    tolerance: float = field(default=1e-6, metadata=bounds(0.0, 1.0, open_lo=True))
     # Ipopt's constr_viol_tol: the matching conditions hold far below the certificate's
-    constraint_tolerance: float = field(default=1e-8, metadata=_bounds(0.0, 1.0, open_lo=True))
-    max_iterations: int = field(default=500, metadata=_bounds(0, 1_000_000))  # per stage
+    constraint_tolerance: float = field(default=1e-8, metadata=bounds(0.0, 1.0, open_lo=True))
+    max_iterations: int = field(default=500, metadata=bounds(0, 1_000_000))  # per stage
     hessian_approximation: Hessian = "exact"
-    print_level: int = field(default=0, metadata=_bounds(0, 12))
+    print_level: int = field(default=0, metadata=bounds(0, 12))
     # Ipopt's mu_init when a stage starts warm from the previous stage's primal-dual
     # solution (docs/design.md, Homotopy)
-    warm_start_mu: float = field(default=1e-6, metadata=_bounds(0.0, 1.0, open_lo=True))
+    warm_start_mu: float = field(default=1e-6, metadata=bounds(0.0, 1.0, open_lo=True))
     # Further Ipopt options, passed as they are (Ipopt rejects unknown names at solve time).
     options: dict[str, int | float | str] = field(default_factory=dict)
     # Multi-start: the built-in guess with each of these knobs; the best certified optimum
@@ -218,36 +215,36 @@ class SolverConfig:
     # Threads that share the exact Hessian's shooting intervals (its compiled core runs
     # without the GIL). 1: on the 2-core machine two threads made no iteration faster
     # (docs/performance.md, iteration), and a study's workers use the cores already.
-    threads: int = field(default=1, metadata=_bounds(1, 1024))
+    threads: int = field(default=1, metadata=bounds(1, 1024))
     # `run`: processes solving the multi-start's starts that are not fallbacks side by
     # side (null: one per core; 1: one after another). A study's workers solve their
     # starts one after another: the workers use the cores.
-    processes: int | None = field(default=None, metadata=_bounds(1, 256))
+    processes: int | None = field(default=None, metadata=bounds(1, 256))
 
 
 @dataclass(frozen=True)
 class CertificateConfig:
     """Tolerances of the re-simulation certificate (shooting.certificate)."""
 
-    state_tolerance: float = field(default=1e-6, metadata=_bounds(0.0, 1.0, open_lo=True))
-    time_tolerance: float = field(default=1e-6, metadata=_bounds(0.0, 1.0, open_lo=True))
+    state_tolerance: float = field(default=1e-6, metadata=bounds(0.0, 1.0, open_lo=True))
+    time_tolerance: float = field(default=1e-6, metadata=bounds(0.0, 1.0, open_lo=True))
     # path constraints and state bounds along the re-simulation, between the NLP's samples
-    constraint_tolerance: float = field(default=1e-4, metadata=_bounds(0.0, 1.0,
-                                                                        open_lo=True))
+    constraint_tolerance: float = field(default=1e-4, metadata=bounds(0.0, 1.0,
+                                                                       open_lo=True))
     # energy balance residual relative to the positive motor work
-    energy_tolerance: float = field(default=1e-5, metadata=_bounds(0.0, 1.0, open_lo=True))
+    energy_tolerance: float = field(default=1e-5, metadata=bounds(0.0, 1.0, open_lo=True))
     # re-solves of the last stage with doubled steps where the certificate failed on the
     # discretization (node states, switching times, constraints between samples)
-    refinements: int = field(default=2, metadata=_bounds(0, 10))
+    refinements: int = field(default=2, metadata=bounds(0, 10))
 
 
 @dataclass(frozen=True)
 class VelocityRange:
     """Velocities start, start + step, ... up to stop (inclusive within step / 1e6)."""
 
-    start: float = field(default=0.025, metadata=_bounds(0.0, 10.0, open_lo=True))
-    stop: float = field(default=1.825, metadata=_bounds(0.0, 10.0, open_lo=True))
-    step: float = field(default=0.1, metadata=_bounds(0.0, 10.0, open_lo=True))
+    start: float = field(default=0.025, metadata=bounds(0.0, 10.0, open_lo=True))
+    stop: float = field(default=1.825, metadata=bounds(0.0, 10.0, open_lo=True))
+    step: float = field(default=0.1, metadata=bounds(0.0, 10.0, open_lo=True))
 
     def values(self) -> list[float]:
         count = math.floor((self.stop - self.start) / self.step + 1e-6) + 1
@@ -261,15 +258,15 @@ class StudyConfig:
     costs: list[Cost] = field(default_factory=lambda: list(COSTS))
     output: str = "results/study"
     # parallel chains on a local process pool; null: the number of cores
-    workers: int | None = field(default=None, metadata=_bounds(1, 256))
+    workers: int | None = field(default=None, metadata=bounds(1, 256))
     # Dask distributed scheduler address (tcp://HOST:PORT) instead of the local pool
     scheduler: str | None = None
     # the upward sweep stops after this many failed speeds in a row (the rest are reported
     # as not attempted, and still get the downward and cross-cost attempts); null: never
-    give_up_after: int | None = field(default=3, metadata=_bounds(1, 1000))
+    give_up_after: int | None = field(default=3, metadata=bounds(1, 1000))
     # each chain starts at the grid speed nearest this one, sweeps up, then down from it
     # (null: from the lowest speed up)
-    start_velocity: float | None = field(default=1.025, metadata=_bounds(0.0, 10.0))
+    start_velocity: float | None = field(default=1.025, metadata=bounds(0.0, 10.0))
     # on a resume, solve again every point whose result is not certified (after a change
     # of code or config; its attempts are kept and the better result wins)
     retry_failed: bool = False
@@ -280,7 +277,7 @@ class StudyConfig:
     # after the sweeps, warm starts of every point from each certified neighbour optimum
     # it was not tried from, up then down the grid, repeated while one improves, at most
     # this many times (0: only points still failing or spiking, once)
-    neighbour_passes: int = field(default=3, metadata=_bounds(0, 100))
+    neighbour_passes: int = field(default=3, metadata=bounds(0, 100))
     # more speeds where every chain is also started from the built-in guess (segments
     # reconciled by the neighbour passes: parallel work and other basins); [] none
     seed_velocities: list[float] = field(default_factory=list)
@@ -291,13 +288,13 @@ class StudyConfig:
     # Ipopt's iteration cap of a warm (predictor-corrector) attempt: at 50 the paper
     # study's steps failed where they would have converged, and each then cost a cold
     # solve (120-400 s)
-    warm_iterations: int = field(default=150, metadata=_bounds(1, 10000))
+    warm_iterations: int = field(default=150, metadata=bounds(1, 10000))
     # a failed speed step is halved this many times (the midpoint solved first)
-    step_halvings: int = field(default=1, metadata=_bounds(0, 10))
+    step_halvings: int = field(default=1, metadata=bounds(0, 10))
     # basin passes start a certified point from another cost's optimum at its speed only
     # where that motion, costed with the point's cost, is within this fraction of its COT
     # (null: always; failing and spiking points: always)
-    cross_cost_within: float | None = field(default=0.1, metadata=_bounds(0.0, 100.0))
+    cross_cost_within: float | None = field(default=0.1, metadata=bounds(0.0, 100.0))
     # the same study under named model choices, {name: {dotted key: value}}, each in the
     # sibling folder <output>-<name> (monoped.variants)
     variants: dict[str, dict[str, Any]] = field(default_factory=dict)

@@ -106,7 +106,6 @@ def open_point(folder: Path, point: Point, say: Callable[[str], None]
     return doc
 
 
-
 # -- a point's files read and appended (by the study that owns the folder) ------------
 
 
@@ -124,7 +123,7 @@ def point_attempts(folder: Path) -> list[dict[str, Any]]:
     try:
         return read_attempts(path) if path.exists() else []
     except ConfigError:
-        return []            # set aside when the point was opened (monoped.pointfiles)
+        return []
 
 
 def attempts_with(folder: Path, records: list[dict[str, Any]]) -> bytes:
@@ -144,8 +143,8 @@ def record_not_attempted(folder: Path, reason: str) -> None:
     if last.get("status") == "not attempted" and last.get("reasons") == [reason]:
         return
     record_attempts(folder, [{"label": "not attempted", "status": "not attempted",
-                               "certified": False, "cot": None, "seconds": 0.0,
-                               "reasons": [reason]}])
+                              "certified": False, "cot": None, "seconds": 0.0,
+                              "reasons": [reason]}])
 
 
 def is_refined(doc: dict[str, Any]) -> bool:
@@ -156,7 +155,6 @@ def is_refined(doc: dict[str, Any]) -> bool:
 def as_optimum(motion: dict[str, Any]) -> dict[str, Any]:
     """A committed motion.json as the point's optimum (it was committed certified)."""
     return {**motion, "certified": True, "success": True, "status": "committed"}
-
 
 
 __all__ = ["SET", "as_optimum", "attempts_with", "is_refined", "load_result", "motion_document",

@@ -127,12 +127,14 @@ def index_text(out: Path, todo: Iterable[tuple[str, str, list[float]]],
     named = list(before)
     points += sorted({key for key in named + _point_folders(out) if key not in listed})
     rows = []
+    study = StudyFolder(out)
     for c, k, v in points:
+        folder = study.point(c, k, v).path
         try:
-            doc = load_result(StudyFolder(out).point(c, k, v).path, (c, k, v))
+            doc = load_result(folder, (c, k, v))
         except ConfigError:
             doc = None          # a launch sets it aside; until then the point has none
-        motion = load_motion(StudyFolder(out).point(c, k, v).path) if doc is None else None
+        motion = load_motion(folder) if doc is None else None
         if motion is not None and is_refined(motion):
             # a committed optimum without its result.json (a clean checkout's: as
             # committed_optimum takes it): its row as the index had it (all columns),
@@ -143,7 +145,7 @@ def index_text(out: Path, todo: Iterable[tuple[str, str, list[float]]],
                             as_optimum(motion)))
             continue
         if doc is None:
-            tried = point_attempts(StudyFolder(out).point(c, k, v).path)
+            tried = point_attempts(folder)
             row = {"configuration": c, "cost": k, "velocity": v, "status": "not solved",
                    "certified": 0, "attempts": len(tried),
                    "reason": "; ".join(tried[-1]["reasons"]) if tried else ""}
