@@ -125,7 +125,7 @@ def _run(args: argparse.Namespace) -> int:
 
     from monoped import outdir
     from monoped.config import config_to_dict, load_config
-    from monoped.ipoptcheck import check_options
+    from monoped.ipoptcheck import check_solver_options
     from monoped.warmstart import load_warm_start
 
     config = load_config(_path("config", args.config), overrides=args.set)
@@ -134,7 +134,7 @@ def _run(args: argparse.Namespace) -> int:
     args.folders = [out]
     outdir.check_folder(out, key, RUN_FILES)
     outdir.check_run_place(out, key)
-    check_options(config.solver.options, config.source)
+    check_solver_options(config.solver, config.source)
     from monoped.warmup import compile_all
 
     # the kernels compiled on every core before the first solve needs them (a fresh
@@ -227,7 +227,7 @@ def summary(report: dict) -> str:
 
 
 def _study(args: argparse.Namespace) -> int:
-    from monoped.config import ConfigError, load_config
+    from monoped.config import ConfigError, ipopt_option_sets, load_config
     from monoped.ipoptcheck import check_options
     from monoped.study import check_basin_from, run_study
     from monoped.variants import study_configs
@@ -243,8 +243,10 @@ def _study(args: argparse.Namespace) -> int:
         check_basin_from(cfg, made=[c.study.output for _, c in runs[:i]],
                          key="study.basin_from" if name is None
                          else f"study.variants.{name}.study.basin_from")
-    for options in {repr(c.solver.options): c.solver.options for _, c in runs}.values():
-        check_options(options, config.source)
+    sets = {(prefix, repr(options)): (prefix, options)
+            for _, c in runs for prefix, options in ipopt_option_sets(c.solver)}
+    for prefix, options in sets.values():
+        check_options(options, config.source, prefix)
     signals.attach_solver()
     status = 0
     for name, cfg in runs:                     # the base study, then each study.variants

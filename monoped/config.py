@@ -699,6 +699,14 @@ SCHEDULER = re.compile(r"^(?:(?:tcp|tls|ucx|ws|wss)://)?(?:\[[0-9A-Fa-f:.]+\]|[A
                        r"(?::[0-9]{1,5})?/?$|^inproc://\S+$")
 
 
+def ipopt_option_sets(solver: SolverConfig) -> list[tuple[str, dict[str, Any]]]:
+    """Every set of further Ipopt options a config gives, with its key path:
+    ``solver.options`` and each homotopy stage's ``options``."""
+    return [("solver.options", solver.options)] + [
+        (f"solver.homotopy[{i}].options", stage.options)
+        for i, stage in enumerate(solver.homotopy)]
+
+
 def _check_usable(config: Config, file: str) -> None:
     """Values the types and bounds let through but the code cannot use: an empty
     homotopy or multi-start, a folder path that is empty or holds control characters, a
@@ -727,9 +735,7 @@ def _check_usable(config: Config, file: str) -> None:
         twice = next((i for i, x in enumerate(seen) if x in seen[:i]), None)
         if twice is not None:
             raise ConfigError(file, f"{key}[{twice}]", "each value once", items[twice])
-    named = [("solver.options", s.options)] + [(f"solver.homotopy[{i}].options", st.options)
-                                               for i, st in enumerate(s.homotopy)]
-    for where, options in named:
+    for where, options in ipopt_option_sets(s):
         for key, value in options.items():
             if not key or not key.isprintable() or (isinstance(value, str) and
                                                     not value.isprintable()):

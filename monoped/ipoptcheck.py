@@ -19,7 +19,7 @@ import tempfile
 from collections.abc import Mapping
 from typing import Any
 
-from monoped.config import ConfigError
+from monoped.config import ConfigError, SolverConfig, ipopt_option_sets
 
 INVALID_OPTION = -12
 
@@ -146,6 +146,13 @@ def check_options(options: Mapping[str, Any], file: str, prefix: str = "solver.o
         raise ConfigError(file, f"{prefix}.{name}", _expected(name, text, value), value)
 
 
+def check_solver_options(solver: SolverConfig, file: str) -> None:
+    """:func:`check_options` on every set of Ipopt options of ``solver``
+    (``solver.options`` and each homotopy stage's), each at its own key path."""
+    for prefix, options in ipopt_option_sets(solver):
+        check_options(options, file, prefix)
+
+
 def _main(results: str) -> None:
     """The trial process: options [[name, value], ...] on stdin, one JSON line per trial
     appended to ``results`` as it ends."""
@@ -162,4 +169,4 @@ if __name__ == "__main__":
     _main(sys.argv[1])
 
 
-__all__ = ["check_options"]
+__all__ = ["check_options", "check_solver_options"]

@@ -268,6 +268,21 @@ def test_ipopt_options_are_checked_against_ipopt_before_the_first_solve():
         assert expected in err.value.expected
 
 
+def test_a_stages_ipopt_options_are_checked_at_their_own_key():
+    """A homotopy stage's ``options`` are checked against Ipopt like ``solver.options``
+    (an unknown name was a traceback from cyipopt mid-run), the error at the stage's key."""
+    from monoped.ipoptcheck import check_solver_options
+
+    config = config_from_dict({"solver": {"options": {"mu_strategy": "adaptive"},
+                                          "homotopy": [{"name": "a"},
+                                                       {"options": {"tol_typo": 1.0}}]}})
+    with pytest.raises(ConfigError) as err:
+        check_solver_options(config.solver, "c.yaml")
+    assert err.value.path == "solver.homotopy[1].options.tol_typo"
+    assert "the name of an Ipopt option" in err.value.expected
+    check_solver_options(Config().solver, "c.yaml")
+
+
 def test_solver_threads_reach_the_shooting_options():
     """solver.threads is the Hessian's thread count (ShootingOptions.threads), 1 unless
     set; a count below 1 is a config error naming the key."""
